@@ -1,0 +1,20 @@
+"""The ``handeval`` command line: a thin layer over the Python API.
+
+Each command lives in its own module in this package and registers itself on
+:data:`app`. Bad input (a :class:`~handeval.design.DesignError` or
+:class:`UsageError`) prints one line and exits with code 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from handeval.cli.app import app, run_app
+
+# Command modules register themselves on `app` when imported.
+from handeval.cli import model_cmd as _model_cmd  # noqa: F401,E402
+
+
+def main() -> None:
+    """Console-script entry point."""
+    sys.exit(run_app(sys.argv[1:]))
