@@ -104,6 +104,14 @@ def _finger_from_table(table: _Table) -> FingerDesign:
     diameters = _optional_per_phalanx(table, "diameter", n)
     widths = _optional_per_phalanx(table, "width", n)
     depths = _optional_per_phalanx(table, "depth", n)
+    round_shapes = [shape for shape in shapes if shape in ("cylinder", "capsule")]
+    for key, used in (("diameter", bool(round_shapes)), ("width", "box" in shapes), ("depth", "box" in shapes)):
+        if all(v is not None for v in {"diameter": diameters, "width": widths, "depth": depths}[key]) and not used:
+            raise DesignError(
+                table.where(key),
+                f"{key} given for shape {', '.join(sorted(set(shapes)))}",
+                "diameter only for cylinder or capsule phalanges, width and depth only for box phalanges",
+            )
     phalanges = tuple(
         Phalanx(length=lengths[i], shape=shapes[i], diameter=diameters[i], width=widths[i], depth=depths[i])  # type: ignore[arg-type]
         for i in range(n)

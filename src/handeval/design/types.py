@@ -32,15 +32,39 @@ SHAPES: tuple[str, ...] = ("cylinder", "capsule", "box")
 Transmission = Literal["independent", "coupled"]
 TRANSMISSIONS: tuple[str, ...] = ("independent", "coupled")
 
+# A finger may touch the palm's top surface at rest (a cylinder standing on it),
+# but not reach below it by more than this round-off allowance, m.
+PALM_CLEARANCE_TOLERANCE = 1e-9
 
-def _positive(field_name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise DesignError(field_name, value, "a positive, finite value")
+
+def _shown(value: Any, unit: str) -> Any:
+    """``value`` as it appears in an error message: SI numbers with their unit."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        return f"{value:g} {unit}".strip()
+    return value
 
 
-def _non_negative(field_name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-        raise DesignError(field_name, value, "a non-negative, finite value")
+def _positive(field_name: str, value: Any, unit: str = "") -> None:
+    """Raise :class:`DesignError` unless ``value`` is a positive, finite number (SI ``unit``)."""
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0):
+        raise DesignError(field_name, _shown(value, unit), f"a positive, finite value{' in ' + unit if unit else ''}")
+
+
+def _non_negative(field_name: str, value: Any, unit: str = "") -> None:
+    """Raise :class:`DesignError` unless ``value`` is a non-negative, finite number (SI ``unit``)."""
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0):
+        raise DesignError(
+            field_name, _shown(value, unit), f"a non-negative, finite value{' in ' + unit if unit else ''}"
+        )
+
+
+def _finite(field_name: str, value: Any, unit: str = "") -> None:
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
+        raise DesignError(field_name, value, f"a finite number{' in ' + unit if unit else ''}")
+
+
+def _deg(value: float) -> str:
+    return f"{math.degrees(value):.10g} deg"
 
 
 @dataclass(frozen=True)
@@ -75,20 +99,38 @@ class Phalanx:
         elif self.shape == "box":
             object.__setattr__(self, "diameter", None)
 
-    def validate(self, where: str) -> None:
-        _positive(f"{where}.length", self.length)
+    def validate(self, where: str = "finger", index: int = 0) -> None:
+        """Check this phalanx; errors name the design-file key, e.g. ``finger.link_lengths[0]``."""
+        _positive(f"{where}.link_lengths[{index}]", self.length, "m")
         if self.shape not in SHAPES:
-            raise DesignError(f"{where}.shape", self.shape, f"one of {', '.join(SHAPES)}")
+            raise DesignError(f"{where}.shape[{index}]", self.shape, f"one of {', '.join(SHAPES)}")
         if self.shape in ("cylinder", "capsule"):
             if self.diameter is None:
-                raise DesignError(f"{where}.diameter", None, f"a diameter for a {self.shape}")
-            _positive(f"{where}.diameter", self.diameter)
+                raise DesignError(f"{where}.diameter[{index}]", None, f"a diameter for a {self.shape}")
+            _positive(f"{where}.diameter[{index}]", self.diameter, "m")
         else:
             for name in ("width", "depth"):
                 value = getattr(self, name)
                 if value is None:
-                    raise DesignError(f"{where}.{name}", None, "a box width and depth")
-                _positive(f"{where}.{name}", value)
+                    raise DesignError(f"{where}.{name}[{index}]", None, "a box width and depth")
+                _positive(f"{where}.{name}[{index}]", value, "m")
+
+    def lowest_z(self, start: np.ndarray, direction_angle: float) -> float:
+        """Lowest z of this phalanx's collision shape, m, in the finger frame.
+
+        Parameters
+        ----------
+        start : (2,) float
+            The (x, z) position of the phalanx's joint, m.
+        direction_angle : float
+            The phalanx's angle from the finger frame's z axis towards +x
+            (the sum of the joint angles up to and including its own), rad.
+        """
+        end = start + self.length * np.array([math.sin(direction_angle), math.cos(direction_angle)])
+        if self.shape == "capsule":
+            return float(min(start[1], end[1]) - self.half_depth)
+        # cylinder rim or box edge: the cross-section in the x-z plane is a rectangle
+        return float(min(start[1], end[1]) - self.half_depth * abs(math.sin(direction_angle)))
 
     @property
     def half_depth(self) -> float:
@@ -138,27 +180,31 @@ class Joint:
     damping: float = 0.02
     armature: float = 1e-5
 
-    def validate(self, where: str) -> None:
-        _positive(f"{where}.pulley_radius", self.pulley_radius)
-        _positive(f"{where}.stiffness", self.stiffness)
-        for name in ("lower", "upper", "preload", "rest"):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                raise DesignError(f"{where}.{name}", value, "a finite value")
+    def validate(self, where: str = "finger", index: int = 0) -> None:
+        """Check this joint; errors name the design-file key, e.g. ``finger.pulley_radii[1]``."""
+        _positive(f"{where}.pulley_radii[{index}]", self.pulley_radius, "m")
+        _positive(f"{where}.stiffness[{index}]", self.stiffness, "N*m/rad")
+        for name, key, unit in (
+            ("lower", "lower_limits", "rad"),
+            ("upper", "upper_limits", "rad"),
+            ("preload", "preload", "N*m"),
+            ("rest", "rest_angles", "rad"),
+        ):
+            _finite(f"{where}.{key}[{index}]", getattr(self, name), unit)
         if not self.lower < self.upper:
             raise DesignError(
-                f"{where}.lower",
-                f"{math.degrees(self.lower):g} deg",
-                f"a lower limit below the upper limit ({math.degrees(self.upper):g} deg)",
+                f"{where}.lower_limits[{index}]",
+                _deg(self.lower),
+                f"a lower limit below the upper limit ({_deg(self.upper)})",
             )
         if not self.lower <= self.rest <= self.upper:
             raise DesignError(
-                f"{where}.rest",
-                f"{math.degrees(self.rest):g} deg",
-                f"a rest angle within [{math.degrees(self.lower):g}, {math.degrees(self.upper):g}] deg",
+                f"{where}.rest_angles[{index}]",
+                _deg(self.rest),
+                f"a rest angle within the limits [{_deg(self.lower)}, {_deg(self.upper)}]",
             )
-        _non_negative(f"{where}.damping", self.damping)
-        _non_negative(f"{where}.armature", self.armature)
+        _non_negative(f"{where}.damping[{index}]", self.damping, "N*m*s/rad")
+        _non_negative(f"{where}.armature[{index}]", self.armature, "kg*m^2")
 
     @property
     def springref(self) -> float:
@@ -182,14 +228,32 @@ class FingerDesign:
             raise DesignError(f"{where}.link_lengths", [], "at least one phalanx")
         if len(self.joints) != len(self.phalanges):
             raise DesignError(
-                f"{where}.joints",
-                len(self.joints),
-                f"one joint per phalanx ({len(self.phalanges)})",
+                f"{where}.pulley_radii",
+                f"{len(self.joints)} joints",
+                f"one joint (pulley radius) per phalanx ({len(self.phalanges)}, from link_lengths)",
             )
         for i, phalanx in enumerate(self.phalanges):
-            phalanx.validate(f"{where}.phalanges[{i}]")
+            phalanx.validate(where, i)
         for i, joint in enumerate(self.joints):
-            joint.validate(f"{where}.joints[{i}]")
+            joint.validate(where, i)
+
+    def lowest_z(self, q: np.ndarray | None = None) -> float:
+        """Lowest point of the finger's collision shapes at joint angles ``q``, m.
+
+        In the finger frame (base joint at the origin). ``q`` is (n_joints,)
+        rad and defaults to the rest pose. The palm's top surface is at
+        ``z = -palm.base_height``, so the finger clears the palm when
+        ``lowest_z() >= -base_height``.
+        """
+        q = self.rest_pose if q is None else np.asarray(q, dtype=float)
+        start = np.zeros(2)
+        angle = 0.0
+        lowest = math.inf
+        for phalanx, q_j in zip(self.phalanges, q):
+            angle += float(q_j)
+            lowest = min(lowest, phalanx.lowest_z(start, angle))
+            start = start + phalanx.length * np.array([math.sin(angle), math.cos(angle)])
+        return lowest
 
     @property
     def n_joints(self) -> int:
@@ -234,9 +298,8 @@ class FingerPlacement:
     spacing: float
 
     def validate(self, where: str) -> None:
-        if not math.isfinite(self.angle):
-            raise DesignError(f"{where}.angle", self.angle, "a finite angle")
-        _non_negative(f"{where}.spacing", self.spacing)
+        _finite(f"{where}.angle", self.angle, "rad")
+        _non_negative(f"{where}.spacing", self.spacing, "m")
 
 
 @dataclass(frozen=True)
@@ -258,9 +321,9 @@ class Palm:
     base_height: float = 0.01
 
     def validate(self, where: str = "palm") -> None:
-        _positive(f"{where}.radius", self.radius)
-        _positive(f"{where}.thickness", self.thickness)
-        _non_negative(f"{where}.base_height", self.base_height)
+        _positive(f"{where}.radius", self.radius, "m")
+        _positive(f"{where}.thickness", self.thickness, "m")
+        _non_negative(f"{where}.base_height", self.base_height, "m")
 
 
 @dataclass(frozen=True)
@@ -279,8 +342,8 @@ class CoupledTransmission:
     y_gap: float
 
     def validate(self, where: str = "actuator.coupling") -> None:
-        _positive(f"{where}.x_gap", self.x_gap)
-        _positive(f"{where}.y_gap", self.y_gap)
+        _positive(f"{where}.x_gap", self.x_gap, "m")
+        _positive(f"{where}.y_gap", self.y_gap, "m")
 
 
 @dataclass(frozen=True)
@@ -304,7 +367,7 @@ class Actuator:
     coupling: CoupledTransmission | None = None
 
     def validate(self, where: str = "actuator") -> None:
-        _positive(f"{where}.force", self.force)
+        _positive(f"{where}.force", self.force, "N")
         if self.transmission not in TRANSMISSIONS:
             raise DesignError(
                 f"{where}.transmission", self.transmission, f"one of {', '.join(TRANSMISSIONS)}"
@@ -350,9 +413,9 @@ class Contact:
             value = getattr(self, name)
             if len(value) != size or not all(math.isfinite(v) for v in value):
                 raise DesignError(f"{where}.{name}", value, f"{size} finite numbers")
-        _positive(f"{where}.solref[0]", self.solref[0])
-        _positive(f"{where}.limit_solref[0]", self.limit_solref[0])
-        _non_negative(f"{where}.margin", self.margin)
+        _positive(f"{where}.timeconst", self.solref[0], "s")
+        _positive(f"{where}.limit_timeconst", self.limit_solref[0], "s")
+        _non_negative(f"{where}.margin", self.margin, "m")
 
 
 @dataclass(frozen=True)
@@ -404,8 +467,16 @@ class HandDesign:
             )
         self.contact.validate("contact")
         for i, radius in enumerate(self.object_radii):
-            _positive(f"object_radii[{i}]", radius)
-        _positive("density", self.density)
+            _positive(f"object_radii[{i}]", radius, "m")
+        _positive("density", self.density, "kg/m^3")
+        clearance = self.finger.lowest_z() + self.palm.base_height
+        if clearance < -PALM_CLEARANCE_TOLERANCE:
+            raise DesignError(
+                "palm.base_height",
+                _shown(self.palm.base_height, "m"),
+                f"fingers clear of the palm at rest (the finger reaches {-clearance * 1e3:.3g} mm into it;"
+                f" base_height must be at least {(self.palm.base_height - clearance) * 1e3:.4g} mm)",
+            )
 
     @property
     def n_fingers(self) -> int:

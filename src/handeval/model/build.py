@@ -287,6 +287,19 @@ def fingers_touch_at_rest(model: mujoco.MjModel, design: HandDesign) -> bool:
     )
 
 
+def _compile_checked(
+    design: HandDesign,
+    finger: int | None,
+    obj: ObjectSpec | None,
+    engine: EngineSettings | None,
+    allow_finger_contact: bool,
+) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
+    spec = build_spec(design, finger=finger, obj=obj, engine=engine)
+    model = spec.compile()
+    check_rest_pose(model, design, allow_finger_contact=allow_finger_contact or finger is not None)
+    return spec, model
+
+
 def build_model(
     design: HandDesign,
     *,
@@ -299,12 +312,10 @@ def build_model(
 
     See :func:`build_spec` for the parameters. Raises :class:`DesignError`
     when fingers intersect the palm, or (for a full hand, unless
-    ``allow_finger_contact``) each other, at rest.
+    ``allow_finger_contact``) each other, at rest. A single-finger model
+    (``finger`` given) has no other finger to meet, so only the palm is checked.
     """
-    spec = build_spec(design, finger=finger, obj=obj, engine=engine)
-    model = spec.compile()
-    check_rest_pose(model, design, allow_finger_contact=allow_finger_contact or finger is not None)
-    return model
+    return _compile_checked(design, finger, obj, engine, allow_finger_contact)[1]
 
 
 def model_xml(
@@ -315,8 +326,23 @@ def model_xml(
     engine: EngineSettings | None = None,
     allow_finger_contact: bool = False,
 ) -> str:
-    """The MJCF text of a design, after the same checks as :func:`build_model`."""
-    spec = build_spec(design, finger=finger, obj=obj, engine=engine)
-    model = spec.compile()
-    check_rest_pose(model, design, allow_finger_contact=allow_finger_contact or finger is not None)
-    return spec.to_xml()
+    """The MJCF text of a design, after the same checks as :func:`build_model`.
+
+    MuJoCo writes numbers with 6 significant digits, so the file is a faithful
+    picture of the design but not bit-exact: simulate from :func:`build_model`.
+    """
+    return _compile_checked(design, finger, obj, engine, allow_finger_contact)[0].to_xml()
+
+
+def default_object_position(design: HandDesign, radius: float, *, finger: int | None = None) -> tuple[float, float, float]:
+    """A place for an object of ``radius`` (m) when the user names none, m.
+
+    Full hand: on the palm axis, at the height of the straight fingers' middle.
+    Single finger (finger frame): in front of the straight finger (+x), clear of
+    it by 1 mm, at the height of its middle.
+    """
+    height = 0.5 * design.finger.length
+    if finger is None:
+        return (0.0, 0.0, design.palm.base_height + height)
+    clearance = radius + max(p.half_depth for p in design.finger.phalanges) + 1e-3
+    return (clearance, 0.0, height)
