@@ -19,6 +19,10 @@ LIMIT_VIOLATION_RAD = 1e-3
 # --- field (method 3) --------------------------------------------------------
 
 # --- region (superposition, acquisition) -------------------------------------
+# Superposition of a linear synthetic field (trilinear interpolation is exact
+# for it) and of rotated copies (the same arithmetic on rotated inputs): only
+# round-off of forces of order 1 N, N.
+SUPERPOSE_EXACT_ATOL_N = 1e-9
 
 # --- methods 1 and 2 ----------------------------------------------------------
 

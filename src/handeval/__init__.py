@@ -16,3 +16,4 @@ from handeval.model import EngineSettings as EngineSettings
 from handeval.model import ObjectSpec as ObjectSpec
 from handeval.model import build_model as build_model
 from handeval.model import model_xml as model_xml
+from handeval.region.superpose import superpose as superpose

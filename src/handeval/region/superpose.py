@@ -1,0 +1,370 @@
+"""Superposition: one finger's force field, placed at every finger of a hand and summed.
+
+The paper (IV-D) simulates one finger and builds the hand's field from copies
+of it: each finger's field is transformed into the hand frame with the layout
+transform, re-interpolated onto common hand points, and the forces are added.
+This is exact when the fingers do not interact (no finger-finger contact) and
+the object is a sphere (orientation does not matter).
+
+Rules at the edges of a finger's data
+-------------------------------------
+For every hand point ``p`` and finger ``i`` the point is mapped into finger
+``i``'s frame, ``q = T_i^-1 p``, and one of these holds:
+
+* ``q`` lies inside the finger field's points (the bounding box of a grid, or
+  the convex hull of scattered points): the field is linearly interpolated
+  there (:class:`scipy.interpolate.RegularGridInterpolator` on a grid,
+  :class:`scipy.interpolate.LinearNDInterpolator` otherwise) and the force is
+  rotated into the hand frame.
+* ``q`` lies outside the field's points AND outside the finger's reach box
+  (:func:`finger_reach_box`, the box in which a sphere of the field's radius
+  can touch the finger in any pose): the finger contributes exactly zero.
+* ``q`` lies outside the field's points but inside the reach box: the force is
+  unknown. The hand point is flagged ``outside`` for that finger and is not
+  valid. A field computed on :func:`finger_workspace_bounds` has none.
+
+A field node whose status is ``infeasible-start`` (the object overlaps the
+finger or the palm at rest) or ``penetrated`` carries no usable force. A hand
+point whose interpolation gives weight (more than :data:`NODE_WEIGHT_EPS`) to
+such a node is not valid: ``infeasible`` for the first, ``failed`` for the
+second. A hand point where the object would cut the hand's palm
+(``z < radius`` within the palm disc) is ``infeasible`` as well.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from handeval.design.errors import DesignError
+from handeval.design.layout import finger_transforms
+from handeval.design.types import FingerDesign, HandDesign
+
+# Status codes of the ForceField schema (docs/interfaces.md).
+STATUS_INFEASIBLE_START = 3
+STATUS_PENETRATED = 4
+
+# Interpolation weight below which a node is taken as not used, dimensionless:
+# a hand point that lies on a node layer up to round-off (1e-16 relative)
+# gives its neighbour layer a weight of that order, far below this.
+NODE_WEIGHT_EPS = 1e-6
+
+# Round-off allowance when a point is tested against a box or the palm, m.
+GEOMETRY_TOLERANCE_M = 1e-9
+
+
+@dataclasses.dataclass(frozen=True)
+class SuperposedField:
+    """The hand's force field at ``points``, built from one finger's field.
+
+    Attributes
+    ----------
+    points : (n, 3) float
+        Hand points (object centres), m, hand frame.
+    force : (n, 3) float
+        Summed force on the object, N, hand frame. Zero where not ``valid``.
+    finger_forces : (n_fingers, n, 3) float
+        Each finger's contribution, N, hand frame.
+    valid : (n,) bool
+        Usable points: not infeasible, not failed, outside no finger's data.
+    infeasible : (n,) bool
+        The object overlaps a finger or the palm at rest.
+    failed : (n,) bool
+        A finger node used here has status ``penetrated`` (a failed simulation).
+    outside : (n, n_fingers) bool
+        The point is within finger ``i``'s reach but outside its field's points.
+    object_radius : float
+        m.
+    """
+
+    points: np.ndarray
+    force: np.ndarray
+    finger_forces: np.ndarray
+    valid: np.ndarray
+    infeasible: np.ndarray
+    failed: np.ndarray
+    outside: np.ndarray
+    object_radius: float
+
+    @property
+    def outside_count(self) -> np.ndarray:
+        """(n_fingers,) int: hand points outside each finger's data but within its reach."""
+        return self.outside.sum(axis=0)
+
+    @property
+    def infeasible_count(self) -> int:
+        return int(self.infeasible.sum())
+
+    @property
+    def failed_count(self) -> int:
+        return int(self.failed.sum())
+
+
+def field_dataset(finger_field: Any) -> Any:
+    """The ``xarray.Dataset`` behind a ForceField (a Dataset, or an object wrapping one)."""
+    import xarray as xr
+
+    if isinstance(finger_field, xr.Dataset):
+        return finger_field
+    for name in ("dataset", "ds", "data"):
+        candidate = getattr(finger_field, name, None)
+        if isinstance(candidate, xr.Dataset):
+            return candidate
+    raise DesignError("finger_field", type(finger_field).__name__, "a ForceField or an xarray.Dataset")
+
+
+def finger_reach_box(finger: FingerDesign, object_radius: float, samples: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A box, in the finger frame, outside which a sphere cannot touch the finger in any pose.
+
+    The joints (axes +y) are sampled over their limits; the box bounds every
+    phalanx axis, widened by the phalanx's largest half-extent in the x-z
+    plane, the sampling error, and the object radius. Palm and self-collisions
+    are ignored, so the box is conservative.
+
+    Parameters
+    ----------
+    finger : FingerDesign
+    object_radius : float
+        m.
+    samples : int or None
+        Angles per joint; default keeps the pose count near 16,000.
+
+    Returns
+    -------
+    lo, hi : (3,) float
+        Box corners, m, finger frame.
+    """
+    n = finger.n_joints
+    samples = samples or max(5, int(round(16000 ** (1.0 / n))))
+    grids = [np.linspace(j.lower, j.upper, samples) for j in finger.joints]
+    step = max(float(g[1] - g[0]) if samples > 1 else 0.0 for g in grids)
+    xs, zs = [np.zeros(1)], [np.zeros(1)]
+    angle = np.zeros(1)
+    x = np.zeros(1)
+    z = np.zeros(1)
+    for j, phalanx in enumerate(finger.phalanges):
+        shape = [samples] * (j + 1)
+        angle = (angle.reshape(shape[:-1] + [1]) + grids[j].reshape([1] * j + [samples])).reshape(-1)
+        x = np.repeat(x, samples) + phalanx.length * np.sin(angle)
+        z = np.repeat(z, samples) + phalanx.length * np.cos(angle)
+        xs.append(x)
+        zs.append(z)
+    all_x = np.concatenate(xs)
+    all_z = np.concatenate(zs)
+    # A sampled extremum of a chain of total length L misses the true one by at most L * step^2 / 8.
+    sampling = finger.length * step**2 / 8.0
+    # Cylinders, capsules (their caps included) and boxes all lie within half_depth of their axis in x-z.
+    in_plane = max(p.half_depth for p in finger.phalanges)
+    half_width = max(p.half_width for p in finger.phalanges)
+    pad = in_plane + sampling + object_radius
+    lo = np.array([all_x.min() - pad, -(half_width + object_radius), all_z.min() - pad])
+    hi = np.array([all_x.max() + pad, half_width + object_radius, all_z.max() + pad])
+    return lo, hi
+
+
+def finger_workspace_bounds(design: HandDesign, object_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The part of :func:`finger_reach_box` where the object clears the palm, finger frame, m.
+
+    The lower z bound is the centre of a sphere resting on the palm,
+    ``object_radius - palm.base_height``. A finger field computed over this box
+    leaves no hand point ``outside`` (see the module docstring).
+    """
+    lo, hi = finger_reach_box(design.finger, object_radius)
+    lo = lo.copy()
+    lo[2] = max(lo[2], object_radius - design.palm.base_height)
+    return lo, hi
+
+
+class FingerFieldInterpolator:
+    """Linear interpolation of one finger's field and of its unusable-node indicators.
+
+    Parameters
+    ----------
+    points : (m, 3) float
+        Field points, m, finger frame.
+    force : (m, 3) float
+        N, finger frame.
+    infeasible, failed : (m,) bool
+        Nodes with status infeasible-start, and penetrated.
+    """
+
+    def __init__(self, points: np.ndarray, force: np.ndarray, infeasible: np.ndarray, failed: np.ndarray):
+        points = np.asarray(points, dtype=float)
+        values = np.column_stack([np.asarray(force, dtype=float), infeasible.astype(float), failed.astype(float)])
+        values[infeasible | failed, :3] = 0.0
+        axes = _grid_axes(points)
+        if axes is not None:
+            from scipy.interpolate import RegularGridInterpolator
+
+            index = tuple(np.searchsorted(axis, points[:, k]) for k, axis in enumerate(axes))
+            cube = np.zeros(tuple(len(a) for a in axes) + (values.shape[1],))
+            cube[index] = values
+            self._interp = RegularGridInterpolator(axes, cube, method="linear", bounds_error=False, fill_value=np.nan)
+            self.lo = np.array([a[0] for a in axes])
+            self.hi = np.array([a[-1] for a in axes])
+            self.is_grid = True
+        else:
+            from scipy.interpolate import LinearNDInterpolator
+
+            self._interp = LinearNDInterpolator(points, values, fill_value=np.nan)
+            self.lo, self.hi = points.min(axis=0), points.max(axis=0)
+            self.is_grid = False
+
+    def __call__(self, query: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Interpolate at (k, 3) finger-frame points.
+
+        Returns
+        -------
+        force : (k, 3) float, N (0 where not inside)
+        inside : (k,) bool
+        infeasible, failed : (k,) bool
+        """
+        query = np.asarray(query, dtype=float)
+        out = np.full((len(query), 5), np.nan)
+        boxed = np.all((query >= self.lo - GEOMETRY_TOLERANCE_M) & (query <= self.hi + GEOMETRY_TOLERANCE_M), axis=1)
+        if boxed.any():
+            clipped = np.clip(query[boxed], self.lo, self.hi)
+            out[boxed] = self._interp(clipped)
+        inside = ~np.isnan(out[:, 0])
+        force = np.where(inside[:, None], out[:, :3], 0.0)
+        infeasible = inside & (out[:, 3] > NODE_WEIGHT_EPS)
+        failed = inside & (out[:, 4] > NODE_WEIGHT_EPS)
+        return force, inside, infeasible, failed
+
+
+def _grid_axes(points: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """The axes of a full rectilinear grid through ``points``, or None if they are not one."""
+    axes = tuple(np.unique(points[:, k]) for k in range(points.shape[1]))
+    if any(len(a) < 2 for a in axes) or np.prod([len(a) for a in axes]) != len(points):
+        return None
+    seen = np.zeros(tuple(len(a) for a in axes), dtype=bool)
+    seen[tuple(np.searchsorted(a, points[:, k]) for k, a in enumerate(axes))] = True
+    return axes if seen.all() else None
+
+
+def field_arrays(finger_field: Any, level: int = -1) -> dict[str, Any]:
+    """Points, force at one level, status masks and radius of a finger-frame ForceField.
+
+    Raises
+    ------
+    DesignError
+        If the field is not a single-finger field (``frame`` must be "finger").
+    """
+    ds = field_dataset(finger_field)
+    frame = ds.attrs.get("frame", "finger")
+    if frame != "finger":
+        raise DesignError("finger_field.frame", frame, 'a single-finger field (frame "finger")')
+    n_levels = ds.sizes["level"]
+    if not -n_levels <= level < n_levels:
+        raise DesignError("level", level, f"a level index in -{n_levels}..{n_levels - 1}")
+    status = ds["status"].isel(level=level).values
+    return {
+        "points": ds["points"].transpose("point", "axis").values.astype(float),
+        "force": ds["force"].isel(level=level).transpose("point", "axis").values.astype(float),
+        "infeasible": status == STATUS_INFEASIBLE_START,
+        "failed": status == STATUS_PENETRATED,
+        "object_radius": float(ds.attrs["object_radius"]),
+    }
+
+
+def superpose(
+    finger_field: Any,
+    design: HandDesign,
+    hand_points: np.ndarray,
+    *,
+    level: int = -1,
+    interpolator: FingerFieldInterpolator | None = None,
+) -> SuperposedField:
+    """Place one finger's field at each finger of ``design`` and sum it at ``hand_points``.
+
+    Parameters
+    ----------
+    finger_field : ForceField or xarray.Dataset
+        A single-finger field (``frame="finger"``): the world frame of
+        ``build_model(design, finger=0)``. Its finger must be ``design.finger``.
+    design : HandDesign
+        The hand: its layout (``design.fingers``) and palm place the copies.
+    hand_points : (n, 3) float
+        Object centres, m, hand frame.
+    level : int
+        Tendon level of the field to use (default the last, full actuation).
+    interpolator : FingerFieldInterpolator or None
+        A prepared interpolator of this field and level, to reuse across layouts.
+
+    Returns
+    -------
+    SuperposedField
+        See the module docstring for the rules at the edges of the data.
+    """
+    hand_points = np.asarray(hand_points, dtype=float)
+    if hand_points.ndim != 2 or hand_points.shape[1] != 3:
+        raise DesignError("hand_points", hand_points.shape, "an (n, 3) array of points in m")
+    if not np.all(np.isfinite(hand_points)):
+        raise DesignError("hand_points", "non-finite values", "finite coordinates in m")
+    arrays = field_arrays(finger_field, level)
+    radius = arrays["object_radius"]
+    if interpolator is None:
+        interpolator = FingerFieldInterpolator(arrays["points"], arrays["force"], arrays["infeasible"], arrays["failed"])
+    reach_lo, reach_hi = finger_reach_box(design.finger, radius)
+    transforms = finger_transforms(design)
+    n = len(hand_points)
+    finger_forces = np.zeros((len(transforms), n, 3))
+    outside = np.zeros((n, len(transforms)), dtype=bool)
+    infeasible = _cuts_palm(hand_points, design, radius)
+    failed = np.zeros(n, dtype=bool)
+    for i, transform in enumerate(transforms):
+        local = transform.inverse().apply(hand_points)
+        force, inside, bad, broken = interpolator(local)
+        in_reach = np.all((local >= reach_lo) & (local <= reach_hi), axis=1)
+        outside[:, i] = in_reach & ~inside & ~infeasible
+        finger_forces[i] = transform.apply_vector(force)
+        infeasible |= bad
+        failed |= broken
+    valid = ~infeasible & ~failed & ~outside.any(axis=1)
+    finger_forces[:, ~valid] = 0.0
+    return SuperposedField(
+        points=hand_points,
+        force=finger_forces.sum(axis=0),
+        finger_forces=finger_forces,
+        valid=valid,
+        infeasible=infeasible,
+        failed=failed & ~infeasible,
+        outside=outside,
+        object_radius=radius,
+    )
+
+
+def _cuts_palm(hand_points: np.ndarray, design: HandDesign, radius: float) -> np.ndarray:
+    """(n,) bool: a sphere at these hand points reaches below the palm's top surface, over the palm."""
+    rho = np.hypot(hand_points[:, 0], hand_points[:, 1])
+    below = hand_points[:, 2] < radius - GEOMETRY_TOLERANCE_M
+    over = rho < design.palm.radius + radius
+    return below & over
+
+
+def grid_axis(lo: float, hi: float, spacing: float, anchor: float) -> np.ndarray:
+    """Nodes ``anchor + k * spacing`` covering ``[lo, hi]``, m (one node at or beyond each end)."""
+    k0 = int(np.floor((lo - anchor) / spacing + 1e-9))
+    k1 = int(np.ceil((hi - anchor) / spacing - 1e-9))
+    return anchor + spacing * np.arange(k0, k1 + 1)
+
+
+def grid_points_from_axes(axes: tuple[np.ndarray, ...]) -> np.ndarray:
+    """(prod(len(a)), d) points of the grid with the given axes (first axis slowest)."""
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.column_stack([m.ravel() for m in mesh])
+
+
+__all__ = [
+    "SuperposedField",
+    "FingerFieldInterpolator",
+    "superpose",
+    "finger_reach_box",
+    "finger_workspace_bounds",
+    "field_arrays",
+    "field_dataset",
+    "grid_axis",
+    "grid_points_from_axes",
+]
