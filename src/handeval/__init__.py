@@ -16,4 +16,8 @@ from handeval.model import EngineSettings as EngineSettings
 from handeval.model import ObjectSpec as ObjectSpec
 from handeval.model import build_model as build_model
 from handeval.model import model_xml as model_xml
+from handeval.region import PalmGoal as PalmGoal
+from handeval.region import Region as Region
+from handeval.region import Triangulation as Triangulation
+from handeval.region import acquisition_region as acquisition_region
 from handeval.region.superpose import superpose as superpose

@@ -1,0 +1,10 @@
+"""Acquisition regions: triangulation, successor graph, reachability, volume, sectors."""
+
+from handeval.region.acquisition import SINK_RTOL as SINK_RTOL
+from handeval.region.acquisition import Region as Region
+from handeval.region.acquisition import acquisition_region as acquisition_region
+from handeval.region.goal import PalmGoal as PalmGoal
+from handeval.region.reach import closure_eq1 as closure_eq1
+from handeval.region.reach import reaches_goal as reaches_goal
+from handeval.region.reach import reaches_goal_eq1 as reaches_goal_eq1
+from handeval.region.triangulation import Triangulation as Triangulation

@@ -1,0 +1,91 @@
+"""Goal regions: where an acquired object ends up (the paper's green region at the palm)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from handeval.design.errors import DesignError
+from handeval.region.triangulation import Triangulation
+
+
+@dataclass(frozen=True)
+class PalmGoal:
+    """The object resting on the palm, near the palm centre.
+
+    A position (object centre) ``p`` is a goal position when, with the palm
+    centre ``c`` and unit palm normal ``n`` (both given to
+    :func:`~handeval.region.acquisition_region`), its height above the palm
+    ``h = (p - c) . n`` and its distance from the palm axis
+    ``rho = |p - c - h n|`` satisfy::
+
+        rho <= radius   and   |h - object_radius| <= clearance
+
+    i.e. the object touches the palm (its centre is one object radius above
+    it), give or take ``clearance``, within ``radius`` of the palm axis: a
+    disc (a segment in 2-D) of thickness ``2 clearance`` around the seat
+    point ``c + object_radius n``.
+
+    An element is a goal element when its centroid is a goal position, or when
+    it contains the seat point, so the goal is never empty while the seat lies
+    in the mesh. Elements with an invalid vertex are never goal elements.
+
+    Parameters
+    ----------
+    object_radius : float, m
+        Sphere (disc) radius: the seat's height above the palm.
+    radius : float, m, optional
+        Largest distance from the palm axis. Default ``object_radius / 2``.
+    clearance : float, m, optional
+        Allowed gap (or overlap) between object and palm. Default
+        ``object_radius / 2``. Choose it at least one grid spacing, so a whole
+        layer of elements lies in the goal.
+    """
+
+    object_radius: float
+    radius: float | None = None
+    clearance: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("object_radius", "radius", "clearance"):
+            value = getattr(self, name)
+            if value is None and name != "object_radius":
+                continue
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise DesignError(f"goal.{name}", value, "a positive, finite length, m")
+
+    @property
+    def goal_radius(self) -> float:
+        """Largest distance from the palm axis, m."""
+        return 0.5 * self.object_radius if self.radius is None else float(self.radius)
+
+    @property
+    def goal_clearance(self) -> float:
+        """Allowed gap between object and palm, m."""
+        return 0.5 * self.object_radius if self.clearance is None else float(self.clearance)
+
+    def seat(self, palm_center: np.ndarray, palm_normal: np.ndarray) -> np.ndarray:
+        """The object centre resting on the palm centre, (d,) m."""
+        return palm_center + self.object_radius * palm_normal
+
+    def contains(self, x: np.ndarray, palm_center: np.ndarray, palm_normal: np.ndarray) -> np.ndarray:
+        """Goal-position test for (q, d) positions, m. Returns (q,) bool."""
+        rel = np.asarray(x, dtype=np.float64) - palm_center
+        h = rel @ palm_normal
+        rho = np.linalg.norm(rel - h[:, None] * palm_normal, axis=1)
+        return (rho <= self.goal_radius) & (np.abs(h - self.object_radius) <= self.goal_clearance)
+
+    def elements(self, tri: Triangulation, palm_center: np.ndarray, palm_normal: np.ndarray) -> np.ndarray:
+        """Goal elements of ``tri``, (m,) bool."""
+        out = self.contains(tri.centroids, palm_center, palm_normal)
+        seat_element = int(tri.find_simplex(self.seat(palm_center, palm_normal)))
+        if seat_element >= 0:
+            out[seat_element] = True
+        return out
+
+
+def goal_elements_from_points(tri: Triangulation, goal_points: np.ndarray) -> np.ndarray:
+    """Elements all of whose vertices are goal points. (m,) bool."""
+    return goal_points[tri.simplices].all(axis=1)
