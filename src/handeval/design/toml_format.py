@@ -15,6 +15,7 @@ from typing import Any
 from handeval.design.errors import DesignError
 from handeval.design.layout import paper_layout
 from handeval.design.types import (
+    SHAPES,
     Actuator,
     Contact,
     CoupledTransmission,
@@ -104,6 +105,9 @@ def _finger_from_table(table: _Table) -> FingerDesign:
     diameters = _optional_per_phalanx(table, "diameter", n)
     widths = _optional_per_phalanx(table, "width", n)
     depths = _optional_per_phalanx(table, "depth", n)
+    for i, shape in enumerate(shapes):
+        if shape not in SHAPES:
+            raise DesignError(f"{table.where('shape')}[{i}]", shape, f"one of {', '.join(SHAPES)}")
     round_shapes = [shape for shape in shapes if shape in ("cylinder", "capsule")]
     for key, used in (("diameter", bool(round_shapes)), ("width", "box" in shapes), ("depth", "box" in shapes)):
         if all(v is not None for v in {"diameter": diameters, "width": widths, "depth": depths}[key]) and not used:
