@@ -26,4 +26,9 @@ SUPERPOSE_EXACT_ATOL_N = 1e-9
 
 # --- methods 1 and 2 ----------------------------------------------------------
 
+# --- planar (Analysis I, coupled tendon) ---------------------------------------
+# Eqs. (2)-(4) against hand-computed values: closed forms in float64, so
+# round-off only (relative); cos(asin(.)) loses a few more digits, see the tests.
+TRANSMISSION_RTOL = 1e-12
+
 # --- study ---------------------------------------------------------------------
