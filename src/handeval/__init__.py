@@ -21,3 +21,6 @@ from handeval.region import Region as Region
 from handeval.region import Triangulation as Triangulation
 from handeval.region import acquisition_region as acquisition_region
 from handeval.region.superpose import superpose as superpose
+from handeval.field import ForceField as ForceField
+from handeval.field import force_field as force_field
+from handeval.field import load_field as load_field

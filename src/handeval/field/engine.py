@@ -1,0 +1,504 @@
+"""The low-level settling engine of method 3: many fixed-object simulations, stepped in a batch.
+
+Each simulation holds the object (a mocap sphere) at one position. The mechanism
+starts at rest (or at a given pose); the tendon tensions are raised level by
+level; at each level the simulation is stepped until every joint speed stays
+below :attr:`SettleSettings.velocity_tolerance` for a whole averaging window of
+:attr:`SettleSettings.window` steps, and the contact force on the object,
+averaged over that window, is the level's static force. The next level starts
+from the settled state (continuation). Only unsettled simulations are stepped:
+the engine calls :meth:`mujoco.batch.Batch.rollout` on the active ids, in calls
+of :attr:`SettleSettings.steps_per_call` steps, on a thread pool.
+
+A model for this engine carries three sensors, added by
+:func:`add_field_sensors` before it is compiled:
+
+- ``field_net``: contact sensor on ``object_geom``, ``reduce="netforce"``, data
+  ``found force torque pos`` (the net force on the object, world frame).
+- ``field_object_depth``: contact sensor on ``object_geom``,
+  ``reduce="mindist"``, data ``found dist`` (the deepest object contact).
+- ``field_palm_depth``: the same on the ``palm`` geom (finger in the palm).
+
+Statuses (:data:`STATUS_NAMES`): 0 converged, 1 step-capped, 2 no-contact,
+3 infeasible-start, 4 penetrated. A simulation whose level hits the step cap
+(:attr:`SettleSettings.max_steps`) is rerun from the start at a smaller time
+step (:attr:`SettleSettings.retry_timestep_factor`) before its levels are
+flagged step-capped. A penetrated simulation stops: that level and every later
+one are flagged, with zero force. Forces are never NaN.
+
+Penetration ("tunnelling") is detected at every step, from the deepest contact
+between the object (or the palm) and the finger: deeper than
+:attr:`SettleSettings.penetration_limit` means the stiff contact did not hold,
+either because the finger jumped into the object or through it.
+
+Determinism: every simulation's trajectory depends only on its own inputs
+(``mujoco.batch`` is bit-identical at any thread count, and a simulation is
+always advanced by whole calls of ``steps_per_call`` steps), so results do not
+depend on the thread count, the chunk size or the other points of the batch.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import os
+from dataclasses import dataclass
+from typing import Callable
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from handeval.design.errors import DesignError
+
+CONVERGED = 0
+STEP_CAPPED = 1
+NO_CONTACT = 2
+INFEASIBLE_START = 3
+PENETRATED = 4
+STATUS_NAMES: dict[int, str] = {
+    CONVERGED: "converged",
+    STEP_CAPPED: "step-capped",
+    NO_CONTACT: "no-contact",
+    INFEASIBLE_START: "infeasible-start",
+    PENETRATED: "penetrated",
+}
+
+NET_SENSOR = "field_net"
+OBJECT_DEPTH_SENSOR = "field_object_depth"
+PALM_DEPTH_SENSOR = "field_palm_depth"
+OBJECT_GEOM = "object_geom"
+PALM_GEOM = "palm"
+
+# Overlap deeper than this at the start pose makes a point infeasible, m.
+START_OVERLAP_DEPTH = 1e-6
+
+_CD = mujoco.mjtConDataField
+_REDUCE_MINDIST = 1
+_REDUCE_NETFORCE = 3
+
+
+def _data_bits(*fields: mujoco.mjtConDataField) -> int:
+    return sum(1 << int(f) for f in fields)
+
+
+def add_field_sensors(spec: mujoco.MjSpec) -> mujoco.MjSpec:
+    """Add the engine's contact sensors to ``spec`` (which needs ``object_geom`` and ``palm``).
+
+    Returns the same spec, for chaining.
+    """
+    contact = mujoco.mjtSensor.mjSENS_CONTACT
+    geom = mujoco.mjtObj.mjOBJ_GEOM
+    net = _data_bits(_CD.mjCONDATA_FOUND, _CD.mjCONDATA_FORCE, _CD.mjCONDATA_TORQUE, _CD.mjCONDATA_POS)
+    depth = _data_bits(_CD.mjCONDATA_FOUND, _CD.mjCONDATA_DIST)
+    spec.add_sensor(name=NET_SENSOR, type=contact, objtype=geom, objname=OBJECT_GEOM, intprm=[net, _REDUCE_NETFORCE, 1])
+    spec.add_sensor(
+        name=OBJECT_DEPTH_SENSOR, type=contact, objtype=geom, objname=OBJECT_GEOM, intprm=[depth, _REDUCE_MINDIST, 1]
+    )
+    spec.add_sensor(
+        name=PALM_DEPTH_SENSOR, type=contact, objtype=geom, objname=PALM_GEOM, intprm=[depth, _REDUCE_MINDIST, 1]
+    )
+    return spec
+
+
+@dataclass(frozen=True)
+class SettleSettings:
+    """How the engine decides that a level has settled, and what it does when it does not.
+
+    Attributes
+    ----------
+    velocity_tolerance : float
+        A level is settled when every joint speed stays below this for a
+        whole window, rad/s.
+    window : int
+        Steps over which the settled contact force is averaged (and the speeds checked).
+    steps_per_call : int
+        Steps per batch call; a level always takes a multiple of it. At least ``window``.
+    max_steps : int
+        Step cap per level, at the model's time step (scaled up for reruns at a smaller step).
+    retry_timestep_factor : float
+        Points that hit the cap are rerun from the start with the time step times this.
+    retries : int
+        How many reruns, each at a further reduced step, before a level is flagged step-capped.
+    penetration_limit : float or None
+        Deepest allowed contact between the finger and the object or palm, m;
+        deeper is "penetrated". None: half the thinnest phalanx half-thickness
+        found in the model (see :func:`default_penetration_limit`).
+    batch_size : int
+        Simulations per ``mujoco.batch.Batch``; bounds the memory.
+    nthread : int
+        Threads of the batch; 0 uses every CPU.
+    """
+
+    velocity_tolerance: float = 1e-3
+    window: int = 5
+    steps_per_call: int = 10
+    max_steps: int = 400
+    retry_timestep_factor: float = 0.25
+    retries: int = 1
+    penetration_limit: float | None = None
+    batch_size: int = 512
+    nthread: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.velocity_tolerance > 0:
+            raise DesignError("settle.velocity_tolerance", self.velocity_tolerance, "a positive speed in rad/s")
+        if self.window < 1:
+            raise DesignError("settle.window", self.window, "at least one step")
+        if self.steps_per_call < self.window:
+            raise DesignError("settle.steps_per_call", self.steps_per_call, f"at least the window ({self.window})")
+        if self.max_steps < self.steps_per_call:
+            raise DesignError("settle.max_steps", self.max_steps, f"at least steps_per_call ({self.steps_per_call})")
+        if not 0 < self.retry_timestep_factor < 1:
+            raise DesignError("settle.retry_timestep_factor", self.retry_timestep_factor, "a factor in (0, 1)")
+        if self.retries < 0:
+            raise DesignError("settle.retries", self.retries, "zero or more")
+        if self.penetration_limit is not None and not self.penetration_limit > 0:
+            raise DesignError("settle.penetration_limit", self.penetration_limit, "a positive depth in m, or None")
+        if self.batch_size < 1:
+            raise DesignError("settle.batch_size", self.batch_size, "a positive number of simulations")
+        if self.nthread < 0:
+            raise DesignError("settle.nthread", self.nthread, "0 (all CPUs) or a positive thread count")
+
+    def replace(self, **changes: object) -> "SettleSettings":
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+
+@dataclass
+class SettleResult:
+    """What :func:`settle_levels` returns, per point (simulation) and level.
+
+    Attributes
+    ----------
+    force : (n, n_levels, 3) float64
+        Net contact force on the object, N, world frame of the model.
+    moment : (n, n_levels, 3) float64
+        Net contact moment on the object about its centre, N*m.
+    contact_count : (n, n_levels) int32
+        Object contacts at the end of the level.
+    status : (n, n_levels) int8
+        See :data:`STATUS_NAMES`.
+    qpos : (n, n_levels, nq) float64
+        The settled joint angles, rad.
+    steps : (n, n_levels) int32
+        Steps taken for each level, summed over the runs (first run and reruns).
+    max_depth : (n, n_levels) float64
+        Deepest object or palm contact seen during the level (positive = penetration), m.
+    timestep : (n,) float64
+        The time step of the run that produced the point's values, s.
+    """
+
+    force: np.ndarray
+    moment: np.ndarray
+    contact_count: np.ndarray
+    status: np.ndarray
+    qpos: np.ndarray
+    steps: np.ndarray
+    max_depth: np.ndarray
+    timestep: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, n_levels: int, nq: int) -> "SettleResult":
+        return cls(
+            force=np.zeros((n, n_levels, 3)),
+            moment=np.zeros((n, n_levels, 3)),
+            contact_count=np.zeros((n, n_levels), np.int32),
+            status=np.zeros((n, n_levels), np.int8),
+            qpos=np.zeros((n, n_levels, nq)),
+            steps=np.zeros((n, n_levels), np.int32),
+            max_depth=np.zeros((n, n_levels)),
+            timestep=np.zeros(n),
+        )
+
+    def assign(self, rows: np.ndarray, other: "SettleResult", other_rows: np.ndarray | slice = slice(None)) -> None:
+        """Copy ``other``'s rows into rows ``rows`` of this result (steps are added)."""
+        for field in dataclasses.fields(self):
+            if field.name == "steps":
+                continue
+            getattr(self, field.name)[rows] = getattr(other, field.name)[other_rows]
+        self.steps[rows] += other.steps[other_rows]
+
+
+def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
+    sensor_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+    if sensor_id < 0:
+        raise DesignError(
+            "model",
+            f"a model without the '{name}' sensor",
+            "a model built with handeval.field.build_field_model (or add_field_sensors on its spec)",
+        )
+    adr = int(model.sensor_adr[sensor_id])
+    return slice(adr, adr + int(model.sensor_dim[sensor_id]))
+
+
+def phalanx_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Ids of the geoms that belong to a finger (names ``f{i}_g{j}``)."""
+    ids = []
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        if name.startswith("f") and "_g" in name:
+            ids.append(g)
+    return np.array(ids, dtype=int)
+
+
+def default_penetration_limit(model: mujoco.MjModel) -> float:
+    """Half of the smallest half-thickness of any finger geom, m.
+
+    A capsule or cylinder's half-thickness is its radius; a box's is its
+    smallest half-size. A contact this deep has gone half-way into the finger.
+    """
+    sizes = []
+    for g in phalanx_geoms(model):
+        kind = model.geom_type[g]
+        size = model.geom_size[g]
+        if kind == mujoco.mjtGeom.mjGEOM_BOX:
+            sizes.append(float(np.min(size)))
+        else:
+            sizes.append(float(size[0]))
+    if not sizes:
+        raise DesignError("model", "a model with no finger geoms", "finger geoms named f{i}_g{j}")
+    return 0.5 * min(sizes)
+
+
+def start_overlaps(model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarray) -> np.ndarray:
+    """Which object positions overlap the hand (or palm) at the start pose.
+
+    Parameters
+    ----------
+    model : MjModel
+        A field model (mocap ``object`` body).
+    positions : (n, 3) float
+        Object centres, m.
+    qpos0 : (n, nq) float
+        Start poses, rad.
+
+    Returns
+    -------
+    (n,) bool
+        True where the sphere overlaps a finger geom or the palm deeper than
+        :data:`START_OVERLAP_DEPTH`.
+    """
+    data = mujoco.MjData(model)
+    obj = model.geom(OBJECT_GEOM).id
+    others = [g for g in range(model.ngeom) if g != obj and model.geom_bodyid[g] != model.geom_bodyid[obj]]
+    mocap = model.body_mocapid[model.body("object").id]
+    out = np.zeros(len(positions), dtype=bool)
+    for i, (position, qpos) in enumerate(zip(positions, qpos0)):
+        data.qpos[:] = qpos
+        data.mocap_pos[mocap] = position
+        mujoco.mj_kinematics(model, data)
+        for g in others:
+            if mujoco.mj_geomDistance(model, data, g, obj, 0.0, None) < -START_OVERLAP_DEPTH:
+                out[i] = True
+                break
+    return out
+
+
+def _check_inputs(model: mujoco.MjModel, positions: np.ndarray, tensions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    positions = np.asarray(positions, dtype=float)
+    if positions.ndim != 2 or positions.shape[1] != 3:
+        raise DesignError("points", positions.shape, "an (n, 3) array of object centres in m")
+    if not np.all(np.isfinite(positions)):
+        raise DesignError("points", "non-finite values", "finite object centres in m")
+    tensions = np.asarray(tensions, dtype=float)
+    n = len(positions)
+    if tensions.ndim == 2:
+        tensions = np.broadcast_to(tensions, (n, *tensions.shape))
+    if tensions.ndim != 3 or tensions.shape[0] != n or tensions.shape[2] != model.nu:
+        raise DesignError(
+            "tensions",
+            tensions.shape,
+            f"(n_levels, {model.nu}) or ({n}, n_levels, {model.nu}) tendon tensions in N",
+        )
+    if tensions.shape[1] < 1 or not np.all(np.isfinite(tensions)):
+        raise DesignError("tensions", "empty or non-finite", "at least one level of finite tensions in N")
+    return positions, tensions
+
+
+class _Sensors:
+    """Column slices of the engine's sensors in ``sensordata``."""
+
+    def __init__(self, model: mujoco.MjModel):
+        net = _sensor_slice(model, NET_SENSOR)
+        self.count = net.start
+        self.force = slice(net.start + 1, net.start + 4)
+        self.torque = slice(net.start + 4, net.start + 7)
+        self.pos = slice(net.start + 7, net.start + 10)
+        obj = _sensor_slice(model, OBJECT_DEPTH_SENSOR)
+        palm = _sensor_slice(model, PALM_DEPTH_SENSOR)
+        self.obj_found, self.obj_dist = obj.start, obj.start + 1
+        self.palm_found, self.palm_dist = palm.start, palm.start + 1
+
+
+def _run(
+    model: mujoco.MjModel,
+    positions: np.ndarray,
+    tensions: np.ndarray,
+    qpos0: np.ndarray,
+    settings: SettleSettings,
+    max_steps: int,
+    limit: float,
+    progress: Callable[[int], None] | None,
+) -> SettleResult:
+    """One pass of the settling loop over every point (no reruns)."""
+    n, n_levels, _ = tensions.shape
+    nq = model.nq
+    result = SettleResult.empty(n, n_levels, nq)
+    result.timestep[:] = model.opt.timestep
+    sensors = _Sensors(model)
+    joint_dofs = np.arange(model.nv)
+    mocap = int(model.body_mocapid[model.body("object").id])
+    k = settings.steps_per_call
+    w = settings.window
+    for start in range(0, n, settings.batch_size):
+        stop = min(n, start + settings.batch_size)
+        m = stop - start
+        batch = mjbatch.Batch(model, nsim=m, nthread=settings.nthread)
+        batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        batch.bind("qpos")[:] = qpos0[start:stop]
+        batch.bind("mocap_pos")[:, mocap] = positions[start:stop]
+        batch.forward()
+        ctrl = batch.bind("ctrl")
+        qpos = batch.bind("qpos")
+        alive = np.ones(m, dtype=bool)
+        records: dict = {}
+        for level in range(n_levels):
+            ctrl[:] = tensions[start:stop, level]
+            active = alive.copy()
+            steps = np.zeros(m, dtype=np.int32)
+            depth = np.zeros(m)
+            while active.any():
+                ids = np.flatnonzero(active).astype(np.int32)
+                key = len(ids)
+                if key not in records:
+                    records.clear()
+                    records[key] = {
+                        "sensordata": np.empty((key, k, model.nsensordata)),
+                        "qvel": np.empty((key, k, model.nv)),
+                    }
+                out = batch.rollout(k, record=("sensordata", "qvel"), ids=ids, out=records[key])
+                sens = out["sensordata"]
+                steps[ids] += k
+                obj_depth = np.where(sens[:, :, sensors.obj_found] > 0, -sens[:, :, sensors.obj_dist], 0.0)
+                palm_depth = np.where(sens[:, :, sensors.palm_found] > 0, -sens[:, :, sensors.palm_dist], 0.0)
+                deepest = np.maximum(obj_depth.max(axis=1), palm_depth.max(axis=1))
+                depth[ids] = np.maximum(depth[ids], deepest)
+                speed = np.abs(out["qvel"][:, -w:, joint_dofs]).max(axis=(1, 2))
+                penetrated = deepest > limit
+                settled = (speed < settings.velocity_tolerance) & ~penetrated
+                capped = (steps[ids] >= max_steps) & ~settled & ~penetrated
+                done = settled | capped | penetrated
+                if done.any():
+                    rows = ids[done]
+                    win = sens[done, -w:]
+                    force = win[:, :, sensors.force].mean(axis=1)
+                    arm = win[:, :, sensors.pos] - positions[start + rows][:, None, :]
+                    moment = (win[:, :, sensors.torque] + np.cross(arm, win[:, :, sensors.force])).mean(axis=1)
+                    count = win[:, -1, sensors.count].astype(np.int32)
+                    status = np.where(capped[done], STEP_CAPPED, CONVERGED).astype(np.int8)
+                    empty = (count == 0) & settled[done]
+                    status[empty] = NO_CONTACT
+                    force[empty] = 0.0
+                    moment[empty] = 0.0
+                    pen = penetrated[done]
+                    status[pen] = PENETRATED
+                    force[pen] = 0.0
+                    moment[pen] = 0.0
+                    out_rows = start + rows
+                    result.force[out_rows, level] = force
+                    result.moment[out_rows, level] = moment
+                    result.contact_count[out_rows, level] = count
+                    result.status[out_rows, level] = status
+                    result.qpos[out_rows, level] = qpos[rows]
+                    active[rows] = False
+                    alive[rows[pen]] = False
+            result.steps[start:stop, level] = steps
+            result.max_depth[start:stop, level] = depth
+            dead = ~alive
+            if level + 1 < n_levels and dead.any():
+                later = np.flatnonzero(dead) + start
+                result.status[later, level + 1 :] = PENETRATED
+                result.qpos[later, level + 1 :] = result.qpos[later, level : level + 1]
+        if progress is not None:
+            progress(m)
+    return result
+
+
+def settle_levels(
+    model: mujoco.MjModel,
+    positions: np.ndarray,
+    tensions: np.ndarray,
+    settings: SettleSettings | None = None,
+    *,
+    initial_qpos: np.ndarray | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> SettleResult:
+    """Settle a fixed object at each position through a ramp of tendon tensions.
+
+    Parameters
+    ----------
+    model : MjModel
+        A field model: see :func:`handeval.field.build_field_model` (or
+        :func:`add_field_sensors` for a spec of your own, with a mocap body
+        ``object`` and a geom ``object_geom``).
+    positions : (n, 3) float
+        Object centres, m, in the model's world frame.
+    tensions : (n_levels, n_actuators) or (n, n_levels, n_actuators) float
+        Actuator controls (tendon tensions, N) of each level, shared by every
+        point or one ramp per point (a coupled transmission's per-pose
+        tension, iterated to a fixed point by the caller).
+    settings : SettleSettings or None
+    initial_qpos : (nq,) or (n, nq) float or None
+        Start poses, rad; default the model's ``rest`` keyframe (or qpos0).
+        A caller iterating on the tension can restart from its last poses.
+    progress : callable or None
+        Called with the number of points finished, as they finish.
+
+    Returns
+    -------
+    SettleResult
+    """
+    settings = settings or SettleSettings()
+    positions, tensions = _check_inputs(model, positions, tensions)
+    n = len(positions)
+    if initial_qpos is None:
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "rest")
+        start_pose = model.key_qpos[key] if key >= 0 else model.qpos0
+        qpos0 = np.broadcast_to(start_pose, (n, model.nq)).copy()
+    else:
+        qpos0 = np.broadcast_to(np.asarray(initial_qpos, dtype=float), (n, model.nq)).copy()
+    limit = settings.penetration_limit or default_penetration_limit(model)
+    n_levels = tensions.shape[1]
+    result = SettleResult.empty(n, n_levels, model.nq)
+    infeasible = start_overlaps(model, positions, qpos0)
+    result.status[infeasible] = INFEASIBLE_START
+    result.qpos[infeasible] = qpos0[infeasible][:, None, :]
+    result.timestep[:] = model.opt.timestep
+    todo = np.flatnonzero(~infeasible)
+    if progress is not None and infeasible.any():
+        progress(int(infeasible.sum()))
+    if len(todo) == 0:
+        return result
+    first = _run(model, positions[todo], tensions[todo], qpos0[todo], settings, settings.max_steps, limit, progress)
+    result.assign(todo, first)
+    run_model = model
+    factor = 1.0
+    for _ in range(settings.retries):
+        capped = todo[(result.status[todo] == STEP_CAPPED).any(axis=1)]
+        if len(capped) == 0:
+            break
+        factor *= settings.retry_timestep_factor
+        run_model = copy.copy(run_model)
+        run_model.opt.timestep = model.opt.timestep * factor
+        max_steps = int(np.ceil(settings.max_steps / factor))
+        rerun = _run(run_model, positions[capped], tensions[capped], qpos0[capped], settings, max_steps, limit, None)
+        result.assign(capped, rerun)
+    return result
+
+
+def default_thread_count() -> int:
+    """The number of CPUs this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
