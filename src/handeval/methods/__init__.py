@@ -1,0 +1,14 @@
+"""Methods 1 (direct test) and 2 (pull-out test), and their cross-validation with method 3."""
+
+from handeval.methods.direct import OUTCOME_NAMES as OUTCOME_NAMES
+from handeval.methods.direct import DirectTestResult as DirectTestResult
+from handeval.methods.direct import RunSettings as RunSettings
+from handeval.methods.direct import direct_test as direct_test
+from handeval.methods.goal import PalmGoal as PalmGoal
+from handeval.methods.medium import MEDIA as MEDIA
+from handeval.methods.medium import Medium as Medium
+from handeval.methods.motion import SettleCriteria as SettleCriteria
+from handeval.methods.pullout import PullOutResult as PullOutResult
+from handeval.methods.pullout import PullSettings as PullSettings
+from handeval.methods.pullout import hemisphere_directions as hemisphere_directions
+from handeval.methods.pullout import pullout_test as pullout_test
