@@ -13,18 +13,52 @@ KINEMATICS_ATOL_M = 1e-12
 TORQUE_RTOL = 1e-12
 # The settled pose must respect joint limits within this, rad (issue 2).
 LIMIT_VIOLATION_RAD = 1e-3
+# A joint counts as "at its limit" in the settle test when within this, rad: the
+# test must show the limit is actually reached (pressed), not merely respected.
+AT_LIMIT_RAD = 1e-2
+# Fingertip sites vs hand kinematics after the finger-to-hand transform: a few
+# more float64 operations (quaternion of the base body) than in the finger frame.
+HAND_FRAME_ATOL_M = 1e-9
 
 # --- statics (exact quasi-static reference) ----------------------------------
 
 # --- field (method 3) --------------------------------------------------------
 
 # --- region (superposition, acquisition) -------------------------------------
+# Acquisition region (owner: region). The region of a synthetic sink of radius
+# R_c is the set of elements with a vertex inside the ball, so it overshoots the
+# ball by an O(h) layer: measured +2.5% (2-D, h = R_c/40) and +8.3% (3-D,
+# h = R_c/20). The issue's bound at fine resolution is 5%.
+REGION_BALL_RTOL = 0.05
+# 3-D at a test-sized h = R_c/20 the O(h) layer is still ~8%: bound it at 10%
+# and check that the Richardson limit 2 V(h/2) - V(h) is within REGION_BALL_RTOL.
+REGION_BALL_COARSE_RTOL = 0.10
+# Halving the spacing changes the volume by at most this (the issue's criterion).
+REGION_CONVERGENCE_RTOL = 0.05
+# Sector spread (max-min)/mean of the sink region with scattered points (the
+# issue's bound; measured 0.6% with 5,000 Sobol points).
+REGION_SECTOR_SPREAD = 0.02
+# Rotating a grid input changes its triangulation (a rotated grid is no longer
+# axis aligned, so Qhull splits the co-spherical cells differently) and the
+# ray-exit ties: the grid artefact. Measured under 3% on the test's sink.
+REGION_ROTATION_GRID_RTOL = 0.05
+# Rotating scattered points leaves the Delaunay mesh the same (no ties); only
+# round-off in the volumes and the ray tests remains.
+REGION_ROTATION_SCATTERED_RTOL = 1e-9
 # Superposition of a linear synthetic field (trilinear interpolation is exact
 # for it) and of rotated copies (the same arithmetic on rotated inputs): only
 # round-off of forces of order 1 N, N.
 SUPERPOSE_EXACT_ATOL_N = 1e-9
 
 # --- methods 1 and 2 ----------------------------------------------------------
+# Method 2 brackets the pull-out force between the last force held and the
+# first that released; with the default schedule (growth 1.5, 4 bisections) the
+# bracket's width is 1.5**(1/16) - 1 = 2.6% of the force. Two pull-out forces
+# differ only when they differ by more than twice that.
+PULLOUT_BRACKET_RTOL = 1.5 ** (1 / 16) - 1
+# An untouched object in a fluid at rest with gravity off feels no force at all:
+# its final position equals its start to round-off, m.
+UNTOUCHED_DRIFT_M = 1e-12
 
 # --- planar (Analysis I, coupled tendon) ---------------------------------------
 # Eqs. (2)-(4) against hand-computed values: closed forms in float64, so
