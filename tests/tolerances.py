@@ -40,8 +40,9 @@ REGION_CONVERGENCE_RTOL = 0.05
 REGION_SECTOR_SPREAD = 0.02
 # Rotating a grid input changes its triangulation (a rotated grid is no longer
 # axis aligned, so Qhull splits the co-spherical cells differently) and the
-# ray-exit ties: the grid artefact. Measured under 3% on the test's sink.
-REGION_ROTATION_GRID_RTOL = 0.05
+# ray-exit ties: the grid artefact. Measured 0.2% on the test's sink (rotation
+# and Qhull-vs-Kuhn meshes of the same grid); bound 2%.
+REGION_ROTATION_GRID_RTOL = 0.02
 # Rotating scattered points leaves the Delaunay mesh the same (no ties); only
 # round-off in the volumes and the ray tests remains.
 REGION_ROTATION_SCATTERED_RTOL = 1e-9

@@ -4,7 +4,6 @@ from handeval.methods.direct import OUTCOME_NAMES as OUTCOME_NAMES
 from handeval.methods.direct import DirectTestResult as DirectTestResult
 from handeval.methods.direct import RunSettings as RunSettings
 from handeval.methods.direct import direct_test as direct_test
-from handeval.methods.goal import PalmGoal as PalmGoal
 from handeval.methods.medium import MEDIA as MEDIA
 from handeval.methods.medium import Medium as Medium
 from handeval.methods.motion import SettleCriteria as SettleCriteria

@@ -8,7 +8,8 @@ object has left the hand's reach, or ``max_time`` has passed.
 
 Outcome of each start (:data:`OUTCOME_NAMES`):
 
-- ``acquired``: at rest in the palm goal region (:class:`PalmGoal`);
+- ``acquired``: at rest in the palm goal region (:class:`handeval.region.PalmGoal`,
+  the same goal as method 3's region);
 - ``held``: at rest in contact with a finger, away from the palm;
 - ``ejected``: a finger touched it and it ended free of the fingers, away from
   the palm (or beyond the hand's reach);
@@ -32,7 +33,7 @@ from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.methods import motion
 from handeval.methods.freebody import FreeObjectModel, build_free_object_model
-from handeval.methods.goal import PalmGoal
+from handeval.region.goal import PalmGoal
 from handeval.methods.medium import Medium, resolve_medium
 from handeval.model.settings import EngineSettings
 
@@ -43,6 +44,10 @@ OUTCOME_NAMES: dict[int, str] = {ACQUIRED: "acquired", HELD: "held", EJECTED: "e
 DEFAULT_ENGINE = EngineSettings(timestep=0.001)
 #: With friction, the notes' advice: a small step, elliptic cones and noslip iterations.
 DEFAULT_FRICTION_ENGINE = EngineSettings(timestep=0.001, noslip_iterations=10, cone="elliptic")
+
+#: The palm in the hand frame, for :class:`PalmGoal`.
+PALM_CENTER = np.zeros(3)
+PALM_NORMAL = np.array([0.0, 0.0, 1.0])
 
 # A contact whose signed distance is below this at the start counts as overlapping, m.
 START_OVERLAP = 1e-6
@@ -68,7 +73,7 @@ class RunSettings:
     """
 
     ramp_time: float = 1.0
-    max_time: float = 4.0
+    max_time: float = 6.0
     chunk_time: float = 0.02
     criteria: motion.SettleCriteria = field(default_factory=motion.SettleCriteria)
 
@@ -251,6 +256,8 @@ def direct_test(
         A preset of :data:`handeval.methods.medium.MEDIA` ("water" default:
         neutrally buoyant with water's drag) or a :class:`Medium`.
     goal : PalmGoal or None
+        Default ``PalmGoal(object_radius)``, the goal of method 3's acquisition
+        region (:class:`handeval.region.PalmGoal`).
     run : RunSettings or None
     engine : EngineSettings or None
         Defaults to :data:`DEFAULT_ENGINE` (frictionless) or
@@ -270,7 +277,7 @@ def direct_test(
     if not object_radius > 0:
         raise DesignError("object_radius", object_radius, "a positive radius in m")
     medium = resolve_medium(medium)
-    goal = goal or PalmGoal()
+    goal = goal or PalmGoal(object_radius)
     run = run or RunSettings()
     engine = engine or default_engine(friction)
     fm = build_free_object_model(design, object_radius=object_radius, medium=medium, friction=friction, engine=engine)
@@ -344,7 +351,7 @@ def direct_test(
     final = qpos[:, fm.object_qpos][:, :3].copy()
     final[infeasible] = starts[infeasible]
     contact = fm.finger_contact(monitor.last_sensors)
-    in_goal = goal.contains(final, fm.design, object_radius) & ~beyond
+    in_goal = goal.contains(final, PALM_CENTER, PALM_NORMAL) & ~beyond
     through_palm = (final[:, 2] < object_radius - tunnel) & (np.hypot(final[:, 0], final[:, 1]) < fm.design.palm.radius)
     tunnelled = (monitor.max_penetration > tunnel) | through_palm
     flags[tunnelled & ~infeasible] |= motion.FLAG_TUNNELLED

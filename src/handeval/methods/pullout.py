@@ -33,9 +33,9 @@ import numpy as np
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.methods import motion
-from handeval.methods.direct import Monitor, default_engine, hand_reach, start_overlaps
+from handeval.methods.direct import PALM_CENTER, PALM_NORMAL, Monitor, default_engine, hand_reach, start_overlaps
 from handeval.methods.freebody import FreeObjectModel, build_free_object_model
-from handeval.methods.goal import PalmGoal
+from handeval.region.goal import PalmGoal
 from handeval.methods.medium import Medium, resolve_medium
 from handeval.model.settings import EngineSettings
 
@@ -82,7 +82,9 @@ class PullSettings:
     seat_force : float
         Push towards the palm while the grasp forms, N.
     grasp_time : float
-        Tendon ramp time of the grasp, s (the grasp then settles for as long again).
+        Tendon ramp time of the grasp, s.
+    grasp_settle_time : float
+        Most simulated time for the grasp to settle after the ramp, s.
     chunk_time : float
         Monitor sampling interval, s.
     criteria : SettleCriteria
@@ -96,6 +98,7 @@ class PullSettings:
     release_distance: float | None = None
     seat_force: float = 1.0
     grasp_time: float = 1.0
+    grasp_settle_time: float = 5.0
     chunk_time: float = 0.02
     criteria: motion.SettleCriteria = motion.SettleCriteria(window=0.1)
 
@@ -299,7 +302,8 @@ def pullout_test(
         See :func:`handeval.direct_test`.
     pull : PullSettings or None
     goal : PalmGoal or None
-        The grasp must settle in this goal region (else status ``no-grasp``).
+        The grasp must settle in this goal region or touching the palm (else
+        status ``no-grasp``).
     engine : EngineSettings or None
     nthread : int
         Batch threads (results are bit-identical at any count).
@@ -319,7 +323,7 @@ def pullout_test(
         raise DesignError("friction", friction, "a non-negative Coulomb coefficient")
     medium = resolve_medium(medium)
     pull = pull or PullSettings()
-    goal = goal or PalmGoal()
+    goal = goal or PalmGoal(object_radius)
     engine = engine or default_engine(friction)
     fm = build_free_object_model(design, object_radius=object_radius, medium=medium, friction=friction, engine=engine)
     model = fm.model
@@ -361,14 +365,15 @@ def pullout_test(
     ids0 = np.array([0])
     pos0 = grasp.bind("qpos")[0, fm.object_qpos][:3].copy()
     settled, _, grasp_flags = _settle(
-        grasp, fm, ids0, grasp_monitor, chunk, window_chunks, 2 * ramp_chunks, pull.criteria, np.inf, pos0, reach
+        grasp, fm, ids0, grasp_monitor, chunk, window_chunks, math.ceil(pull.grasp_settle_time / chunk_time), pull.criteria, np.inf, pos0, reach
     )
     qpos_g = grasp.bind("qpos")[0].copy()
     grasp_pos = qpos_g[fm.object_qpos][:3].copy()
     contacts = fm.finger_contact(grasp_monitor.last_sensors[0])
     if not contacts.any():
         grasp_flags[0] |= motion.FLAG_NO_FINGER_CONTACT  # caged at the palm by the closed fingers
-    if not goal.contains(grasp_pos[None], fm.design, object_radius)[0] or not settled[0]:
+    at_palm = goal.contains(grasp_pos[None], PALM_CENTER, PALM_NORMAL)[0] or fm.palm_contact(grasp_monitor.last_sensors[0])
+    if not at_palm or not settled[0]:
         result = empty(NO_GRASP)
         result.grasp_position, result.grasp_contacts = grasp_pos, contacts
         result.flags[:] = grasp_flags[0]
