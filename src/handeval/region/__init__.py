@@ -8,3 +8,7 @@ from handeval.region.reach import closure_eq1 as closure_eq1
 from handeval.region.reach import reaches_goal as reaches_goal
 from handeval.region.reach import reaches_goal_eq1 as reaches_goal_eq1
 from handeval.region.triangulation import Triangulation as Triangulation
+from handeval.region.points import lattice_points as lattice_points
+from handeval.region.points import scattered_points as scattered_points
+from handeval.region.sectors import SectorVolumes as SectorVolumes
+from handeval.region.sectors import sector_volumes as sector_volumes

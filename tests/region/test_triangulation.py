@@ -1,0 +1,131 @@
+"""Triangulation: Delaunay and Kuhn meshes, and degenerate input (issue 4)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay
+
+from handeval.design import DesignError
+from handeval.region import PalmGoal, Triangulation, acquisition_region, lattice_points
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_kuhn_grid_is_a_delaunay_triangulation(d):
+    axes = [np.array([0.0, 0.01, 0.03, 0.04]), np.array([0.0, 0.02, 0.025]), np.array([-0.01, 0.0, 0.01])][:d]
+    pts = lattice_points(*axes)
+    tri = Triangulation(pts)
+    assert tri.method == "grid"
+    cells = np.prod([len(a) - 1 for a in axes])
+    assert tri.n_elements == cells * (2 if d == 2 else 6)
+    assert not tri.flat.any()
+    box = np.prod([a[-1] - a[0] for a in axes])
+    assert tri.volumes.sum() == pytest.approx(box, rel=1e-12)
+    # Empty circumsphere (up to the co-spherical ties every grid has).
+    for s in tri.simplices:
+        v = pts[s]
+        a = 2 * (v[1:] - v[0])
+        b = (v[1:] ** 2).sum(1) - (v[0] ** 2).sum()
+        c = np.linalg.solve(a, b)
+        r2 = ((v[0] - c) ** 2).sum()
+        assert np.all(((pts - c) ** 2).sum(1) >= r2 * (1 - 1e-9))
+    # Neighbours are symmetric and share d vertices.
+    for e, row in enumerate(tri.neighbors):
+        for k, nb in enumerate(row):
+            if nb >= 0:
+                assert e in tri.neighbors[nb]
+                assert set(np.delete(tri.simplices[e], k)) <= set(tri.simplices[nb])
+    # Hull faces: 2 per boundary cell edge (2-D), 2 triangles per boundary square (3-D).
+    cells_per_axis = [len(a) - 1 for a in axes]
+    if d == 2:
+        expected_hull = 2 * sum(cells_per_axis)
+    else:
+        nx, ny, nz = cells_per_axis
+        expected_hull = 2 * 2 * (nx * ny + ny * nz + nx * nz)
+    assert (tri.neighbors < 0).sum() == expected_hull
+
+
+def test_delaunay_attributes_match_scipy():
+    rng = np.random.default_rng(0)
+    pts = rng.random((300, 3))
+    tri = Triangulation(pts)
+    ref = Delaunay(pts)
+    assert tri.method == "delaunay"
+    np.testing.assert_array_equal(tri.simplices, ref.simplices)
+    np.testing.assert_array_equal(tri.neighbors, ref.neighbors)
+    # Barycentric gradients against SciPy's transform.
+    np.testing.assert_allclose(tri.bary_grad[:, :3, :], ref.transform[:, :3, :], rtol=1e-9, atol=1e-6)
+    q = rng.random((20, 3))
+    np.testing.assert_array_equal(tri.find_simplex(q), ref.find_simplex(q))
+
+
+def test_collinear_and_coplanar_points_raise():
+    line = np.c_[np.arange(6.0), 2 * np.arange(6.0)]
+    with pytest.raises(DesignError, match="collinear"):
+        Triangulation(line)
+    rng = np.random.default_rng(1)
+    plane = np.c_[rng.random((30, 2)), np.zeros(30)]
+    with pytest.raises(DesignError, match="coplanar"):
+        Triangulation(plane)
+
+
+def test_duplicates_raise_with_indices():
+    rng = np.random.default_rng(2)
+    pts = rng.random((40, 2))
+    pts[31] = pts[7]
+    with pytest.raises(DesignError, match="index 31 equals index 7"):
+        Triangulation(pts)
+
+
+@pytest.mark.parametrize(
+    "points, match",
+    [
+        (np.zeros((10, 4)), "shape"),
+        (np.zeros(10), "shape"),
+        (np.zeros((3, 3)), "at least 4 points"),
+        (np.array([[0.0, 0.0], [1.0, np.nan], [0.0, 1.0], [1.0, 1.0]]), "non-finite"),
+        ("abc", "array"),
+    ],
+)
+def test_bad_points_raise(points, match):
+    with pytest.raises(DesignError, match=match):
+        Triangulation(points)
+
+
+def test_near_coincident_points_are_reported():
+    rng = np.random.default_rng(3)
+    pts = rng.random((200, 3))
+    pts = np.vstack([pts, pts[5] + 1e-15])
+    tri = Triangulation(pts)
+    assert len(tri.unused_points) == 1
+    reg = acquisition_region(pts, np.zeros_like(pts), np.zeros(len(pts), bool))
+    assert reg.summary()["n_unused_points"] == 1
+
+
+def test_bad_forces_goal_and_masks_raise():
+    pts = lattice_points(*[np.linspace(0, 0.1, 5)] * 3)
+    f = np.zeros_like(pts)
+    goal = PalmGoal(0.02)
+    with pytest.raises(DesignError, match="forces"):
+        acquisition_region(pts, f[:, :2], goal)
+    bad = f.copy()
+    bad[17, 1] = np.nan
+    with pytest.raises(DesignError, match="index 17"):
+        acquisition_region(pts, bad, goal)
+    valid = np.ones(len(pts), bool)
+    valid[17] = False
+    acquisition_region(pts, bad, goal, valid=valid)  # NaN allowed where invalid
+    with pytest.raises(DesignError, match="valid"):
+        acquisition_region(pts, f, goal, valid=np.ones(3, bool))
+    with pytest.raises(DesignError, match="goal"):
+        acquisition_region(pts, f, np.ones(len(pts)))  # not bool
+    with pytest.raises(DesignError, match="palm_normal"):
+        acquisition_region(pts, f, goal, palm_normal=[0, 0, 0])
+    with pytest.raises(DesignError, match="goal.radius"):
+        PalmGoal(0.02, radius=-1.0)
+    with pytest.raises(DesignError, match="points"):
+        acquisition_region(pts[::-1], f, goal, triangulation=Triangulation(pts))
+    with pytest.raises(DesignError, match="method"):
+        Triangulation(pts, method="voronoi")
+    with pytest.raises(DesignError, match="grid"):
+        Triangulation(np.random.default_rng(0).random((20, 3)), method="grid")
