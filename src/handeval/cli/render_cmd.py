@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from handeval.cli.app import app, output_path
+from handeval.cli.app import app
 from handeval.cli.model_cmd import OBJECT_POSITION_HELP, OBJECT_RADIUS_HELP, check_finger_option, object_from_options
 from handeval.design import load_design
 from handeval.design.errors import DesignError
@@ -43,7 +43,6 @@ def render_command(
     design = load_design(design_file)
     check_finger_option(design, finger)
     obj = object_from_options(design, object_radius, object_position, False, finger)
-    output_path(output)
     try:
         used = render_design(
             design,

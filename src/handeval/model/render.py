@@ -347,6 +347,7 @@ def render_design(
         raise DesignError("--backend", backend, f"one of {', '.join(BACKENDS)}")
     model, data = posed_model(design, pose=pose, finger=finger, obj=obj, allow_finger_contact=allow_finger_contact)
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)  # only once the design has passed every check
     single = finger is not None
     title = f"{design.name}" + (f", finger {finger}" if single else "") + f", {pose}"
     if backend in ("auto", "mujoco"):
