@@ -23,7 +23,8 @@ ALL_EXAMPLES = sorted(EXAMPLES.glob("*.toml"))
 
 # top-level key -> "module:function" that loads such a file
 NON_DESIGN_KINDS: dict[str, str] = {
-    "study": "handeval.study:load_study",
+    "series": "handeval.study.sweep:load_study",  # study files: [[series]] of designs and sweeps
+    "job": "handeval.study.cluster:read_cluster_config",  # cluster configurations: [job]
 }
 
 
