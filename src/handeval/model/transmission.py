@@ -43,6 +43,7 @@ initial value there (which fixes ``L_total - c``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -193,10 +194,17 @@ class CoupledTendon:
     def n_joints(self) -> int:
         return len(self.pulley_radii)
 
-    @property
+    @functools.cached_property
     def coefficients(self) -> np.ndarray:
         """(n_fingers * n_joints,) the tendon's joint coefficients ``r_j``, finger-major, m."""
-        return np.tile(np.asarray(self.pulley_radii, dtype=float), self.n_fingers)
+        out = np.tile(np.asarray(self.pulley_radii, dtype=float), self.n_fingers)
+        out.flags.writeable = False
+        return out
+
+    @functools.cached_property
+    def _lower_take_up(self) -> float:
+        """``sum_i sum_j r_j ll_j``, m."""
+        return float(self.coefficients @ np.tile(np.asarray(self.lower_limits, dtype=float), self.n_fingers))
 
     @property
     def initial_gap(self) -> float:
@@ -222,15 +230,14 @@ class CoupledTendon:
             raise DesignError(
                 "q", q.shape, f"joint angles of shape (..., {self.n_fingers}, {self.n_joints}) or (..., {self.n_fingers * self.n_joints})"
             )
-        lower = np.tile(np.asarray(self.lower_limits, dtype=float), self.n_fingers)
-        return (q - lower) @ self.coefficients
+        return q @ self.coefficients - self._lower_take_up
 
-    @property
+    @functools.cached_property
     def rest_take_up(self) -> float:
         """:meth:`take_up` at the rest pose, m."""
         return float(self.take_up(np.tile(np.asarray(self.rest_pose, dtype=float), self.n_fingers)))
 
-    @property
+    @functools.cached_property
     def total_length(self) -> float:
         """``L_total`` of eq. (2), m: initial gap + c + rest take-up."""
         return self.initial_gap + self.c + self.rest_take_up
@@ -277,5 +284,10 @@ class CoupledTendon:
         For a simulation: the clipped tension stays finite while the tendon's
         length limit holds the fingers at the travel limit.
         """
-        tension = tension_from_force(actuator_force, self.gap_from_take_up(take_up), self.x_gap)
-        return np.minimum(tension, max_tension)
+        gap = self.total_length - self.c - np.asarray(take_up, dtype=float)
+        depth2 = gap * gap - self.x_gap * self.x_gap
+        # T = F L / (2 sqrt(L^2 - x^2)) reaches max_tension where depth2 = (F L / (2 max_tension))^2.
+        floor = (np.asarray(actuator_force) * gap / (2.0 * max_tension)) ** 2
+        return np.where(
+            depth2 > floor, actuator_force * gap / (2.0 * np.sqrt(np.maximum(depth2, floor))), max_tension
+        )
