@@ -57,6 +57,12 @@ SUPERPOSE_EXACT_ATOL_N = 1e-9
 # bracket's width is 1.5**(1/16) - 1 = 2.6% of the force. Two pull-out forces
 # differ only when they differ by more than twice that.
 PULLOUT_BRACKET_RTOL = 1.5 ** (1 / 16) - 1
+# Full hand vs superposition with far-apart fingers on coinciding nodes: the
+# fingers interact only through finger-finger contact (the object is fixed), so
+# the only difference is the field's settling residual. Measured: median 4e-8,
+# 95th percentile 7e-5 of the force on a 1,120-point grid; 1e-3 leaves margin
+# for step-capped points, and a real interference error is of order 1.
+SUPERPOSITION_P95_RTOL = 1e-3
 # An untouched object in a fluid at rest with gravity off feels no force at all:
 # its final position equals its start to round-off, m.
 UNTOUCHED_DRIFT_M = 1e-12
