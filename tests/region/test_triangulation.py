@@ -49,14 +49,30 @@ def test_delaunay_attributes_match_scipy():
     rng = np.random.default_rng(0)
     pts = rng.random((300, 3))
     tri = Triangulation(pts)
-    ref = Delaunay(pts)
+    ref = Delaunay(pts)  # SciPy's own .transform is avoided: it is slow under a loaded BLAS
     assert tri.method == "delaunay"
     np.testing.assert_array_equal(tri.simplices, ref.simplices)
     np.testing.assert_array_equal(tri.neighbors, ref.neighbors)
-    # Barycentric gradients against SciPy's transform.
-    np.testing.assert_allclose(tri.bary_grad[:, :3, :], ref.transform[:, :3, :], rtol=1e-9, atol=1e-6)
-    q = rng.random((20, 3))
-    np.testing.assert_array_equal(tri.find_simplex(q), ref.find_simplex(q))
+    # Barycentric gradients: lambda_k(v_j) = delta_kj at every element's vertices.
+    v = pts[tri.simplices]  # (m, 4, 3)
+    lam = np.einsum("ekj,eij->eik", tri.bary_grad, v - v[:, :1, :])
+    lam[:, :, 0] += 1.0
+    np.testing.assert_allclose(lam, np.broadcast_to(np.eye(4), lam.shape), atol=1e-9)
+    # find_simplex: the containing element, checked by volumes (sub-simplices sum to the element).
+    q = np.vstack([rng.random((20, 3)), [[2.0, 2.0, 2.0]]])
+    found = tri.find_simplex(q)
+    assert found[-1] == -1
+    for p, e in zip(q, found):
+        vols = np.zeros(len(v))
+        for k in range(4):
+            w = v.copy()
+            w[:, k] = p
+            vols += np.abs(np.linalg.det(w[:, 1:] - w[:, :1])) / 6
+        containing = np.flatnonzero(np.isclose(vols, tri.volumes, rtol=1e-9, atol=0))
+        if e >= 0:
+            assert e in containing
+        else:
+            assert len(containing) == 0
 
 
 def test_collinear_and_coplanar_points_raise():

@@ -78,11 +78,16 @@ class PalmGoal:
         return (rho <= self.goal_radius) & (np.abs(h - self.object_radius) <= self.goal_clearance)
 
     def elements(self, tri: Triangulation, palm_center: np.ndarray, palm_normal: np.ndarray) -> np.ndarray:
-        """Goal elements of ``tri``, (m,) bool."""
+        """Goal elements of ``tri``, (m,) bool (memoised on ``tri`` for repeated layouts)."""
+        key = ("PalmGoal", self, palm_center.tobytes(), palm_normal.tobytes())
+        cached = tri.cache.get(key)
+        if cached is not None:
+            return cached.copy()
         out = self.contains(tri.centroids, palm_center, palm_normal)
         seat_element = int(tri.find_simplex(self.seat(palm_center, palm_normal)))
         if seat_element >= 0:
             out[seat_element] = True
+        tri.cache[key] = out.copy()
         return out
 
 

@@ -229,6 +229,9 @@ class Triangulation:
         grads[ok, 0, :] = -g.sum(axis=1)
         self.bary_grad = grads
         self._flat_data: dict | None = None
+        self._tree = None
+        #: Per-triangulation memo of goal elements (see PalmGoal.elements).
+        self.cache: dict = {}
 
     @property
     def n_points(self) -> int:
@@ -257,15 +260,24 @@ class Triangulation:
         """
         q = np.atleast_2d(np.asarray(x, dtype=np.float64))
         out = np.full(len(q), -1, dtype=np.int64)
-        ok = np.flatnonzero(~self.flat)
-        v0 = self.points[self.simplices[ok, 0]]
         tol = 1e-12
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            self._tree = cKDTree(self.centroids)
+        k = min(64, self.n_elements)
         for i, p in enumerate(q):
-            lam = np.einsum("ekj,ej->ek", self.bary_grad[ok], p - v0)
-            lam[:, 0] += 1.0
-            inside = np.flatnonzero((lam >= -tol).all(axis=1))
-            if len(inside):
-                out[i] = ok[inside[0]]
+            # The containing element's centroid is among the nearest ones; fall back to all.
+            _, near = self._tree.query(p, k=k)
+            for cand in (np.atleast_1d(near), np.arange(self.n_elements)):
+                cand = cand[~self.flat[cand]]
+                v0 = self.points[self.simplices[cand, 0]]
+                lam = np.einsum("ekj,ej->ek", self.bary_grad[cand], p - v0)
+                lam[:, 0] += 1.0
+                inside = np.flatnonzero((lam >= -tol).all(axis=1))
+                if len(inside):
+                    out[i] = cand[inside].min()
+                    break
         return out if np.ndim(x) > 1 else out[0]
 
     def flat_data(self) -> dict:
