@@ -45,14 +45,14 @@ def million(quick: bool) -> None:
     ax = np.linspace(-0.07, 0.07, n_side)
     pts = lattice_points(ax, ax, ax + 0.07)
     tri, t_tri = timed(lambda: Triangulation(pts))
-    force = sink_field(pts, radius=0.05)
+    force = sink_field(pts, radius=np.inf)  # every element moves: the full successor cost
     reg, t_reg = timed(lambda: acquisition_region(None, force, GOAL, triangulation=tri), repeat=3)
     print(f"[1M grid]      {tri.n_elements:>9,d} elements ({len(pts):,d} points, Kuhn): "
           f"triangulation {t_tri:6.2f} s, region {t_reg:6.3f} s, total {t_tri + t_reg:6.2f} s  (target <= 10 s)")
     n = 20_000 if quick else 170_000
     pts = scatter_box(3, n, seed=1, margin=0.02)
     tri, t_tri = timed(lambda: Triangulation(pts))
-    force = sink_field(pts)
+    force = sink_field(pts, radius=np.inf)
     reg, t_reg = timed(lambda: acquisition_region(None, force, GOAL, triangulation=tri), repeat=3)
     print(f"[1M scattered] {tri.n_elements:>9,d} elements ({len(pts):,d} Sobol points, Qhull): "
           f"triangulation {t_tri:6.2f} s, region {t_reg:6.3f} s, total {t_tri + t_reg:6.2f} s")
