@@ -11,9 +11,11 @@ transmission for both fingers, as the paper's Fig. 4 draws it:
   :class:`~handeval.model.transmission.CoupledTendon` (``L_gap = x_gap``), with
   the design's stiff joint-limit ``solref``/``solimp``, so a hand that runs out of
   travel is held there by the constraint instead of by an infinite tension;
-- a contact sensor per finger (``f{i}_object_contact``: found, force, torque,
-  position, ``reduce="netforce"``) gives the world-frame force of that finger on
-  the object, a ``tendonlimitfrc`` sensor ``coupled_travel_limit`` the
+- a contact sensor per finger (``f{i}_object_contact``, the object first and
+  the finger's subtree second: found, force, torque, position,
+  ``reduce="netforce"``) gives the world-frame net contact wrench *on that
+  finger* (MuJoCo reports the force on the second party; the object feels its
+  opposite, see :func:`handeval.analysis.planar_settle.object_wrench`), a ``tendonlimitfrc`` sensor ``coupled_travel_limit`` the
   travel limit's force on the tendon, besides the settling engine's own sensors
   (:func:`handeval.field.engine.add_field_sensors`).
 

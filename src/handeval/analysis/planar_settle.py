@@ -42,7 +42,6 @@ from handeval.design.errors import DesignError
 from handeval.field.engine import (
     CONVERGED,
     INFEASIBLE_START,
-    NET_SENSOR,
     NO_CONTACT,
     OBJECT_DEPTH_SENSOR,
     PALM_DEPTH_SENSOR,
@@ -110,7 +109,8 @@ class CoupledResult:
     travel_limit : (n, n_levels) bool
         The actuator ran out of travel (tension clipped, tendon locked).
     force, moment : (n, n_levels, 3) float
-        Net contact force on the object (N) and moment about its centre (N*m), world frame.
+        Net contact force on the object (N) and moment about its centre (N*m),
+        world frame: the sum over the fingers (only fingers touch the object).
     finger_force : (n, n_levels, 2, 3) float, N
         Each finger's contact force on the object.
     contact_count : (n, n_levels) int32
@@ -165,14 +165,48 @@ class _Columns:
         def start(name: str) -> int:
             return int(model.sensor_adr[model.sensor(name).id])
 
-        net = start(NET_SENSOR)
-        self.count, self.force = net, slice(net + 1, net + 4)
-        self.torque, self.pos = slice(net + 4, net + 7), slice(net + 7, net + 10)
         obj, palm = start(OBJECT_DEPTH_SENSOR), start(PALM_DEPTH_SENSOR)
         self.obj_found, self.obj_dist = obj, obj + 1
         self.palm_found, self.palm_dist = palm, palm + 1
-        self.finger_force = [slice(int(a) + 1, int(a) + 4) for a in pm.sensor_adr]
+        adr = [int(a) for a in pm.sensor_adr]
+        self.finger_count = [a for a in adr]
+        self.finger_force = [slice(a + 1, a + 4) for a in adr]
+        self.finger_torque = [slice(a + 4, a + 7) for a in adr]
+        self.finger_pos = [slice(a + 7, a + 10) for a in adr]
         self.limit = pm.limit_adr
+
+
+def object_wrench(sens: np.ndarray, centers: np.ndarray, cols: "_Columns") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each finger's force on the object and the net moment about its centre.
+
+    The sensors ``f{i}_object_contact`` (object first, finger second) report
+    the net contact wrench *on the finger* at a synthetic contact point; the
+    object feels its opposite.
+
+    Parameters
+    ----------
+    sens : (n, nsensordata) float
+    centers : (n, 3) float, m
+
+    Returns
+    -------
+    finger_force : (n, 2, 3) float, N
+    moment : (n, 3) float, N*m, about the object centre
+    count : (n,) int32, contacts between the object and the fingers
+    """
+    n = len(sens)
+    finger_force = np.zeros((n, 2, 3))
+    moment = np.zeros((n, 3))
+    count = np.zeros(n, np.int32)
+    for i in range(2):
+        found = sens[:, cols.finger_count[i]] > 0
+        force = -sens[:, cols.finger_force[i]]
+        arm = sens[:, cols.finger_pos[i]] - centers
+        torque = -sens[:, cols.finger_torque[i]]
+        finger_force[:, i] = np.where(found[:, None], force, 0.0)
+        moment += np.where(found[:, None], torque + np.cross(arm, force), 0.0)
+        count += sens[:, cols.finger_count[i]].astype(np.int32)
+    return finger_force, moment, count
 
 
 def _depth(sens: np.ndarray, cols: _Columns) -> np.ndarray:
@@ -240,18 +274,15 @@ def _settle_chunk(
             applied[ids] = control(ids)
             batch.forward(ids)
         s = sens.copy()
-        count = s[:, cols.count].astype(np.int32)
+        finger_force, moment, count = object_wrench(s, positions[rows], cols)
         status[(status == CONVERGED) & (count == 0)] = NO_CONTACT
         dead = status == PENETRATED
         status[~alive] = PENETRATED
         live = alive & ~dead
         out_rows = rows[live]
-        arm = s[live][:, cols.pos] - positions[out_rows]
-        out.force[out_rows, level] = np.where(count[live, None] > 0, s[live][:, cols.force], 0.0)
-        moment = s[live][:, cols.torque] + np.cross(arm, s[live][:, cols.force])
-        out.moment[out_rows, level] = np.where(count[live, None] > 0, moment, 0.0)
-        for i, columns in enumerate(cols.finger_force):
-            out.finger_force[out_rows, level, i] = s[live][:, columns]
+        out.finger_force[out_rows, level] = finger_force[live]
+        out.force[out_rows, level] = finger_force[live].sum(axis=1)
+        out.moment[out_rows, level] = moment[live]
         out.contact_count[rows, level] = count
         out.status[rows, level] = status
         out.steps[rows, level] = steps
