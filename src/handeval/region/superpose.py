@@ -27,8 +27,9 @@ A field node whose status is ``infeasible-start`` (the object overlaps the
 finger or the palm at rest) or ``penetrated`` carries no usable force. A hand
 point whose interpolation gives weight (more than :data:`NODE_WEIGHT_EPS`) to
 such a node is not valid: ``infeasible`` for the first, ``failed`` for the
-second. A hand point where the object would cut the hand's palm
-(``z < radius`` within the palm disc) is ``infeasible`` as well.
+second. A hand point where the object would cut the palm plane
+(``z < radius``; the single-finger model's palm is a large plate) is
+``infeasible`` as well.
 """
 
 from __future__ import annotations
@@ -337,11 +338,14 @@ def superpose(
 
 
 def _cuts_palm(hand_points: np.ndarray, design: HandDesign, radius: float) -> np.ndarray:
-    """(n,) bool: a sphere at these hand points reaches below the palm's top surface, over the palm."""
-    rho = np.hypot(hand_points[:, 0], hand_points[:, 1])
-    below = hand_points[:, 2] < radius - GEOMETRY_TOLERANCE_M
-    over = rho < design.palm.radius + radius
-    return below & over
+    """(n,) bool: a sphere at these hand points reaches below the palm's top surface.
+
+    The single-finger model's palm is a plate larger than any finger's reach,
+    so the superposed field treats the hand's palm plane the same way, beyond
+    the palm disc as well.
+    """
+    del design  # the plane z = 0 of the hand frame is the palm's top surface for every design
+    return hand_points[:, 2] < radius - GEOMETRY_TOLERANCE_M
 
 
 def grid_axis(lo: float, hi: float, spacing: float, anchor: float) -> np.ndarray:

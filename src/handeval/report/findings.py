@@ -1,0 +1,143 @@
+"""The paper's three findings (Section V), computed from a results table.
+
+Every number comes from the rows (see :mod:`handeval.report.table`); the
+thresholds that turn a number into "agrees" are named constants here.
+
+1. Finger spacing: for each radius, the spacing with the largest volume
+   averaged over the orientations; overall, the spacing that maximises the
+   mean over radii of the volume normalised by that radius's best. The paper
+   says 30-50 mm.
+2. Orientation: for each radius, at its best spacing, the spread
+   ``(max - min) / mean`` of the volume over theta. The paper says it is not
+   strong "for most of the objects": we call a spread of at most
+   :data:`ORIENTATION_WEAK_SPREAD` weak, and agree when most radii are weak.
+3. Phalanx shape: box-to-cylinder volume ratio at theta = 120 deg, each at its
+   best spacing, and at the cylinder's best spacing. The paper says "much
+   larger": we agree when the ratio is at least :data:`BOX_MUCH_LARGER`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+from handeval.report.table import select
+
+PAPER_BEST_SPACING_MM = (30.0, 50.0)
+ORIENTATION_WEAK_SPREAD = 0.25
+BOX_MUCH_LARGER = 1.5
+BOX_THETA_DEG = 120.0
+
+
+def _values(rows: Sequence[dict[str, Any]], key: str) -> list[float]:
+    return sorted({float(r[key]) for r in rows if not math.isnan(float(r[key]))})
+
+
+def volume_grid(rows: Sequence[dict[str, Any]], series: str, radius_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(thetas deg, spacings mm, volumes cm^3 of shape (n_theta, n_s)) of one series and radius; NaN where missing."""
+    part = select(rows, series=series, radius_mm=radius_mm)
+    thetas = np.array(_values(part, "theta_deg"))
+    spacings = np.array(_values(part, "s_mm"))
+    volume = np.full((len(thetas), len(spacings)), np.nan)
+    for row in part:
+        i = int(np.argmin(np.abs(thetas - row["theta_deg"])))
+        j = int(np.argmin(np.abs(spacings - row["s_mm"])))
+        volume[i, j] = row["volume_cm3"]
+    return thetas, spacings, volume
+
+
+def best_spacings(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> dict[str, Any]:
+    """Finding 1: best spacing per radius (mean over theta) and overall (mean of normalised volumes)."""
+    radii = _values(select(rows, series=series), "radius_mm")
+    per_radius = {}
+    normalised = []
+    spacings_all = None
+    for radius in radii:
+        thetas, spacings, volume = volume_grid(rows, series, radius)
+        mean = np.nanmean(volume, axis=0)
+        best = int(np.argmax(mean))
+        per_radius[radius] = {
+            "best_s_mm": float(spacings[best]),
+            "best_mean_volume_cm3": float(mean[best]),
+            "mean_volume_cm3": {float(s): float(v) for s, v in zip(spacings, mean)},
+        }
+        if spacings_all is None:
+            spacings_all = spacings
+        if mean[best] > 0 and np.array_equal(spacings, spacings_all):
+            normalised.append(mean / mean[best])
+    overall = None
+    if normalised:
+        score = np.mean(normalised, axis=0)
+        overall = {"best_s_mm": float(spacings_all[int(np.argmax(score))]),
+                   "score": {float(s): float(v) for s, v in zip(spacings_all, score)}}
+    lo, hi = PAPER_BEST_SPACING_MM
+    agrees = overall is not None and lo <= overall["best_s_mm"] <= hi
+    return {"per_radius": per_radius, "overall": overall, "paper_range_mm": [lo, hi], "agrees": bool(agrees)}
+
+
+def orientation_effect(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> dict[str, Any]:
+    """Finding 2: spread of the volume over theta at each radius's best spacing."""
+    best = best_spacings(rows, series)["per_radius"]
+    per_radius = {}
+    for radius, info in best.items():
+        thetas, spacings, volume = volume_grid(rows, series, radius)
+        j = int(np.argmin(np.abs(spacings - info["best_s_mm"])))
+        column = volume[:, j]
+        mean = float(np.nanmean(column))
+        spread = float((np.nanmax(column) - np.nanmin(column)) / mean) if mean > 0 else math.nan
+        per_radius[radius] = {
+            "s_mm": info["best_s_mm"],
+            "volume_cm3_by_theta": {float(t): float(v) for t, v in zip(thetas, column)},
+            "spread": spread,
+            "weak": bool(not math.isnan(spread) and spread <= ORIENTATION_WEAK_SPREAD),
+        }
+    weak = sum(v["weak"] for v in per_radius.values())
+    return {
+        "per_radius": per_radius,
+        "weak_count": int(weak),
+        "radii": len(per_radius),
+        "threshold": ORIENTATION_WEAK_SPREAD,
+        "agrees": bool(per_radius and weak > len(per_radius) / 2),
+    }
+
+
+def box_ratio(rows: Sequence[dict[str, Any]], cylinder: str = "cylinder", box: str = "box") -> dict[str, Any]:
+    """Finding 3: box / cylinder volume at theta = 120 deg, per radius the box series has."""
+    per_radius = {}
+    for radius in _values(select(rows, series=box), "radius_mm"):
+        cyl = select(rows, series=cylinder, radius_mm=radius, theta_deg=BOX_THETA_DEG)
+        bx = select(rows, series=box, radius_mm=radius, theta_deg=BOX_THETA_DEG)
+        if not cyl or not bx:
+            continue
+        cyl_by_s = {r["s_mm"]: r["volume_cm3"] for r in cyl}
+        box_by_s = {r["s_mm"]: r["volume_cm3"] for r in bx}
+        cyl_best_s = max(cyl_by_s, key=lambda s: cyl_by_s[s])
+        box_best_s = max(box_by_s, key=lambda s: box_by_s[s])
+        best_ratio = box_by_s[box_best_s] / cyl_by_s[cyl_best_s] if cyl_by_s[cyl_best_s] > 0 else math.nan
+        same_s = box_by_s.get(cyl_best_s, math.nan)
+        same_ratio = same_s / cyl_by_s[cyl_best_s] if cyl_by_s[cyl_best_s] > 0 else math.nan
+        per_radius[radius] = {
+            "cylinder_best_s_mm": float(cyl_best_s),
+            "cylinder_volume_cm3": float(cyl_by_s[cyl_best_s]),
+            "box_best_s_mm": float(box_best_s),
+            "box_volume_cm3": float(box_by_s[box_best_s]),
+            "ratio_best": float(best_ratio),
+            "ratio_at_cylinder_best_s": float(same_ratio),
+        }
+    ratios = [v["ratio_best"] for v in per_radius.values() if not math.isnan(v["ratio_best"])]
+    return {
+        "per_radius": per_radius,
+        "threshold": BOX_MUCH_LARGER,
+        "agrees": bool(ratios and min(ratios) >= BOX_MUCH_LARGER),
+    }
+
+
+def paper_findings(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """All three findings, as JSON-ready data."""
+    return {
+        "spacing": best_spacings(rows),
+        "orientation": orientation_effect(rows),
+        "box": box_ratio(rows),
+    }

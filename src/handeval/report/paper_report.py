@@ -1,0 +1,168 @@
+"""The Markdown report of ``handeval paper``: the paper's findings against our data, checks, timings.
+
+Every number in it is formatted from the findings, checks and timings passed
+in (themselves computed from the results table and the fields), never typed.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+from handeval.report.table import select
+
+
+def _f(value: float, digits: int = 1) -> str:
+    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+
+
+def _pct(value: float) -> str:
+    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{100 * value:.1f}%"
+
+
+def _yes(flag: bool) -> str:
+    return "**agrees**" if flag else "**does not agree**"
+
+
+def write_paper_report(
+    path: Path,
+    rows: Sequence[dict[str, Any]],
+    findings: dict[str, Any],
+    checks: dict[str, Any],
+    timings: dict[str, float],
+    meta: dict[str, Any],
+) -> Path:
+    """Write ``report.md``; returns its path."""
+    lines: list[str] = []
+    add = lines.append
+    res = meta["resolution_settings"]
+    add("# Analysis II: finger layout and acquisition volume")
+    add("")
+    add(f"Resolution `{meta['resolution']}`: finger field grid {_f(res['finger_spacing_mm'], 3)} mm, hand points "
+        f"{_f(res['hand_spacing_mm'], 3)} mm ({res['hand_points']} points, {res['elements']} tetrahedra, triangulated once), "
+        f"{res['tendon_levels']} tendon levels up to the actuator force; {res['fields']} finger fields for "
+        f"{res['layouts']} layout-radius combinations. Run on {platform.node()} ({platform.machine()}), "
+        f"{time.strftime('%Y-%m-%d')}. Volumes are true volumes of the region's tetrahedra (cm^3); the paper's "
+        "measure, the element count, is in `results.csv`.")
+    add("")
+
+    sp = findings["spacing"]
+    add("## Finding 1: finger spacing")
+    add("")
+    add(f"Paper: spacings of {sp['paper_range_mm'][0]:g}-{sp['paper_range_mm'][1]:g} mm give the best overall volume. "
+        "Ours (best spacing = largest volume averaged over theta):")
+    add("")
+    add("| radius [mm] | best s [mm] | mean volume there [cm^3] |")
+    add("| --- | --- | --- |")
+    for radius, info in sp["per_radius"].items():
+        add(f"| {radius:g} | {info['best_s_mm']:g} | {_f(info['best_mean_volume_cm3'])} |")
+    add("")
+    if sp["overall"] is not None:
+        add(f"Overall best spacing (mean over radii of the volume normalised by each radius's best): "
+            f"**{sp['overall']['best_s_mm']:g} mm**. The paper's finding {_yes(sp['agrees'])} with our data.")
+    else:
+        add("No radius has a non-empty region: the overall best spacing is undefined, and the finding **cannot be checked**.")
+    add("")
+
+    ori = findings["orientation"]
+    add("## Finding 2: orientation")
+    add("")
+    add("Paper: orientation has no strong effect on the volume for most objects. Ours: the spread "
+        "(max - min) / mean of the volume over theta at each radius's best spacing "
+        f"(weak when at most {_pct(ori['threshold'])}):")
+    add("")
+    add("| radius [mm] | s [mm] | volume by theta [cm^3] | spread |")
+    add("| --- | --- | --- | --- |")
+    for radius, info in ori["per_radius"].items():
+        by_theta = ", ".join(f"{t:g} deg: {_f(v)}" for t, v in info["volume_cm3_by_theta"].items())
+        add(f"| {radius:g} | {info['s_mm']:g} | {by_theta} | {_pct(info['spread'])} |")
+    add("")
+    add(f"Weak for {ori['weak_count']} of {ori['radii']} radii: the paper's finding {_yes(ori['agrees'])} with our data.")
+    add("")
+
+    box = findings["box"]
+    add("## Finding 3: box phalanges")
+    add("")
+    add("Paper: 60 mm wide box phalanges give a much larger volume than cylinders. Ours, at theta = 120 deg "
+        f"(\"much larger\": a ratio of at least {box['threshold']:g}):")
+    add("")
+    add("| radius [mm] | cylinder: best s, volume | box: best s, volume | box / cylinder (each at its best s) | at the cylinder's best s |")
+    add("| --- | --- | --- | --- | --- |")
+    for radius, info in box["per_radius"].items():
+        add(f"| {radius:g} | {info['cylinder_best_s_mm']:g} mm, {_f(info['cylinder_volume_cm3'])} cm^3 | "
+            f"{info['box_best_s_mm']:g} mm, {_f(info['box_volume_cm3'])} cm^3 | {_f(info['ratio_best'], 2)} | "
+            f"{_f(info['ratio_at_cylinder_best_s'], 2)} |")
+    add("")
+    add(f"The paper's finding {_yes(box['agrees'])} with our data.")
+    add("")
+
+    add("## Grid artefact")
+    add("")
+    lay = checks["layout"]
+    grid, scat = checks["grid"], checks["scattered"]
+    add(f"theta = {lay['theta_deg']:g} deg, s = {lay['s_mm']:g} mm, r = {lay['radius_mm']:g} mm: the region's volume in "
+        "the three 120-degree sectors centred on the fingers (a symmetric hand gives three equal sectors).")
+    add("")
+    add("| points | volume [cm^3] | sector volumes [cm^3] | spread (max - min) / mean |")
+    add("| --- | --- | --- | --- |")
+    add(f"| grid | {_f(grid['volume_cm3'])} | {', '.join(_f(v) for v in grid['volumes_cm3'])} | {_pct(grid['spread'])} |")
+    add(f"| scattered (Sobol, seed {scat['seed']}, {scat['points']} points) | {_f(scat['volume_cm3'])} | "
+        f"{', '.join(_f(v) for v in scat['volumes_cm3'])} | {_pct(scat['spread'])} |")
+    add("")
+    target = 0.02
+    add(f"Target for scattered points: spread below {_pct(target)}: "
+        f"{'met' if scat['spread'] < target else '**not met**'}.")
+    add("")
+
+    conv = checks["convergence"]
+    add("## Convergence")
+    add("")
+    add(f"Same layout. Hand points at half the spacing ({_f(conv['hand_spacing_mm'] / 2, 2)} mm, same field): "
+        f"{_f(conv['hand_half_volume_cm3'])} cm^3 against {_f(conv['volume_cm3'])} cm^3, a change of "
+        f"{_pct(conv['hand_half_change'])}. From twice the spacing (finger field subsampled to "
+        f"{_f(2 * conv['finger_spacing_mm'], 2)} mm, hand points at {_f(2 * conv['hand_spacing_mm'], 2)} mm: "
+        f"{_f(conv['double_volume_cm3'])} cm^3) to this run's spacing: {_pct(conv['double_to_run_change'])}. "
+        f"Target: at most 5%: {'met' if _within(conv, 0.05) else '**not met**'}.")
+    add("")
+
+    add("## Infeasible positions and flagged layouts")
+    add("")
+    add("`positions`: hand points where the object clears the palm; `infeasible`: those where it overlaps a finger "
+        "at rest (excluded from the region); `failed`: points that used a failed simulation (excluded); "
+        "`finger-contact`: fingers touch each other at rest (computed anyway; superposition ignores the contact).")
+    add("")
+    add("| series | theta [deg] | s [mm] | radius [mm] | positions | infeasible | failed | volume [cm^3] | flags |")
+    add("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for row in rows:
+        add(f"| {row['series']} | {row['theta_deg']:g} | {row['s_mm']:g} | {row['radius_mm']:g} | {row['positions']} | "
+            f"{row['infeasible']} | {row['failed']} | {_f(row['volume_cm3'])} | {row['flags'] or '-'} |")
+    add("")
+    flagged = select(rows, series="cylinder")
+    touching = sorted({(r["theta_deg"], r["s_mm"]) for r in flagged if "finger-contact" in r["flags"]})
+    add(f"Layouts whose fingers touch at rest: {', '.join(f'({t:g} deg, {s:g} mm)' for t, s in touching) or 'none'}.")
+    add("")
+
+    add("## Wall time per stage")
+    add("")
+    add("| stage | seconds |")
+    add("| --- | --- |")
+    for stage, seconds in timings.items():
+        add(f"| {stage} | {_f(seconds, 2)} |")
+    add("")
+    mirror = meta.get("mirror", {})
+    if mirror:
+        ok = all(mirror.values())
+        add(f"Mirror symmetry (y -> -y): {'used for every field' if ok else 'not used for some fields'}; each field "
+            "simulated y >= 0 and a sample of mirrored points, which matched bit for bit"
+            f"{'' if ok else ' except where the full grid was then simulated'}.")
+        add("")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _within(conv: dict[str, Any], limit: float) -> bool:
+    values = [conv["hand_half_change"], conv["double_to_run_change"]]
+    return all(v is not None and not math.isnan(v) and abs(v) <= limit for v in values)

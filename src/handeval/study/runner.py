@@ -1,0 +1,561 @@
+"""Run a study: one finger field per (finger design, radius), then superposition and region per layout.
+
+Stages (each timed in :attr:`StudyResult.timings`, seconds):
+
+``fields``
+    For every distinct finger design (:func:`handeval.study.sweep.finger_key`)
+    and object radius, the single-finger field on a grid over the finger's
+    workspace (:func:`handeval.region.superpose.finger_workspace_bounds`), in
+    chunks of points, through the executor. With ``grid.mirror`` only
+    ``y >= 0`` is simulated and the rest is its mirror image (see
+    :func:`mirror_field`), after a check on a few mirrored points that the
+    engine is symmetric there (otherwise the whole grid is simulated).
+``triangulation``
+    The hand points, shared by every radius and layout, are triangulated once.
+``layouts``
+    Per case (design) and radius: superposition, the acquisition region on the
+    shared triangulation, and a row of the results table. Tasks go through the
+    executor with the fields and the triangulation as their shared input.
+
+Tasks are module-level functions of picklable inputs and results come back in
+task order, so a serial, local-process or Dask executor gives the same table.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import time
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from handeval.design.errors import DesignError
+from handeval.design.toml_format import design_from_toml
+from handeval.design.types import HandDesign
+from handeval.region.superpose import (
+    FingerFieldInterpolator,
+    SuperposedField,
+    field_arrays,
+    field_dataset,
+    finger_workspace_bounds,
+    grid_axis,
+    grid_points_from_axes,
+    superpose,
+)
+from handeval.study.sweep import Case, Study, finger_key, paper_layout_of
+
+# Points per field task: a few seconds of simulation each (docs/interfaces.md: tasks last seconds).
+FIELD_CHUNK_POINTS = 256
+
+# Points mirrored and simulated as a check that the field is symmetric under y -> -y.
+MIRROR_CHECK_POINTS = 24
+
+# Coordinates are compared after rounding to this, m (grids built from the same anchors agree to round-off).
+COORDINATE_QUANTUM_M = 1e-9
+
+# Tendon levels of the ramp up to the actuator force (the field layer's default is 8).
+DEFAULT_TENDON_LEVELS = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldSpec:
+    """One single-finger field to compute.
+
+    Attributes
+    ----------
+    key : str
+        ``finger_key(design)`` and the radius: what the field depends on.
+    design_toml : str
+        The design (TOML text) the finger model is built from.
+    radius : float
+        Object radius, m.
+    points : (n, 3) float
+        Finger-frame object centres to simulate, m (``y >= 0`` when mirrored).
+    mirrored : bool
+        Whether ``points`` hold only ``y >= 0``.
+    tendon_levels : int
+    """
+
+    key: str
+    design_toml: str
+    radius: float
+    points: np.ndarray
+    mirrored: bool
+    tendon_levels: int
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldChunk:
+    """A field task: some points of one field."""
+
+    design_toml: str
+    radius: float
+    points: np.ndarray
+    tendon_levels: int
+
+
+@dataclasses.dataclass
+class StudyResult:
+    """Everything a study produced.
+
+    Attributes
+    ----------
+    study : Study
+    rows : list of dict
+        The results table, one row per (case, radius); see :func:`layout_row`.
+    fields : dict of str to xarray.Dataset
+        The full (mirrored back) single-finger fields by field key.
+    field_keys : dict of (int, float) to str
+        The field key of (case index, radius).
+    cases : list of Case
+    hand_points : (n, 3) float
+        m, hand frame.
+    triangulation : handeval.region.Triangulation
+    timings : dict of str to float
+        Wall time per stage, s.
+    mirror_checked : dict of str to bool
+        Per field key: True when the field was mirrored after a symmetry check
+        that passed, False when the check failed and the full grid was simulated.
+    """
+
+    study: Study
+    rows: list[dict[str, Any]]
+    fields: dict[str, Any]
+    field_keys: dict[tuple[int, float], str]
+    cases: list[Case]
+    hand_points: np.ndarray
+    triangulation: Any
+    timings: dict[str, float]
+    mirror_checked: dict[str, bool]
+
+    def layout(self, case_index: int, radius: float) -> tuple[SuperposedField, Any]:
+        """Superposed field and region of one (case, radius), recomputed from the stored field."""
+        context = LayoutContext.build(self.hand_points, self.triangulation, self.fields, self.study.grid.level)
+        job = LayoutJob(case_index, self.cases[case_index].design, self.field_keys[(case_index, radius)], radius)
+        return superpose_and_region(context, job)
+
+
+# -- grids ---------------------------------------------------------------------
+
+
+def quantized(values: np.ndarray) -> np.ndarray:
+    """Coordinates rounded to :data:`COORDINATE_QUANTUM_M` (for matching points of grids)."""
+    return np.round(np.asarray(values) / COORDINATE_QUANTUM_M) * COORDINATE_QUANTUM_M
+
+
+def finger_grid_axes(design: HandDesign, radius: float, spacing: float, *, z_anchor: float, mirror: bool) -> tuple[np.ndarray, ...]:
+    """Axes of the finger-frame field grid over the finger's workspace, m.
+
+    x and y nodes are multiples of ``spacing`` (y from 0 when ``mirror``); z
+    nodes are ``z_anchor - base_height + k * spacing``, so that they meet the
+    hand points' layers, plus one node exactly at ``radius - base_height``
+    (the object resting on the palm), so that no hand point above the palm
+    interpolates from a node inside it.
+    """
+    lo, hi = finger_workspace_bounds(design, radius)
+    h = design.palm.base_height
+    x = grid_axis(lo[0], hi[0], spacing, 0.0)
+    y = grid_axis(0.0 if mirror else lo[1], hi[1], spacing, 0.0)
+    z = grid_axis(lo[2], hi[2], spacing, z_anchor - h)
+    floor = radius - h
+    z = np.concatenate([[floor], z[z > floor + COORDINATE_QUANTUM_M]])
+    return tuple(quantized(a) for a in (x, y, z))
+
+
+def hand_point_set(study: Study) -> np.ndarray:
+    """The hand points shared by every radius and layout of ``study``, m, hand frame.
+
+    A grid: x and y multiples of ``hand_spacing`` within ``hand_radius``; z
+    from the smallest radius (the smallest object resting on the palm) up to
+    ``hand_top`` in steps of ``hand_spacing``. Scattered: as many points,
+    seeded, in the same box (with its corners).
+    """
+    grid = study.grid
+    designs = [s.design for s in study.series]
+    half = grid.hand_radius if grid.hand_radius is not None else max(d.palm.radius for d in designs)
+    z0 = min(study.radii)
+    top = grid.hand_top if grid.hand_top is not None else max(
+        d.finger.length + d.palm.base_height for d in designs
+    ) + max(study.radii)
+    axes = (grid_axis(-half, half, grid.hand_spacing, 0.0), grid_axis(-half, half, grid.hand_spacing, 0.0),
+            grid_axis(z0, top, grid.hand_spacing, z0))
+    axes = tuple(quantized(a) for a in axes)
+    if grid.hand_points == "grid":
+        return grid_points_from_axes(axes)
+    from handeval.region.points import scattered_points
+
+    n = int(np.prod([len(a) for a in axes]))
+    bounds = np.array([[a[0], a[-1]] for a in axes])
+    return scattered_points(bounds, n - 8, seed=grid.seed, corners=True)
+
+
+# -- the field stage -------------------------------------------------------------
+
+
+def compute_field_chunk(chunk: FieldChunk) -> Any:
+    """The single-finger field (xarray Dataset) at one chunk of points. A pure function of ``chunk``."""
+    from handeval.field import force_field
+
+    design = design_from_toml(chunk.design_toml)
+    field = force_field(
+        design, object_radius=chunk.radius, points=chunk.points, finger=0, tendon_levels=chunk.tendon_levels
+    )
+    return field_dataset(field)
+
+
+def mirror_field(dataset: Any) -> Any:
+    """A field over ``y >= 0`` completed by its mirror image in the finger's x-z plane.
+
+    Points with ``y > 0`` are reflected to ``-y``; force ``(Fx, -Fy, Fz)``;
+    the moment, a pseudo-vector, ``(-Mx, My, -Mz)``; everything else (status,
+    contact counts, joint angles) is copied. Exact when the finger is symmetric
+    in y (joint axes +y, shapes symmetric about the x-z plane).
+    """
+    import xarray as xr
+
+    y = dataset["points"].sel(axis="y").values
+    if np.any(y < -COORDINATE_QUANTUM_M):
+        raise DesignError("field", "points with y < 0", "a half field (y >= 0) to mirror")
+    upper = dataset.isel(point=np.flatnonzero(y > COORDINATE_QUANTUM_M))
+    flip = xr.DataArray([1.0, -1.0, 1.0], dims="axis", coords={"axis": dataset["axis"].values})
+    mirrored = upper.copy()
+    mirrored["points"] = upper["points"] * flip
+    mirrored["force"] = upper["force"] * flip
+    mirrored["moment"] = upper["moment"] * -flip
+    return xr.concat([dataset, mirrored], dim="point", data_vars="minimal", coords="minimal", compat="override",
+                     combine_attrs="override")
+
+
+def _mirror_check_points(points: np.ndarray, count: int) -> np.ndarray:
+    """Deterministic sample of points with y > 0, spread over the grid (every k-th)."""
+    upper = points[points[:, 1] > COORDINATE_QUANTUM_M]
+    if len(upper) == 0:
+        return upper
+    step = max(1, len(upper) // count)
+    return upper[::step][:count]
+
+
+def mirror_symmetric(chunk_fn: Callable[[FieldChunk], Any], spec: FieldSpec, computed: Any) -> bool:
+    """Simulate a few mirrored points and check that the field is bitwise symmetric there."""
+    sample = _mirror_check_points(spec.points, MIRROR_CHECK_POINTS)
+    if len(sample) == 0:
+        return True
+    mirrored = chunk_fn(FieldChunk(spec.design_toml, spec.radius, sample * [1.0, -1.0, 1.0], spec.tendon_levels))
+    index = _point_index(field_dataset(computed)["points"].values, sample)
+    base = field_dataset(computed).isel(point=index)
+    same_status = np.array_equal(base["status"].values, mirrored["status"].values)
+    same_force = np.array_equal(base["force"].values * [1.0, -1.0, 1.0], mirrored["force"].values)
+    return bool(same_status and same_force)
+
+
+def _point_index(points: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """Index of each query point in ``points`` (matching after :func:`quantized`)."""
+    lookup = {tuple(p): i for i, p in enumerate(quantized(points))}
+    try:
+        return np.array([lookup[tuple(q)] for q in quantized(query)], dtype=np.int64)
+    except KeyError as missing:
+        raise DesignError("points", str(missing), "points of the field") from None
+
+
+def field_specs(study: Study, tendon_levels: int = DEFAULT_TENDON_LEVELS) -> tuple[list[FieldSpec], dict[tuple[int, float], str], list[Case]]:
+    """The distinct fields a study needs, and which one each (case, radius) uses."""
+    cases = study.cases()
+    radius_of_series = {s.name: s.object_radii for s in study.series}
+    z0 = min(study.radii)
+    specs: dict[str, FieldSpec] = {}
+    keys: dict[tuple[int, float], str] = {}
+    for i, case in enumerate(cases):
+        base = finger_key(case.design)
+        for radius in radius_of_series[case.series]:
+            key = f"{base}\n# object_radius = {radius!r} m\n"
+            keys[(i, radius)] = key
+            if key not in specs:
+                axes = finger_grid_axes(
+                    case.design, radius, study.grid.finger_spacing, z_anchor=z0, mirror=study.grid.mirror
+                )
+                specs[key] = FieldSpec(key, base, radius, grid_points_from_axes(axes), study.grid.mirror, tendon_levels)
+    return list(specs.values()), keys, cases
+
+
+def run_fields(
+    specs: Sequence[FieldSpec],
+    executor: Any,
+    *,
+    chunk_points: int = FIELD_CHUNK_POINTS,
+    store: Any = None,
+    progress: Any = None,
+) -> tuple[dict[str, Any], dict[str, bool]]:
+    """Compute every field (chunked, through ``executor``); mirror the half fields back.
+
+    Returns
+    -------
+    fields : dict of key to Dataset (full fields)
+    mirror_checked : dict of key to bool
+    """
+    import xarray as xr
+
+    chunks: list[FieldChunk] = []
+    owner: list[int] = []
+    for k, spec in enumerate(specs):
+        for start in range(0, len(spec.points), chunk_points):
+            chunks.append(FieldChunk(spec.design_toml, spec.radius, spec.points[start : start + chunk_points], spec.tendon_levels))
+            owner.append(k)
+    results = _map_with_store(executor, chunks, store, progress)
+    parts: dict[int, list[Any]] = {}
+    for k, result in zip(owner, results):
+        parts.setdefault(k, []).append(result)
+    fields: dict[str, Any] = {}
+    checked: dict[str, bool] = {}
+    for k, spec in enumerate(specs):
+        half = xr.concat(parts[k], dim="point", data_vars="minimal", coords="minimal", compat="override",
+                         combine_attrs="override") if len(parts[k]) > 1 else parts[k][0]
+        if not spec.mirrored:
+            fields[spec.key] = half
+            continue
+        symmetric = mirror_symmetric(compute_field_chunk, spec, half)
+        checked[spec.key] = symmetric
+        if symmetric:
+            fields[spec.key] = mirror_field(half)
+        else:
+            lower = spec.points[spec.points[:, 1] > COORDINATE_QUANTUM_M] * [1.0, -1.0, 1.0]
+            extra = [FieldChunk(spec.design_toml, spec.radius, lower[s : s + chunk_points], spec.tendon_levels)
+                     for s in range(0, len(lower), chunk_points)]
+            rest = list(_map_with_store(executor, extra, store, progress))
+            fields[spec.key] = xr.concat([half, *rest], dim="point", data_vars="minimal", coords="minimal",
+                                         compat="override", combine_attrs="override")
+    return fields, checked
+
+
+def _map_with_store(executor: Any, chunks: list[FieldChunk], store: Any, progress: Any) -> list[Any]:
+    """Field chunks from the store where present, the rest computed through the executor (in order)."""
+    keys = [chunk_key(c) for c in chunks] if store is not None else [None] * len(chunks)
+    out: list[Any] = [None] * len(chunks)
+    todo = []
+    for i, key in enumerate(keys):
+        found = store.lookup(key) if store is not None else None
+        if found is not None and found[1] is not None:
+            out[i] = found[1]
+        else:
+            todo.append(i)
+    cached = sum(len(chunks[i].points) for i in range(len(chunks)) if i not in set(todo))
+    total = sum(len(c.points) for c in chunks)
+    with progress.stage("finger fields", total) if progress is not None else contextlib.nullcontext() as bar:
+        if bar is not None:
+            bar.advance(cached, cached=True)
+        for i, result in zip(todo, executor.map(compute_field_chunk, [chunks[i] for i in todo])):
+            out[i] = result
+            if store is not None:
+                store.commit(keys[i], result, stage="finger-field", label=f"r={chunks[i].radius * 1e3:g} mm",
+                             points=len(chunks[i].points))
+            if bar is not None:
+                bar.advance(len(chunks[i].points))
+    return out
+
+
+def chunk_key(chunk: FieldChunk) -> str:
+    """Content key of a field chunk: the design, radius, points, levels and the engine defaults."""
+    from handeval.field import FIELD_ENGINE, SettleSettings
+    from handeval.study.hashing import cache_key
+
+    return cache_key(
+        "finger-field-chunk",
+        design=chunk.design_toml,
+        radius=chunk.radius,
+        points=np.ascontiguousarray(chunk.points),
+        tendon_levels=chunk.tendon_levels,
+        engine=FIELD_ENGINE,
+        settle=SettleSettings(),
+    )
+
+
+# -- the layout stage ------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class LayoutJob:
+    """One (case, radius) to evaluate."""
+
+    case_index: int
+    design: HandDesign
+    field_key: str
+    radius: float
+
+
+@dataclasses.dataclass
+class LayoutContext:
+    """What every layout task shares: hand points, their triangulation, and the field interpolators."""
+
+    hand_points: np.ndarray
+    triangulation: Any
+    interpolators: dict[str, FingerFieldInterpolator]
+    fields: dict[str, Any]
+    level: int
+
+    @classmethod
+    def build(cls, hand_points: np.ndarray, triangulation: Any, fields: dict[str, Any], level: int) -> "LayoutContext":
+        interps = {}
+        for key, field in fields.items():
+            arrays = field_arrays(field, level)
+            interps[key] = FingerFieldInterpolator(arrays["points"], arrays["force"], arrays["infeasible"], arrays["failed"])
+        return cls(hand_points, triangulation, interps, fields, level)
+
+
+def superpose_and_region(context: LayoutContext, job: LayoutJob) -> tuple[SuperposedField, Any]:
+    """The superposed field and the acquisition region of one layout."""
+    from handeval.region import PalmGoal, acquisition_region
+
+    sup = superpose(
+        context.fields[job.field_key], job.design, context.hand_points, level=context.level,
+        interpolator=context.interpolators[job.field_key],
+    )
+    region = acquisition_region(
+        None, sup.force, PalmGoal(object_radius=job.radius), valid=sup.valid, triangulation=context.triangulation
+    )
+    return sup, region
+
+
+def evaluate_layout(context: LayoutContext, job: LayoutJob) -> dict[str, Any]:
+    """A task: superpose, find the region, and summarise it (see :func:`layout_row`)."""
+    sup, region = superpose_and_region(context, job)
+    return layout_summary(job, sup, region, context.hand_points)
+
+
+def layout_summary(job: LayoutJob, sup: SuperposedField, region: Any, hand_points: np.ndarray) -> dict[str, Any]:
+    """Counts of one layout: region size, and its positions' feasibility.
+
+    ``positions`` counts the hand points where this object can be at all (its
+    centre at least one radius above the palm); ``infeasible`` those among
+    them where it overlaps a finger or the palm at rest.
+    """
+    above = hand_points[:, 2] >= job.radius - 1e-9
+    return {
+        "count": region.count,
+        "volume_m3": region.volume,
+        "goal_count": region.goal_count,
+        "excluded_elements": region.n_excluded,
+        "positions": int(above.sum()),
+        "infeasible": int((sup.infeasible & above).sum()),
+        "failed": int(sup.failed.sum()),
+        "outside": int(sup.outside.any(axis=1).sum()),
+    }
+
+
+def fingers_touch(design: HandDesign) -> bool:
+    """Whether the design's fingers touch each other at rest (:func:`handeval.model.fingers_touch_at_rest`)."""
+    from handeval.model import build_model, fingers_touch_at_rest
+
+    model = build_model(design, allow_finger_contact=True)
+    return bool(fingers_touch_at_rest(model, design))
+
+
+def layout_row(study: Study, case: Case, radius: float, summary: dict[str, Any], touching: bool) -> dict[str, Any]:
+    """One row of the results table (units in the column names)."""
+    layout = paper_layout_of(case.design)
+    shapes = sorted({p.shape for p in case.design.finger.phalanges})
+    row: dict[str, Any] = {
+        "series": case.series,
+        "shape": "+".join(shapes),
+        "theta_deg": math.degrees(layout[0]) if layout else math.nan,
+        "s_mm": layout[1] * 1e3 if layout else math.nan,
+        "radius_mm": radius * 1e3,
+    }
+    values = dict(case.values)
+    for parameter in study.parameters:
+        if parameter.path in ("layout.theta", "layout.spacing"):
+            continue
+        row[parameter.column] = parameter.display(values[parameter.path]) if parameter.path in values else math.nan
+    row.update(
+        count=summary["count"],
+        volume_cm3=summary["volume_m3"] * 1e6,
+        goal_count=summary["goal_count"],
+        positions=summary["positions"],
+        infeasible=summary["infeasible"],
+        failed=summary["failed"],
+        outside=summary["outside"],
+        excluded_elements=summary["excluded_elements"],
+        flags=";".join(f for f, on in (("finger-contact", touching), ("failed-points", summary["failed"] > 0),
+                                       ("outside-points", summary["outside"] > 0)) if on),
+    )
+    return row
+
+
+def run_study(
+    study: Study,
+    *,
+    executor: Any = None,
+    store: Any = None,
+    progress: Any = None,
+    tendon_levels: int = DEFAULT_TENDON_LEVELS,
+) -> StudyResult:
+    """Run every stage of ``study`` and return the results (nothing is written).
+
+    Parameters
+    ----------
+    study : Study
+    executor : handeval.study executor or None
+        Default :class:`handeval.study.executors.SerialExecutor`.
+    store : ResultStore or None
+        Finger-field chunks are looked up and committed there.
+    progress : handeval.study.progress.Progress or None
+    tendon_levels : int
+        Levels of the tendon ramp of each field.
+    """
+    from handeval.region import Triangulation
+    from handeval.study.executors import SerialExecutor
+
+    executor = executor or SerialExecutor()
+    timings: dict[str, float] = {}
+
+    start = time.perf_counter()
+    specs, keys, cases = field_specs(study, tendon_levels)
+    fields, checked = run_fields(specs, executor, store=store, progress=progress)
+    timings["fields"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    hand_points = hand_point_set(study)
+    triangulation = Triangulation(hand_points)
+    timings["triangulation"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    context = LayoutContext.build(hand_points, triangulation, fields, study.grid.level)
+    radius_of_series = {s.name: s.object_radii for s in study.series}
+    jobs = [
+        LayoutJob(i, case.design, keys[(i, r)], r) for i, case in enumerate(cases) for r in radius_of_series[case.series]
+    ]
+    summaries = _run_layouts(executor, context, jobs, progress)
+    touching = {i: fingers_touch(case.design) for i, case in enumerate(cases)}
+    rows = [layout_row(study, cases[j.case_index], j.radius, s, touching[j.case_index]) for j, s in zip(jobs, summaries)]
+    timings["layouts"] = time.perf_counter() - start
+    return StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked)
+
+
+def _run_layouts(executor: Any, context: LayoutContext, jobs: list[LayoutJob], progress: Any) -> list[dict[str, Any]]:
+    if progress is None:
+        return list(executor.map(evaluate_layout, jobs, shared=context))
+    out = []
+    with progress.stage("superposition + regions", len(jobs), unit="layouts") as bar:
+        for summary in executor.map(evaluate_layout, jobs, shared=context):
+            out.append(summary)
+            bar.advance(1)
+    return out
+
+
+__all__ = [
+    "FieldSpec",
+    "FieldChunk",
+    "StudyResult",
+    "LayoutJob",
+    "LayoutContext",
+    "run_study",
+    "run_fields",
+    "field_specs",
+    "hand_point_set",
+    "finger_grid_axes",
+    "mirror_field",
+    "compute_field_chunk",
+    "evaluate_layout",
+    "superpose_and_region",
+    "layout_row",
+]
