@@ -71,5 +71,22 @@ UNTOUCHED_DRIFT_M = 1e-12
 # Eqs. (2)-(4) against hand-computed values: closed forms in float64, so
 # round-off only (relative); cos(asin(.)) loses a few more digits, see the tests.
 TRANSMISSION_RTOL = 1e-12
+# Each joint's tension from its settled torque balance vs the coupled tension:
+# the settle stops at joint speeds below 1e-4 rad/s, whose damping torque and
+# the soft contacts' residual motion leave ~3e-5 (measured); bound 1e-3.
+PLANAR_JOINT_TENSION_RTOL = 1e-3
+# The free finger's settled angles vs k (q - q_ref) = r T: it creeps in at the
+# speed tolerance (1e-4 rad/s x damping/stiffness 0.2 s = 2e-5 rad, measured
+# 2e-5); bound 2e-4 rad.
+PLANAR_FREE_FINGER_RAD = 2e-4
+# Settled finger vs the exact statics at the same T: soft, stiff contacts
+# (timeconst 2 ms) and the speed tolerance, measured 4e-5 rad and 1.3e-4 of
+# the force; bounds 5e-4 rad and 2e-3.
+PLANAR_STATICS_Q_RAD = 5e-4
+PLANAR_STATICS_FORCE_RTOL = 2e-3
+# How far past the travel limit (L_gap below x_gap) the locked tendon goes: its
+# length limit is soft (timeconst 2 ms) and the clipped tension (20 F_act)
+# presses on it; measured 28 um at F_act = 10 N; bound 0.1 mm.
+PLANAR_TRAVEL_LIMIT_M = 1e-4
 
 # --- study ---------------------------------------------------------------------
