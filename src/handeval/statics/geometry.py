@@ -10,7 +10,8 @@ angle curls the finger towards +x. Its joint sits at
 
 A gap is a function of the joint angles ``q`` (n,) rad. Each evaluation
 returns the gap (m), its gradient (n,) m/rad and its Hessian (n, n) m/rad^2,
-all exact (closed form, no finite differences). The sphere gap is the exact
+all exact (closed form, no finite differences). Every function works on a
+batch of P poses (and sphere centres) at once: arrays carry a leading (P,) axis. The sphere gap is the exact
 distance from the sphere centre to the phalanx's solid minus the sphere
 radius (capsule = segment swept sphere, cylinder = finite cylinder with flat
 ends, box = oriented box); it is computed in the phalanx frame, where the
@@ -20,8 +21,6 @@ centre has coordinates ``(u, y, w)``, and the chain rule carries it to ``q``.
 from __future__ import annotations
 
 import dataclasses
-import math
-
 import numpy as np
 
 from handeval.design.types import HandDesign
@@ -98,14 +97,14 @@ class FingerGeometry:
 
 @dataclasses.dataclass
 class Kinematics:
-    """Planar kinematics at one pose; vectors are (x, z) pairs.
+    """Planar kinematics of P poses; vectors are (x, z) pairs.
 
     Attributes
     ----------
-    theta : (n,) absolute phalanx angles, rad
-    ez, ex : (n, 2) local z and x axes of each phalanx
-    origin : (n + 1, 2) joint positions (the last one is the fingertip), m
-    sum_ex : (n + 1, 2) ``sum_{m<j} L_m ex_m``, m
+    theta : (P, n) absolute phalanx angles, rad
+    ez, ex : (P, n, 2) local z and x axes of each phalanx
+    origin : (P, n + 1, 2) joint positions (the last one is the fingertip), m
+    sum_ex : (P, n + 1, 2) ``sum_{m<j} L_m ex_m``, m
     """
 
     theta: np.ndarray
@@ -116,96 +115,135 @@ class Kinematics:
 
 
 def kinematics(geometry: FingerGeometry, q: np.ndarray) -> Kinematics:
-    """Forward kinematics of the planar chain at joint angles ``q`` (n,) rad."""
-    theta = np.cumsum(q)
+    """Forward kinematics of the planar chain at joint angles ``q`` (P, n) rad."""
+    theta = np.cumsum(q, axis=1)
     s, c = np.sin(theta), np.cos(theta)
-    ez = np.stack([s, c], axis=1)
-    ex = np.stack([c, -s], axis=1)
-    origin = np.zeros((geometry.n + 1, 2))
-    np.cumsum(geometry.lengths[:, None] * ez, axis=0, out=origin[1:])
-    sum_ex = np.zeros((geometry.n + 1, 2))
-    np.cumsum(geometry.lengths[:, None] * ex, axis=0, out=sum_ex[1:])
+    ez = np.stack([s, c], axis=2)
+    ex = np.stack([c, -s], axis=2)
+    P, n = q.shape
+    origin = np.zeros((P, n + 1, 2))
+    np.cumsum(geometry.lengths[:, None] * ez, axis=1, out=origin[:, 1:])
+    sum_ex = np.zeros((P, n + 1, 2))
+    np.cumsum(geometry.lengths[:, None] * ex, axis=1, out=sum_ex[:, 1:])
     return Kinematics(theta, ez, ex, origin, sum_ex)
 
 
-def _local_distance(shape: str, length: float, half_depth: float, half_width: float, u: float, y: float, w: float):
-    """Distance from the point (u, y, w) of a phalanx frame to the phalanx solid.
+def _safe(x: np.ndarray) -> np.ndarray:
+    """x, with values below the singular distance raised to it (for use as a divisor)."""
+    return np.maximum(x, _SINGULAR_DISTANCE)
 
-    Returns ``(D, Du, Dy, Dw, Duu, Duw, Dww)``: the distance (m, negative
+
+def _capsule_distance(length: float, radius: float, u, y, w):
+    t = np.clip(w, 0.0, length)
+    dw = w - t
+    s = np.sqrt(u * u + y * y + dw * dw)
+    ss = _safe(s)
+    singular = s < _SINGULAR_DISTANCE
+    nu = np.where(singular, 1.0, u / ss)
+    ny, nw = y / ss, dw / ss
+    interior = (w > 0.0) & (w < length)
+    duu = np.where(singular, 0.0, (1.0 - nu * nu) / ss)
+    duw = -nu * nw / ss
+    dww = np.where(interior | singular, 0.0, (1.0 - nw * nw) / ss)
+    return s - radius, nu, ny, nw, duu, duw, dww
+
+
+def _cylinder_distance(length: float, radius: float, u, y, w):
+    r = np.sqrt(u * u + y * y)
+    rs = _safe(r)
+    r_u = np.where(r < _SINGULAR_DISTANCE, 1.0, u / rs)
+    r_y = y / rs
+    r_uu = y * y / (rs * rs * rs)
+    within = (w >= 0.0) & (w <= length)
+    outside_radius = r >= radius
+    zero = np.zeros_like(u)
+    # side: D = r - radius
+    side = (r - radius, r_u, r_y, zero, r_uu, zero, zero)
+    # flat end: D = |e|
+    e = np.where(w < 0.0, w, w - length)
+    sign_e = np.where(e < 0.0, -1.0, 1.0)
+    cap = (np.abs(e), zero, zero, sign_e, zero, zero, zero)
+    # rim: D = sqrt((r - radius)^2 + e^2)
+    a = r - radius
+    d = _safe(np.sqrt(a * a + e * e))
+    d3 = d * d * d
+    d_r, d_e = a / d, e / d
+    rim = (d, d_r * r_u, d_r * r_y, d_e, (e * e / d3) * r_u * r_u + d_r * r_uu, (-a * e / d3) * r_u, a * a / d3)
+    # inside (deep penetration): the nearest of the side and the two flat ends
+    depth_side, depth_low, depth_high = radius - r, w, length - w
+    by_side = depth_side <= np.minimum(depth_low, depth_high)
+    by_low = ~by_side & (depth_low <= depth_high)
+    inside = (
+        -np.where(by_side, depth_side, np.where(by_low, depth_low, depth_high)),
+        np.where(by_side, r_u, 0.0),
+        np.where(by_side, r_y, 0.0),
+        np.where(by_side, 0.0, np.where(by_low, -1.0, 1.0)),
+        zero,
+        zero,
+        zero,
+    )
+    region = np.where(within, np.where(outside_radius, 0, 3), np.where(outside_radius, 2, 1))
+    return tuple(np.choose(region, choices) for choices in zip(side, cap, rim, inside))
+
+
+def _box_distance(length: float, half_depth: float, half_width: float, u, y, w):
+    half = np.array([half_depth, half_width, 0.5 * length])
+    rel = np.stack([u, y, w - 0.5 * length], axis=-1)
+    diff = rel - np.clip(rel, -half, half)
+    d = np.sqrt(np.sum(diff * diff, axis=-1))
+    outside = d > 0.0
+    ds = _safe(d)
+    n = diff / ds[..., None]
+    free = diff != 0.0
+    nu, ny, nw = n[..., 0], n[..., 1], n[..., 2]
+    # inside: the face of least penetration
+    excess = np.abs(rel) - half
+    face = np.argmax(excess, axis=-1)
+    depth = np.take_along_axis(excess, face[..., None], axis=-1)[..., 0]
+    sign = np.where(np.take_along_axis(rel, face[..., None], axis=-1)[..., 0] < 0.0, -1.0, 1.0)
+    return (
+        np.where(outside, d, depth),
+        np.where(outside, nu, np.where(face == 0, sign, 0.0)),
+        np.where(outside, ny, np.where(face == 1, sign, 0.0)),
+        np.where(outside, nw, np.where(face == 2, sign, 0.0)),
+        np.where(outside, (free[..., 0] - nu * nu) / ds, 0.0),
+        np.where(outside, -nu * nw / ds, 0.0),
+        np.where(outside, (free[..., 2] - nw * nw) / ds, 0.0),
+    )
+
+
+def local_distance(geometry: FingerGeometry, j: int, u: np.ndarray, y: np.ndarray, w: np.ndarray):
+    """Distance from points (u, y, w) of phalanx j's frame to the phalanx solid.
+
+    Parameters
+    ----------
+    u, y, w : (P,) coordinates, m
+
+    Returns
+    -------
+    ``(D, Du, Dy, Dw, Duu, Duw, Dww)``, each (P,): the distance (m, negative
     inside), its gradient and the (u, w) block of its Hessian (1/m).
     """
+    shape = geometry.shapes[j]
+    length, half_depth = float(geometry.lengths[j]), float(geometry.half_depth[j])
     if shape == "capsule":
-        t = min(max(w, 0.0), length)
-        dw = w - t
-        s = math.sqrt(u * u + y * y + dw * dw)
-        if s < _SINGULAR_DISTANCE:
-            return s - half_depth, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        nu, ny, nw = u / s, y / s, dw / s
-        if 0.0 < w < length:
-            return s - half_depth, nu, ny, 0.0, (1.0 - nu * nu) / s, 0.0, 0.0
-        return s - half_depth, nu, ny, nw, (1.0 - nu * nu) / s, -nu * nw / s, (1.0 - nw * nw) / s
+        return _capsule_distance(length, half_depth, u, y, w)
     if shape == "cylinder":
-        rho = half_depth
-        r = math.sqrt(u * u + y * y)
-        if 0.0 <= w <= length:
-            if r >= rho:  # side
-                if r < _SINGULAR_DISTANCE:
-                    return r - rho, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
-                return r - rho, u / r, y / r, 0.0, y * y / (r * r * r), 0.0, 0.0
-            # inside: the nearest of the side and the two flat ends
-            depth_side, depth_low, depth_high = rho - r, w, length - w
-            if depth_side <= min(depth_low, depth_high):
-                nu, ny = (u / r, y / r) if r > _SINGULAR_DISTANCE else (1.0, 0.0)
-                return -depth_side, nu, ny, 0.0, 0.0, 0.0, 0.0
-            if depth_low <= depth_high:
-                return -depth_low, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0
-            return -depth_high, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0
-        e = w if w < 0.0 else w - length
-        if r <= rho:  # flat end
-            return abs(e), 0.0, 0.0, math.copysign(1.0, e), 0.0, 0.0, 0.0
-        a = r - rho  # rim
-        d = math.sqrt(a * a + e * e)
-        d_r, d_e = a / d, e / d
-        d3 = d * d * d
-        r_u, r_y, r_uu = u / r, y / r, y * y / (r * r * r)
-        duu = (e * e / d3) * r_u * r_u + d_r * r_uu
-        return d, d_r * r_u, d_r * r_y, d_e, duu, (-a * e / d3) * r_u, a * a / d3
-    # box, centred at w = length / 2
-    half = (half_depth, half_width, 0.5 * length)
-    rel = (u, y, w - 0.5 * length)
-    diff = [0.0, 0.0, 0.0]
-    outside = False
-    for i in range(3):
-        if rel[i] > half[i]:
-            diff[i] = rel[i] - half[i]
-            outside = True
-        elif rel[i] < -half[i]:
-            diff[i] = rel[i] + half[i]
-            outside = True
-    if not outside:
-        excess = [abs(rel[i]) - half[i] for i in range(3)]
-        i = int(np.argmax(excess))
-        grad = [0.0, 0.0, 0.0]
-        grad[i] = math.copysign(1.0, rel[i])
-        return excess[i], grad[0], grad[1], grad[2], 0.0, 0.0, 0.0
-    d = math.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
-    nu, ny, nw = diff[0] / d, diff[1] / d, diff[2] / d
-    free_u = 1.0 if diff[0] != 0.0 else 0.0
-    free_w = 1.0 if diff[2] != 0.0 else 0.0
-    return d, nu, ny, nw, (free_u - nu * nu) / d, -nu * nw / d, (free_w - nw * nw) / d
+        return _cylinder_distance(length, half_depth, u, y, w)
+    return _box_distance(length, half_depth, float(geometry.half_width[j]), u, y, w)
 
 
 @dataclasses.dataclass
 class SphereGaps:
-    """Gaps between each phalanx and the sphere at one pose.
+    """Gaps between each phalanx and the sphere, for P poses.
 
     Attributes
     ----------
-    gap : (n,) m
-    grad : (n, n) m/rad, row j = d gap_j / dq
-    hess : (n, n, n) m/rad^2
-    normal : (n, 3) unit vectors from the phalanx's nearest point to the sphere centre
-    point : (n, 3) the nearest point of each phalanx, m
+    gap : (P, n) m
+    grad : (P, n, n) m/rad, [p, j] = d gap_j / dq
+    hess : (P, n, n, n) m/rad^2
+    normal : (P, n, 3) unit vectors from the phalanx's nearest point to the sphere centre
+    point : (P, n, 3) the nearest point of each phalanx, m
     """
 
     gap: np.ndarray
@@ -216,62 +254,90 @@ class SphereGaps:
 
 
 def sphere_gaps(
-    geometry: FingerGeometry, kin: Kinematics, center: np.ndarray, radius: float, *, hessian: bool = True
+    geometry: FingerGeometry, kin: Kinematics, centers: np.ndarray, radius: float, *, hessian: bool = True
 ) -> SphereGaps:
     """Exact gaps (m) between every phalanx and a sphere, with derivatives in q.
 
     Parameters
     ----------
-    center : (3,) sphere centre in the finger frame, m
+    kin : kinematics of P poses
+    centers : (P, 3) sphere centres in the finger frame, m
     radius : sphere radius, m
     hessian : compute the Hessians (otherwise they are zero)
     """
     n = geometry.n
-    gap = np.empty(n)
-    grad = np.zeros((n, n))
-    hess = np.zeros((n, n, n))
-    normal = np.empty((n, 3))
-    point = np.empty((n, 3))
-    cxz = np.array([center[0], center[2]])
-    y = float(center[1])
-    for j in range(n):
-        ex, ez = kin.ex[j], kin.ez[j]
-        v = cxz - kin.origin[j]
-        u = float(v @ ex)
-        w = float(v @ ez)
-        D, Du, Dy, Dw, Duu, Duw, Dww = _local_distance(
-            geometry.shapes[j], float(geometry.lengths[j]), float(geometry.half_depth[j]),
-            float(geometry.half_width[j]), u, y, w,
+    ex, ez = kin.ex, kin.ez
+    v = centers[:, None, [0, 2]] - kin.origin[:, :n]
+    u = np.einsum("pja,pja->pj", v, ex)
+    w = np.einsum("pja,pja->pj", v, ez)
+    y = centers[:, 1]
+    local = np.stack([np.stack(local_distance(geometry, j, u[:, j], y, w[:, j]), axis=1) for j in range(n)], axis=2)
+    D, Du, Dy, Dw, Duu, Duw, Dww = (local[:, i] for i in range(7))  # each (P, n)
+    normal = np.empty(D.shape + (3,))
+    normal[..., 0] = Du * ex[..., 0] + Dw * ez[..., 0]
+    normal[..., 1] = Dy
+    normal[..., 2] = Du * ex[..., 1] + Dw * ez[..., 1]
+    point = centers[:, None, :] - D[..., None] * normal
+    # d(u, w)/dq_k for k <= j, with E[p, j, k] = sum_{m=k}^{j-1} L_m ex_m
+    moves = _LOWER[n]
+    E = kin.sum_ex[:, :n, None, :] - kin.sum_ex[:, None, :n, :]
+    e_ex = np.einsum("pjka,pja->pjk", E, ex)
+    e_ez = np.einsum("pjka,pja->pjk", E, ez)
+    gu = np.where(moves, -e_ex - w[..., None], 0.0)
+    gw = np.where(moves, -e_ez + u[..., None], 0.0)
+    grad = Du[..., None] * gu + Dw[..., None] * gw
+    if hessian:
+        # F[p, j, m] = o_j - o_m = sum_{i=m}^{j-1} L_i ez_i, taken at m = max(k, l)
+        F = kin.origin[:, :n, None, :] - kin.origin[:, None, :n, :]
+        top = _TOP[n]
+        f_ex = np.einsum("pjma,pja->pjm", F, ex)[:, :, top]
+        f_ez = np.einsum("pjma,pja->pjm", F, ez)[:, :, top]
+        huu = f_ex + e_ez[..., :, None] + e_ez[..., None, :] - u[..., None, None]
+        hww = f_ez - e_ex[..., :, None] - e_ex[..., None, :] - w[..., None, None]
+        gu_k, gu_l = gu[..., :, None], gu[..., None, :]
+        gw_k, gw_l = gw[..., :, None], gw[..., None, :]
+        hess = (
+            Duu[..., None, None] * gu_k * gu_l
+            + Duw[..., None, None] * (gu_k * gw_l + gw_k * gu_l)
+            + Dww[..., None, None] * gw_k * gw_l
+            + Du[..., None, None] * huu
+            + Dw[..., None, None] * hww
         )
-        gap[j] = D - radius
-        nx = Du * ex[0] + Dw * ez[0]
-        nz = Du * ex[1] + Dw * ez[1]
-        normal[j] = (nx, Dy, nz)
-        point[j] = center - D * normal[j]
-        # d(u, w)/dq_k for k <= j; E_k = sum_{m=k}^{j-1} L_m ex_m
-        E = kin.sum_ex[j] - kin.sum_ex[: j + 1]
-        e_ex = E @ ex
-        e_ez = E @ ez
-        gu = -e_ex - w
-        gw = -e_ez + u
-        grad[j, : j + 1] = Du * gu + Dw * gw
-        if hessian:
-            F = kin.origin[j] - kin.origin[: j + 1]  # F_p = sum_{m=p}^{j-1} L_m ez_m
-            f_ex = F @ ex
-            f_ez = F @ ez
-            k = np.arange(j + 1)
-            top = np.maximum.outer(k, k)
-            huu = f_ex[top] + (e_ez[:, None] + e_ez[None, :]) - u
-            hww = f_ez[top] - (e_ex[:, None] + e_ex[None, :]) - w
-            block = (
-                Duu * np.outer(gu, gu)
-                + Duw * (np.outer(gu, gw) + np.outer(gw, gu))
-                + Dww * np.outer(gw, gw)
-                + Du * huu
-                + Dw * hww
-            )
-            hess[j, : j + 1, : j + 1] = block
-    return SphereGaps(gap, grad, hess, normal, point)
+        hess = np.where(_PAIR_MASK[n], hess, 0.0)
+    else:
+        hess = np.zeros(grad.shape + (n,))
+    return SphereGaps(D - radius, grad, hess, normal, point)
+
+
+class _TopIndex(dict):
+    """n -> (n, n) array of max(k, l), built on first use."""
+
+    def __missing__(self, n: int) -> np.ndarray:
+        k = np.arange(n)
+        self[n] = value = np.maximum.outer(k, k)
+        return value
+
+
+class _LowerMask(dict):
+    """n -> (n, n) bool, [j, k] true when joint k moves phalanx j (k <= j)."""
+
+    def __missing__(self, n: int) -> np.ndarray:
+        self[n] = value = np.tri(n, dtype=bool)
+        return value
+
+
+class _PairMask(dict):
+    """n -> (n, n, n) bool, [j, k, l] true when joints k and l both move phalanx j."""
+
+    def __missing__(self, n: int) -> np.ndarray:
+        m = _LOWER[n]
+        self[n] = value = m[:, :, None] & m[:, None, :]
+        return value
+
+
+_TOP = _TopIndex()
+_LOWER = _LowerMask()
+_PAIR_MASK = _PairMask()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -325,20 +391,20 @@ def palm_gaps(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gaps (m) between the palm plane z = -palm_height and the finger's palm points.
 
-    Returns ``(gap (m,), grad (m, n) m/rad, hess (m, n, n) m/rad^2)``.
+    Returns ``(gap (P, m), grad (P, m, n) m/rad, hess (P, m, n, n) m/rad^2)``.
     """
     n = geometry.n
     j = points.phalanx
     up, wp = points.local[:, 0], points.local[:, 1]
-    ex_z, ez_z = kin.ex[j, 1], kin.ez[j, 1]
-    gap = kin.origin[j, 1] + up * ex_z + wp * ez_z + geometry.palm_height - points.offset
-    k = np.arange(n)
-    moves = k[None, :] <= j[:, None]  # (m, n): joint k moves point i
-    grad = (kin.sum_ex[j, 1][:, None] - kin.sum_ex[k, 1][None, :]) - (up * ez_z)[:, None] + (wp * ex_z)[:, None]
+    ex_z, ez_z = kin.ex[:, j, 1], kin.ez[:, j, 1]  # (P, m)
+    gap = kin.origin[:, j, 1] + up * ex_z + wp * ez_z + geometry.palm_height - points.offset
+    moves = np.arange(n)[None, :] <= j[:, None]  # (m, n): joint k moves point i
+    grad = kin.sum_ex[:, j, 1][..., None] - kin.sum_ex[:, None, :n, 1] + (wp * ex_z - up * ez_z)[..., None]
     grad = np.where(moves, grad, 0.0)
     if not hessian:
-        return gap, grad, np.zeros((len(j), n, n))
-    top = np.maximum.outer(k, k)
-    hess = -(kin.origin[j, 1][:, None, None] - kin.origin[top, 1][None]) - (up * ex_z + wp * ez_z)[:, None, None]
+        return gap, grad, np.zeros(grad.shape + (n,))
+    top = _TOP[n]
+    hess = kin.origin[:, None, :n, 1][:, :, top] - kin.origin[:, j, 1][..., None, None]
+    hess = hess - (up * ex_z + wp * ez_z)[..., None, None]
     hess = np.where(moves[:, :, None] & moves[:, None, :], hess, 0.0)
     return gap, grad, hess

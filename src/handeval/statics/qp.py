@@ -38,7 +38,15 @@ class QPResult:
     feasible: bool
 
 
-def solve_qp(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, *, max_changes: int = 100) -> QPResult:
+def solve_qp(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    *,
+    guess: "list[int] | None" = None,
+    max_changes: int = 100,
+) -> QPResult:
     """Minimise ``1/2 x^T H x + g^T x`` subject to ``A x >= b``.
 
     Parameters
@@ -47,11 +55,19 @@ def solve_qp(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, *, max_
     g : (n,)
     A : (m, n)
     b : (m,)
+    guess : a guess of the active set (linearly independent rows), such as
+        the previous solve's; if the equality-constrained QP on it satisfies
+        every constraint with non-negative multipliers, that is the answer
+        (one linear solve), otherwise the dual method starts from scratch.
     max_changes : cap on active-set changes; on reaching it the current
         (nearly optimal) point is returned.
     """
     n = len(g)
     m = len(b)
+    if guess:
+        solved = _solve_on_active_set(H, g, A, b, guess)
+        if solved is not None:
+            return solved
     L = np.linalg.cholesky(H)
     L_inv = np.linalg.inv(L)
     H_inv = L_inv.T @ L_inv
@@ -115,3 +131,104 @@ def solve_qp(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, *, max_
     if active:
         multipliers[active] = np.maximum(u, 0.0)
     return QPResult(x, multipliers, active, True)
+
+
+def _solve_on_active_set(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, active: "list[int]"):
+    """The QP's solution if ``active`` is its optimal active set, else None."""
+    n, k = len(g), len(active)
+    N = A[active]
+    kkt = np.zeros((n + k, n + k))
+    kkt[:n, :n] = H
+    kkt[:n, n:] = -N.T
+    kkt[n:, :n] = N
+    try:
+        solution = np.linalg.solve(kkt, np.concatenate([-g, b[active]]))
+    except np.linalg.LinAlgError:
+        return None
+    x, u = solution[:n], solution[n:]
+    if np.any(u < 0.0) or np.any(A @ x - b < -FEASIBILITY_TOL):
+        return None
+    multipliers = np.zeros(len(b))
+    multipliers[active] = u
+    return QPResult(x, multipliers, list(active), True)
+
+
+def solve_qp_batch(
+    H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, guess: np.ndarray, *, updates: int = 6
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`solve_qp` for P problems of the same size at once.
+
+    Each problem is first solved on its guessed active set, all together in
+    one batched linear solve (inactive rows get the equation ``u_i = 0``).
+    A wrong guess is corrected a few times (the most violated row joins,
+    rows with negative multipliers leave); the
+    problems still unsolved are then solved one by one with the dual method.
+
+    Parameters
+    ----------
+    H : (P, n, n) symmetric positive definite
+    g : (P, n)
+    A : (P, m, n)
+    b : (P, m)
+    guess : (P, m) bool, guessed active rows
+    updates : number of active-set corrections tried in the batch
+
+    Returns
+    -------
+    x : (P, n)
+    multipliers : (P, m), >= 0
+    active : (P, m) bool
+    feasible : (P,) bool
+    """
+    P, n = g.shape
+    m = b.shape[1]
+    x = np.zeros((P, n))
+    u = np.zeros((P, m))
+    active = guess.copy()
+    good = np.zeros(P, dtype=bool)
+    todo = np.arange(P)
+    for _ in range(updates + 1):
+        if len(todo) == 0:
+            break
+        sx, su, ok, new_active = _solve_on_active_sets(H[todo], g[todo], A[todo], b[todo], active[todo])
+        x[todo], u[todo] = sx, su
+        good[todo] = ok
+        active[todo] = np.where(ok[:, None], active[todo], new_active)
+        todo = todo[~ok]
+    feasible = np.ones(P, dtype=bool)
+    for p in todo:
+        result = solve_qp(H[p], g[p], A[p], b[p])
+        x[p] = result.x
+        u[p] = result.multipliers
+        active[p] = False
+        active[p, result.active] = True
+        feasible[p] = result.feasible
+    return x, u, active, feasible
+
+
+def _solve_on_active_sets(H, g, A, b, active):
+    """Batched equality-constrained solves; returns (x, u, solved (P,), corrected active sets)."""
+    P, n = g.shape
+    m = b.shape[1]
+    mask = active.astype(float)
+    kkt = np.zeros((P, n + m, n + m))
+    kkt[:, :n, :n] = H
+    kkt[:, :n, n:] = -np.swapaxes(A, 1, 2) * mask[:, None, :]
+    kkt[:, n:, :n] = A * mask[:, :, None]
+    kkt[:, n + np.arange(m), n + np.arange(m)] = 1.0 - mask
+    rhs = np.concatenate([-g, b * mask], axis=1)
+    try:
+        solution = np.linalg.solve(kkt, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return np.zeros((P, n)), np.zeros((P, m)), np.zeros(P, dtype=bool), active
+    x, u = solution[:, :n], solution[:, n:] * mask
+    slack = np.einsum("pmn,pn->pm", A, x) - b
+    slack = np.where(active, np.inf, slack)
+    worst = np.argmin(slack, axis=1)
+    violated = slack[np.arange(P), worst] < -FEASIBILITY_TOL
+    negative = active & (u < 0.0)
+    finite = np.all(np.isfinite(solution), axis=1)
+    solved = finite & ~violated & ~np.any(negative, axis=1)
+    corrected = active & ~negative
+    corrected[np.arange(P)[violated], worst[violated]] = True
+    return x, np.maximum(u, 0.0), solved, corrected

@@ -32,14 +32,13 @@ from handeval.design.types import HandDesign
 from handeval.model.build import REST_INTERSECTION_DEPTH
 from handeval.statics.geometry import (
     FingerGeometry,
-    Kinematics,
     PalmPoints,
     SphereGaps,
     kinematics,
     palm_gaps,
     sphere_gaps,
 )
-from handeval.statics.qp import solve_qp
+from handeval.statics.qp import solve_qp_batch
 
 # A phalanx counts as touching the sphere when its normal force exceeds this, N.
 CONTACT_FORCE_THRESHOLD = 1e-9
@@ -48,8 +47,16 @@ CONTACT_FORCE_THRESHOLD = 1e-9
 STEP_FRACTION = 0.25
 # Converged when the SQP step is below this, rad.
 STEP_TOLERANCE = 1e-12
+# A step below this (rad) that no longer shrinks quadratically is at the round-off floor: converged.
+NOISE_STEP = 1e-9
+# Below this step (rad) the full Newton step is taken without the merit test (local quadratic convergence).
+NEWTON_ZONE = 1e-7
 # Iteration cap per level.
 MAX_ITERATIONS = 400
+# Halvings of the step in the merit line search.
+LINE_SEARCH_HALVINGS = 30
+# Multiples of max|W| / |a|^2 tried for the augmentation of the Lagrangian Hessian.
+AUGMENTATION_FACTORS = (100.0, 1e4, 1e6)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,18 +121,29 @@ class StaticsResult:
 
 @dataclasses.dataclass
 class _Evaluation:
-    q: np.ndarray
-    kin: Kinematics
+    """Everything at the current poses of P points (rows: sphere per phalanx, then palm points)."""
+
+    q: np.ndarray  # (P, n)
     sphere: SphereGaps
-    gap: np.ndarray  # (m,) sphere rows then palm rows
-    grad: np.ndarray  # (m, n)
-    hess: np.ndarray  # (m, n, n)
+    gap: np.ndarray  # (P, m)
+    grad: np.ndarray  # (P, m, n)
+    hess: np.ndarray  # (P, m, n, n)
+
+    def take(self, index: np.ndarray) -> "_Evaluation":
+        sphere = SphereGaps(*(getattr(self.sphere, f.name)[index] for f in dataclasses.fields(SphereGaps)))
+        return _Evaluation(self.q[index], sphere, self.gap[index], self.grad[index], self.hess[index])
+
+    def put(self, index: np.ndarray, other: "_Evaluation") -> None:
+        for f in dataclasses.fields(SphereGaps):
+            getattr(self.sphere, f.name)[index] = getattr(other.sphere, f.name)
+        for name in ("q", "gap", "grad", "hess"):
+            getattr(self, name)[index] = getattr(other, name)
 
 
 class FingerStatics:
     """The statics problem of one finger design against a sphere of one radius.
 
-    Build it once and call :meth:`solve` for many centres.
+    Build it once and call :meth:`solve` or :meth:`solve_many` for many centres.
 
     Parameters
     ----------
@@ -144,79 +162,183 @@ class FingerStatics:
         n = g.n
         self._bound_rows = np.vstack([np.eye(n), -np.eye(n)])
 
-    # -- pieces ----------------------------------------------------------
-    def potential(self, q: np.ndarray, tension: float) -> float:
-        """U(q) = sum 1/2 k (q - springref)^2 - T sum r q, J."""
-        g = self.geometry
-        return float(0.5 * np.sum(g.stiffness * (q - g.springref) ** 2) - tension * np.dot(g.pulley_radii, q))
+    @property
+    def n_rows(self) -> int:
+        """Constraint rows: one per phalanx (sphere), one per palm point, two per joint (limits)."""
+        return self.geometry.n + len(self.palm_points.offset) + 2 * self.geometry.n
 
-    def _evaluate(self, q: np.ndarray, center: np.ndarray) -> _Evaluation:
+    # -- pieces ----------------------------------------------------------
+    def potential(self, q: np.ndarray, tension: float | np.ndarray) -> np.ndarray:
+        """U(q) = sum 1/2 k (q - springref)^2 - T sum r q, J, for q (..., n)."""
+        g = self.geometry
+        return 0.5 * np.sum(g.stiffness * (q - g.springref) ** 2, axis=-1) - np.asarray(tension) * (q @ g.pulley_radii)
+
+    def _evaluate(self, q: np.ndarray, centers: np.ndarray) -> _Evaluation:
         kin = kinematics(self.geometry, q)
-        sphere = sphere_gaps(self.geometry, kin, center, self.radius)
+        sphere = sphere_gaps(self.geometry, kin, centers, self.radius)
         pg, pgrad, phess = palm_gaps(self.geometry, self.palm_points, kin)
         return _Evaluation(
             q,
-            kin,
             sphere,
-            np.concatenate([sphere.gap, pg]),
-            np.vstack([sphere.grad, pgrad]),
-            np.concatenate([sphere.hess, phess]),
+            np.concatenate([sphere.gap, pg], axis=1),
+            np.concatenate([sphere.grad, pgrad], axis=1),
+            np.concatenate([sphere.hess, phess], axis=1),
         )
 
-    def _merit(self, ev: _Evaluation, tension: float, weight: float) -> float:
-        return self.potential(ev.q, tension) + weight * float(np.sum(np.maximum(-ev.gap, 0.0)))
+    def _merit(self, ev: _Evaluation, tension: float, weight: np.ndarray) -> np.ndarray:
+        return self.potential(ev.q, tension) + weight * np.sum(np.maximum(-ev.gap, 0.0), axis=1)
 
-    def rest_overlap(self, center: np.ndarray) -> bool:
-        """True if the sphere overlaps the finger (at rest) or the palm plane."""
+    def rest_overlap(self, centers: np.ndarray) -> np.ndarray:
+        """(P,) bool: the sphere at ``centers`` (P, 3) overlaps the finger at rest or the palm plane."""
         g = self.geometry
-        if center[2] - self.radius < -g.palm_height - REST_INTERSECTION_DEPTH:
-            return True
-        sphere = sphere_gaps(g, kinematics(g, g.rest), center, self.radius, hessian=False)
-        return bool(np.any(sphere.gap < -REST_INTERSECTION_DEPTH))
+        centers = np.atleast_2d(centers)
+        below = centers[:, 2] - self.radius < -g.palm_height - REST_INTERSECTION_DEPTH
+        rest = np.tile(g.rest, (len(centers), 1))
+        sphere = sphere_gaps(g, kinematics(g, rest), centers, self.radius, hessian=False)
+        return below | np.any(sphere.gap < -REST_INTERSECTION_DEPTH, axis=1)
 
     # -- one level -------------------------------------------------------
-    def _solve_level(self, ev: _Evaluation, center: np.ndarray, tension: float, multipliers: np.ndarray):
+    def _newton_step(self, ev: _Evaluation, tension: float, multipliers: np.ndarray, active: np.ndarray):
+        """The SQP step of each point: (step (P, n), multipliers (P, m), active (P, m), feasible (P,))."""
         g = self.geometry
         n = g.n
-        n_general = len(ev.gap)
-        weight = 1.0
-        converged = False
-        iteration = 0
-        qp_multipliers = np.zeros(n_general + 2 * n)
-        for iteration in range(1, MAX_ITERATIONS + 1):
-            q = ev.q
-            grad_u = g.stiffness * (q - g.springref) - tension * g.pulley_radii
-            lam = multipliers[:n_general]
-            W = np.diag(g.stiffness) - np.tensordot(lam, ev.hess, axes=1)
-            A = np.vstack([ev.grad, self._bound_rows])
-            W = _convexify(W, A[multipliers > 0], 1e-6 * float(g.stiffness.min()))
-            b = np.concatenate([-ev.gap, g.lower - q, q - g.upper])
-            qp = solve_qp(W, grad_u, A, b)
-            if not qp.feasible:
+        P = len(ev.q)
+        n_general = ev.gap.shape[1]
+        grad_u = g.stiffness * (ev.q - g.springref) - tension * g.pulley_radii
+        W = np.einsum("pm,pmkl->pkl", -multipliers[:, :n_general], ev.hess)
+        W[:, np.arange(n), np.arange(n)] += g.stiffness
+        A = np.concatenate([ev.grad, np.broadcast_to(self._bound_rows, (P, 2 * n, n))], axis=1)
+        b = np.concatenate([-ev.gap, g.lower - ev.q, ev.q - g.upper], axis=1)
+        W, sigma = _convexify(W, A, active, 1e-6 * float(g.stiffness.min()))
+        step, qp_multipliers, qp_active, feasible = solve_qp_batch(W, grad_u, A, b, active)
+        # Undo the augmentation's shift of the multipliers: W_aug = W + sum sigma_i a_i a_i^T.
+        shift = sigma * np.einsum("pmn,pn->pm", A, step)
+        corrected = np.where(qp_active, np.maximum(qp_multipliers - shift, 0.0), 0.0)
+        return step, corrected, qp_active, feasible
+
+    def _solve_level(self, ev: _Evaluation, centers: np.ndarray, tension: float, multipliers, active):
+        """Iterate the points of ``ev`` to equilibrium at ``tension``; updates the arrays in place.
+
+        Returns (converged (P,) bool, iterations (P,) int).
+        """
+        g = self.geometry
+        P = len(ev.q)
+        n_general = ev.gap.shape[1]
+        converged = np.zeros(P, dtype=bool)
+        running = np.ones(P, dtype=bool)
+        iterations = np.zeros(P, dtype=int)
+        weight = np.ones(P)
+        previous = np.full(P, np.inf)
+        for _ in range(MAX_ITERATIONS):
+            idx = np.flatnonzero(running)
+            if len(idx) == 0:
                 break
-            step = qp.x
-            multipliers = qp.multipliers
-            qp_multipliers = multipliers
-            if np.max(np.abs(step)) <= STEP_TOLERANCE:
-                converged = True
-                break
-            # continuation cap on the largest displacement of any point of the finger
-            displacement = float(np.dot(np.abs(step), g.reach))
-            allowed = max(self.max_step, 0.9 * float(ev.sphere.gap.min()))
-            alpha = min(1.0, allowed / displacement)
-            weight = max(weight, 2.0 * float(multipliers[:n_general].max(initial=0.0)) + 1.0)
-            merit0 = self._merit(ev, tension, weight)
-            new = None
-            for _ in range(30):
-                trial_q = np.clip(q + alpha * step, g.lower, g.upper)
-                new = self._evaluate(trial_q, center)
-                if alpha * np.max(np.abs(step)) < 1e-7 or self._merit(new, tension, weight) <= merit0:
+            iterations[idx] += 1
+            sub = ev.take(idx)
+            step, lam, act, feasible = self._newton_step(sub, tension, multipliers[idx], active[idx])
+            multipliers[idx] = lam
+            active[idx] = act
+            size = np.max(np.abs(step), axis=1)
+            # Converged: a negligible step, or a small one that no longer shrinks (round-off floor).
+            done = feasible & ((size <= STEP_TOLERANCE) | ((size <= NOISE_STEP) & (size > 0.1 * previous[idx])))
+            previous[idx] = size
+            converged[idx[done]] = True
+            running[idx[~feasible | done]] = False
+            moving = feasible & ~done
+            idx, step, sub = idx[moving], step[moving], sub.take(np.flatnonzero(moving))
+            if len(idx) == 0:
+                continue
+            # Continuation: cap the largest displacement of any point of the finger.
+            displacement = np.abs(step) @ g.reach
+            allowed = np.maximum(self.max_step, 0.9 * np.min(sub.sphere.gap, axis=1))
+            alpha = np.minimum(1.0, allowed / displacement)
+            weight[idx] = np.maximum(weight[idx], 2.0 * np.max(lam[moving][:, :n_general], axis=1) + 1.0)
+            merit0 = self._merit(sub, tension, weight[idx])
+            pending = np.arange(len(idx))
+            for attempt in range(LINE_SEARCH_HALVINGS + 1):
+                trial_q = np.clip(sub.q[pending] + alpha[pending, None] * step[pending], g.lower, g.upper)
+                trial = self._evaluate(trial_q, centers[idx[pending]])
+                small = alpha[pending] * np.max(np.abs(step[pending]), axis=1) < NEWTON_ZONE
+                accept = small | (self._merit(trial, tension, weight[idx[pending]]) <= merit0[pending])
+                if attempt == LINE_SEARCH_HALVINGS:
+                    accept[:] = True
+                ok = np.flatnonzero(accept)
+                ev.put(idx[pending[ok]], trial.take(ok))
+                pending = pending[~accept]
+                if len(pending) == 0:
                     break
-                alpha *= 0.5
-            ev = new  # type: ignore[assignment]
-        return ev, qp_multipliers, converged, iteration
+                alpha[pending] *= 0.5
+        return converged, iterations
 
     # -- the ramp --------------------------------------------------------
+    def solve_many(self, centers: np.ndarray, tensions: np.ndarray) -> StaticsResult:
+        """Equilibria at each tension of the ramp for many centres, by continuation from rest.
+
+        Parameters
+        ----------
+        centers : (P, 3) sphere centres in the finger frame, m
+        tensions : (n_levels,) tendon tensions, N
+
+        Returns
+        -------
+        StaticsResult whose arrays carry a leading (P,) axis.
+        """
+        centers = np.asarray(centers, dtype=float)
+        tensions = np.asarray(tensions, dtype=float).reshape(-1)
+        if centers.ndim != 2 or centers.shape[1] != 3 or not np.all(np.isfinite(centers)):
+            raise DesignError("object_center", list(centers.shape), "finite (n, 3) centres in m")
+        if tensions.size == 0 or not np.all(np.isfinite(tensions)) or np.any(tensions < 0):
+            raise DesignError("tensions", tensions.tolist(), "one or more non-negative tensions in N")
+        g = self.geometry
+        n, levels, P = g.n, len(tensions), len(centers)
+        out = dict(
+            tension=np.tile(tensions, (P, 1)),
+            q=np.tile(g.rest, (P, levels, 1)),
+            force=np.zeros((P, levels, 3)),
+            contact_normal_forces=np.zeros((P, levels, n)),
+            contact_normals=np.zeros((P, levels, n, 3)),
+            contact_points=np.zeros((P, levels, n, 3)),
+            gaps=np.zeros((P, levels, n)),
+            palm_forces=np.zeros((P, levels, n)),
+            limit_torques=np.zeros((P, levels, n)),
+            in_contact=np.zeros((P, levels), dtype=bool),
+            converged=np.zeros((P, levels), dtype=bool),
+            kkt_residual=np.zeros((P, levels)),
+            iterations=np.zeros((P, levels), dtype=int),
+        )
+        infeasible = self.rest_overlap(centers) if P else np.zeros(0, dtype=bool)
+        ok = np.flatnonzero(~infeasible)
+        if len(ok):
+            c = centers[ok]
+            ev = self._evaluate(np.tile(g.rest, (len(ok), 1)), c)
+            n_general = ev.gap.shape[1]
+            multipliers = np.zeros((len(ok), self.n_rows))
+            active = np.zeros((len(ok), self.n_rows), dtype=bool)
+            for level, tension in enumerate(tensions):
+                converged, iterations = self._solve_level(ev, c, float(tension), multipliers, active)
+                contact = multipliers[:, :n]
+                palm = multipliers[:, n:n_general]
+                limit = multipliers[:, n_general : n_general + n] - multipliers[:, n_general + n :]
+                grad_u = g.stiffness * (ev.q - g.springref) - tension * g.pulley_radii
+                residual = grad_u - np.einsum("pmn,pm->pn", ev.grad, multipliers[:, :n_general]) - limit
+                scale = np.maximum(
+                    np.max(np.abs(tension * g.pulley_radii)), np.max(np.abs(g.stiffness * (ev.q - g.springref)), axis=1)
+                )
+                out["q"][ok, level] = ev.q
+                out["contact_normal_forces"][ok, level] = contact
+                out["force"][ok, level] = np.einsum("pj,pja->pa", contact, ev.sphere.normal)
+                out["contact_normals"][ok, level] = ev.sphere.normal
+                out["contact_points"][ok, level] = ev.sphere.point
+                out["gaps"][ok, level] = ev.sphere.gap
+                for i, j in enumerate(self.palm_points.phalanx):
+                    out["palm_forces"][ok, level, j] += palm[:, i]
+                out["limit_torques"][ok, level] = limit
+                out["in_contact"][ok, level] = np.any(contact > CONTACT_FORCE_THRESHOLD, axis=1)
+                out["converged"][ok, level] = converged
+                out["kkt_residual"][ok, level] = np.max(np.abs(residual), axis=1) / np.maximum(scale, 1e-300)
+                out["iterations"][ok, level] = iterations
+        return StaticsResult(infeasible=infeasible, **out)
+
     def solve(self, center: np.ndarray, tensions: np.ndarray) -> StaticsResult:
         """Equilibria at each tension of the ramp, by continuation from the rest pose.
 
@@ -226,89 +348,49 @@ class FingerStatics:
         tensions : (n_levels,) tendon tensions, N
         """
         center = np.asarray(center, dtype=float)
-        tensions = np.asarray(tensions, dtype=float).reshape(-1)
-        if center.shape != (3,) or not np.all(np.isfinite(center)):
-            raise DesignError("object_center", center.tolist(), "three finite coordinates in m")
-        if tensions.size == 0 or not np.all(np.isfinite(tensions)) or np.any(tensions < 0):
-            raise DesignError("tensions", tensions.tolist(), "one or more non-negative tensions in N")
-        g = self.geometry
-        n, levels = g.n, len(tensions)
-        out = dict(
-            tension=tensions.copy(),
-            q=np.tile(g.rest, (levels, 1)),
-            force=np.zeros((levels, 3)),
-            contact_normal_forces=np.zeros((levels, n)),
-            contact_normals=np.zeros((levels, n, 3)),
-            contact_points=np.zeros((levels, n, 3)),
-            gaps=np.zeros((levels, n)),
-            palm_forces=np.zeros((levels, n)),
-            limit_torques=np.zeros((levels, n)),
-            in_contact=np.zeros(levels, dtype=bool),
-            converged=np.zeros(levels, dtype=bool),
-            kkt_residual=np.zeros(levels),
-            iterations=np.zeros(levels, dtype=int),
-        )
-        if self.rest_overlap(center):
-            return StaticsResult(infeasible=True, **out)
-        ev = self._evaluate(g.rest.copy(), center)
-        n_general = len(ev.gap)
-        multipliers = np.zeros(n_general + 2 * n)
-        phalanx_of_palm_row = self.palm_points.phalanx
-        for level, tension in enumerate(tensions):
-            ev, multipliers, converged, iterations = self._solve_level(ev, center, float(tension), multipliers)
-            contact = multipliers[:n]
-            palm = multipliers[n:n_general]
-            limit = multipliers[n_general : n_general + n] - multipliers[n_general + n :]
-            grad_u = g.stiffness * (ev.q - g.springref) - tension * g.pulley_radii
-            residual = grad_u - ev.grad.T @ multipliers[:n_general] - limit
-            scale = max(float(np.max(np.abs(tension * g.pulley_radii))), float(np.max(np.abs(grad_u + tension * g.pulley_radii))), 1e-12)
-            out["q"][level] = ev.q
-            out["contact_normal_forces"][level] = contact
-            out["force"][level] = contact @ ev.sphere.normal
-            out["contact_normals"][level] = ev.sphere.normal
-            out["contact_points"][level] = ev.sphere.point
-            out["gaps"][level] = ev.sphere.gap
-            out["palm_forces"][level] = np.bincount(phalanx_of_palm_row, weights=palm, minlength=n)
-            out["limit_torques"][level] = limit
-            out["in_contact"][level] = bool(np.any(contact > CONTACT_FORCE_THRESHOLD))
-            out["converged"][level] = converged
-            out["kkt_residual"][level] = float(np.max(np.abs(residual))) / scale
-            out["iterations"][level] = iterations
-        return StaticsResult(infeasible=False, **out)
+        if center.shape != (3,):
+            raise DesignError("object_center", center.tolist(), "three coordinates in m")
+        many = self.solve_many(center[None], tensions)
+        fields = {f.name: getattr(many, f.name)[0] for f in dataclasses.fields(StaticsResult)}
+        fields["infeasible"] = bool(fields["infeasible"])
+        return StaticsResult(**fields)
 
 
-def _is_positive_definite(W: np.ndarray) -> bool:
-    try:
-        np.linalg.cholesky(W)
-        return True
-    except np.linalg.LinAlgError:
-        return False
+def _convexify(W: np.ndarray, A: np.ndarray, active: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Positive definite matrices that act like W (P, n, n) on the null space of the active rows.
 
+    Adds ``sigma_i a_i a_i^T`` for each active row ``a_i`` of A (P, m, n)
+    (which leaves an SQP step whose active set does not change untouched,
+    and shifts its multipliers by ``sigma_i a_i . step``, undone by the
+    caller). Such a sum is positive definite whenever W is positive definite
+    on that null space and sigma is large enough (Finsler's lemma); sigma is
+    raised for the points that need it. Where even that fails (a saddle),
+    the eigenvalues are raised to ``floor``.
 
-def _convexify(W: np.ndarray, active_rows: np.ndarray, floor: float) -> np.ndarray:
-    """A positive definite matrix that acts like W on the null space of ``active_rows``.
-
-    Adds ``sigma * a a^T`` for each active constraint row ``a`` (which leaves the
-    solution of an SQP step whose active set does not change untouched), raising
-    sigma until W is positive definite, which it becomes whenever W is positive
-    definite on that null space (Finsler's lemma). Failing that (a saddle), the
-    eigenvalues are raised to ``floor``.
+    Returns (W_aug (P, n, n), sigma (P, m)).
     """
-    W = 0.5 * (W + W.T)
-    if _is_positive_definite(W):
-        return W
-    if len(active_rows):
-        scale = float(np.abs(W).max())
-        norms = np.maximum(np.sum(active_rows**2, axis=1), 1e-30)
-        augmentation = (active_rows.T * (scale / norms)) @ active_rows
-        for factor in (1.0, 10.0, 100.0, 1e3, 1e4):
-            trial = W + factor * augmentation
-            if _is_positive_definite(trial):
-                return trial
-        W = W + augmentation
-    values, vectors = np.linalg.eigh(W)
-    floor = max(floor, 1e-8 * float(np.abs(values).max()))
-    return (vectors * np.maximum(values, floor)) @ vectors.T
+    W = 0.5 * (W + np.swapaxes(W, 1, 2))
+    scale = np.max(np.abs(W), axis=(1, 2))
+    norms = np.maximum(np.sum(A * A, axis=2), 1e-30)
+    base = np.where(active, scale[:, None] / norms, 0.0)
+    sigma = AUGMENTATION_FACTORS[0] * base
+    out = W + np.einsum("pm,pmk,pml->pkl", sigma, A, A)
+    values = np.linalg.eigvalsh(out)
+    bad = values[:, 0] < floor
+    for factor in AUGMENTATION_FACTORS[1:]:
+        if not np.any(bad):
+            break
+        idx = np.flatnonzero(bad)
+        sigma[idx] = factor * base[idx]
+        out[idx] = W[idx] + np.einsum("pm,pmk,pml->pkl", sigma[idx], A[idx], A[idx])
+        values[idx] = np.linalg.eigvalsh(out[idx])
+        bad = values[:, 0] < floor
+    if np.any(bad):
+        idx = np.flatnonzero(bad)
+        vals, vecs = np.linalg.eigh(out[idx])
+        lifted = np.maximum(vals, np.maximum(floor, 1e-8 * np.abs(vals).max(axis=1, keepdims=True)))
+        out[idx] = np.einsum("pkj,pj,plj->pkl", vecs, lifted, vecs)
+    return out, sigma
 
 
 def solve_finger(
@@ -340,8 +422,4 @@ def solve_points(
     object_radius : float, m
     tensions : (n_levels,) float, N
     """
-    centers = np.asarray(centers, dtype=float)
-    if centers.ndim != 2 or centers.shape[1] != 3:
-        raise DesignError("centers", list(centers.shape), "an (n, 3) array of centres in m")
-    problem = FingerStatics(design, object_radius)
-    return StaticsResult.stack([problem.solve(c, tensions) for c in centers])
+    return FingerStatics(design, object_radius).solve_many(centers, tensions)
