@@ -88,5 +88,12 @@ PLANAR_STATICS_FORCE_RTOL = 2e-3
 # length limit is soft (timeconst 2 ms) and the clipped tension (20 F_act)
 # presses on it; measured 28 um at F_act = 10 N; bound 0.1 mm.
 PLANAR_TRAVEL_LIMIT_M = 1e-4
+# Mirror images of the symmetric hand's field: the same simulations mirrored,
+# which differ only in round-off and contact ordering; forces of ~1 N, N.
+PLANAR_MIRROR_ATOL_N = 1e-6
+# The region's two halves (x < 0, x > 0): the grid's triangles all have the
+# same diagonal, so a half can gain or lose a triangle along the edge of the
+# region; bound 20% of the area on the 20 mm test grid.
+PLANAR_MIRROR_REGION_RTOL = 0.2
 
 # --- study ---------------------------------------------------------------------
