@@ -108,6 +108,44 @@ def region_jaccard(a: np.ndarray, b: np.ndarray, volumes: np.ndarray) -> float:
     return float(volumes[a & b].sum()) / union if union > 0 else 1.0
 
 
+def finger_points_covering(design: HandDesign, hand_points: np.ndarray, object_radius: float, spacing: float) -> np.ndarray:
+    """A finger-frame grid on which a single-finger field superposes onto ``hand_points`` with no gaps.
+
+    Every hand point is mapped into every finger's frame; the grid (nodes at
+    ``spacing`` multiples from the finger origin in x and y, and from the
+    object resting on the palm in z) covers the bounding box of
+    the mapped points that lie inside the finger's workspace
+    (:func:`handeval.region.superpose.finger_workspace_bounds`), so no hand
+    point is ``outside`` a finger's data. Mapped points beyond the workspace
+    contribute zero and need no nodes.
+
+    Parameters
+    ----------
+    design : HandDesign
+    hand_points : (n, 3) float, m, hand frame
+    object_radius : float, m
+    spacing : float, m
+
+    Returns
+    -------
+    (m, 3) float, m, finger frame
+    """
+    from handeval.design.layout import finger_transforms
+    from handeval.region.superpose import finger_workspace_bounds, grid_axis, grid_points_from_axes
+
+    lo, hi = finger_workspace_bounds(design, object_radius)
+    mapped = np.concatenate([t.inverse().apply(hand_points) for t in finger_transforms(design)])
+    inside = np.all((mapped >= lo) & (mapped <= hi), axis=1)
+    if not inside.any():
+        mapped, inside = np.array([lo, lo + spacing]), np.ones(2, dtype=bool)
+    box_lo = np.maximum(mapped[inside].min(axis=0), lo)
+    box_hi = np.minimum(mapped[inside].max(axis=0), hi)
+    # z nodes start at the object resting on the palm, so hand layers (rotation keeps z) fall on nodes.
+    anchors = (0.0, 0.0, object_radius - design.palm.base_height)
+    axes = [grid_axis(box_lo[k], max(box_hi[k], box_lo[k] + spacing), spacing, anchors[k]) for k in range(3)]
+    return grid_points_from_axes(tuple(np.round(a, 12) for a in axes))
+
+
 def superposition_error(
     design: HandDesign,
     *,
@@ -127,21 +165,43 @@ def superposition_error(
     hand_points : (n, 3) float, m, hand frame: where both fields are compared
         (a full rectilinear grid gives the region its Kuhn triangulation)
     finger_points : (m, 3) float, m, finger frame: the single-finger field's points
-        (cover :func:`handeval.region.superpose.finger_workspace_bounds`)
+        (cover :func:`handeval.region.superpose.finger_workspace_bounds`, or use
+        :func:`finger_points_covering`)
     tendon_levels, engine, settle
         Passed to :func:`handeval.force_field`.
     """
     from handeval.field import force_field
-    from handeval.region import PalmGoal, Triangulation, acquisition_region
-    from handeval.region.superpose import superpose
 
     hand_points = np.asarray(hand_points, dtype=float)
     kwargs = dict(object_radius=object_radius, tendon_levels=tendon_levels, engine=engine, settle=settle)
     full = force_field(design, points=hand_points, finger=None, **kwargs)
     finger = force_field(design, points=np.asarray(finger_points, dtype=float), finger=0, **kwargs)
-    sup = superpose(finger, design, hand_points)
-    full_force = full.dataset["force"].values[:, -1]
-    full_valid = full.valid[:, -1]
+    return compare_fields(design, full, finger)
+
+
+def compare_fields(design: HandDesign, full_field, finger_field, *, triangulation=None) -> SuperpositionError:
+    """The superposition error of two computed fields: whole hand against one finger's field superposed.
+
+    Parameters
+    ----------
+    design : HandDesign
+        The hand of ``full_field`` (its layout places the finger field's copies).
+    full_field : ForceField
+        ``force_field(design, finger=None)`` at the hand points (hand frame).
+    finger_field : ForceField
+        ``force_field(design, finger=0)``, covering the hand points mapped into
+        each finger frame (see :func:`finger_points_covering`).
+    triangulation : Triangulation or None
+        A mesh of ``full_field``'s points to reuse for the regions.
+    """
+    from handeval.region import PalmGoal, Triangulation, acquisition_region
+    from handeval.region.superpose import superpose
+
+    object_radius = float(full_field.dataset.attrs["object_radius"])
+    hand_points = full_field.dataset["points"].values
+    sup = superpose(finger_field, design, hand_points)
+    full_force = full_field.dataset["force"].values[:, -1]
+    full_valid = full_field.valid[:, -1]
     valid = full_valid & sup.valid
     scale = max(float(np.linalg.norm(full_force[valid], axis=1).max(initial=0.0)),
                 float(np.linalg.norm(sup.force[valid], axis=1).max(initial=0.0)))  # fmt: skip
@@ -151,7 +211,7 @@ def superposition_error(
     compared = valid & (size > floor)
     relative = np.full(len(hand_points), np.nan)
     relative[compared] = diff[compared] / size[compared]
-    tri = Triangulation(hand_points)
+    tri = triangulation or Triangulation(hand_points)
     goal = PalmGoal(object_radius)
     region_full = acquisition_region(None, np.where(full_valid[:, None], full_force, 0.0), goal, valid=full_valid, triangulation=tri)
     region_sup = acquisition_region(None, sup.force, goal, valid=sup.valid, triangulation=tri)

@@ -1,0 +1,277 @@
+"""The cross-validation report of :func:`handeval.methods.compare.compare_methods`: Markdown and PNG figures.
+
+Every number in ``report.md`` is formatted by :func:`fmt` from
+``summary.json`` (written beside it with the data files by
+:meth:`~handeval.methods.compare.Comparison.save`); the sentences under
+"Findings" are chosen by comparing those numbers, never written by hand.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from handeval.methods.motion import flag_names
+from handeval.methods.pullout import PULL_STATUS_NAMES
+
+#: Jaccard index at or above which the two regions count as agreeing.
+AGREE_JACCARD = 0.8
+#: Method 3 / method 2 force ratio range counted as agreeing.
+AGREE_FORCE_RATIO = (0.5, 2.0)
+
+
+def fmt(value: float, digits: int = 4) -> str:
+    """A number as the report prints it (``digits`` significant digits; "n/a" for NaN)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    if isinstance(value, float) and math.isinf(value):
+        return "inf"
+    return f"{value:.{digits}g}"
+
+
+def _largest(parts: dict) -> tuple[str, float]:
+    key = max(parts, key=lambda k: parts[k])
+    return key, parts[key]
+
+
+def region_findings(case: dict) -> list[str]:
+    """Sentences on method 1 against method 3 for one friction case of the summary."""
+    r = case["regions"]
+    mu = fmt(case["friction"])
+    out = []
+    if r["compared_elements"] == 0:
+        return [f"mu = {mu}: no element has all its vertices usable by both methods; nothing to compare."]
+    verdict = "agree" if r["jaccard"] >= AGREE_JACCARD else "disagree"
+    out.append(
+        f"mu = {mu}: the regions {verdict} (Jaccard {fmt(r['jaccard'])}): method 1 {fmt(r['method1_volume_cm3'])} cm^3, "
+        f"method 3 {fmt(r['method3_volume_cm3'])} cm^3, both {fmt(r['both_volume_cm3'])} cm^3 "
+        f"over {r['compared_elements']} compared elements."
+    )
+    for key, label in (("method3_only", "method 3 acquires but method 1 does not"), ("method1_only", "method 1 acquires but method 3 does not")):
+        w = r["where"][key]
+        if w["volume_cm3"] <= 0:
+            continue
+        side, side_v = _largest(w["side_cm3"])
+        band, band_v = _largest(w["height_cm3"])
+        share = w["volume_cm3"] / max(r["method1_volume_cm3"] + r["method3_volume_cm3"] - r["both_volume_cm3"], 1e-300)
+        text = (
+            f"mu = {mu}: {fmt(w['volume_cm3'])} cm^3 ({fmt(100 * share, 3)}% of the union) {label}; "
+            f"most of it {band} ({fmt(band_v)} cm^3) and on the side of {side} ({fmt(side_v)} cm^3), "
+            f"mean position ({', '.join(fmt(v, 3) for v in w['mean_centroid_mm'])}) mm"
+        )
+        if w["goal_cm3"] > 0:
+            text += f"; {fmt(w['goal_cm3'])} cm^3 of it is method 3's goal at the palm, in the region by definition"
+        out.append(text + ".")
+        if key == "method3_only":
+            seen = {k: v for k, v in r["method3_only_vertex_outcomes"].items() if v}
+            if seen:
+                out.append(
+                    f"mu = {mu}: at those elements' vertices method 1 ended "
+                    + ", ".join(f"{k} {v}" for k, v in seen.items())
+                    + " (starts)."
+                )
+    return out
+
+
+def pullout_findings(case: dict) -> list[str]:
+    """Sentences on method 2 against method 3 for one friction case."""
+    mu = fmt(case["friction"])
+    rows = case["pullout"]
+    pulled = [p for p in rows if p["status"] == 0 and np.isfinite(p["method3_max_restoring_N"])]
+    if not pulled:
+        statuses = sorted({PULL_STATUS_NAMES[p["status"]] for p in rows})
+        return [f"mu = {mu}: no direction has both a pull-out force and a method 3 restoring force (method 2: {', '.join(statuses)})."]
+    ratio = np.array([p["method3_max_restoring_N"] / p["pullout_force_N"] for p in pulled])
+    lo, hi = AGREE_FORCE_RATIO
+    inside = int(np.sum((ratio >= lo) & (ratio <= hi)))
+    worst = pulled[int(np.argmax(np.abs(np.log(np.maximum(ratio, 1e-300)))))]
+    return [
+        f"mu = {mu}: method 3's largest restoring force / method 2's pull-out force: median {fmt(float(np.median(ratio)))}, "
+        f"range {fmt(float(ratio.min()))} to {fmt(float(ratio.max()))} over {len(pulled)} directions; "
+        f"{inside} of {len(pulled)} within {fmt(lo)}-{fmt(hi)}. Furthest apart: direction "
+        f"({', '.join(fmt(v, 3) for v in worst['direction'])}), pull-out {fmt(worst['pullout_force_N'])} N against "
+        f"{fmt(worst['method3_max_restoring_N'])} N."
+    ]
+
+
+def superposition_findings(sup: dict) -> list[str]:
+    if sup["compared_points"] == 0:
+        return ["No point has a usable force in both the whole-hand and the superposed field."]
+    text = (
+        f"Whole hand against superposition: relative force difference median {fmt(sup['median_relative_difference'])}, "
+        f"95th percentile {fmt(sup['p95_relative_difference'])} over {sup['compared_points']} points "
+        f"(largest {fmt(sup['max_abs_difference_N'])} N); region volume {fmt(sup['full_volume_m3'] * 1e6)} cm^3 (whole hand) "
+        f"against {fmt(sup['superposed_volume_m3'] * 1e6)} cm^3 (superposed), Jaccard {fmt(sup['volume_jaccard'])}."
+    )
+    cause = (
+        "The fingers of this design touch each other when they close (handeval.methods.fingers_interfere), "
+        "so superposition is not exact here."
+        if sup["fingers_interfere"]
+        else "The fingers of this design never touch each other, so the difference is interpolation and settling error."
+    )
+    return [text, cause]
+
+
+def _figure_regions(comparison, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(comparison.cases), figsize=(5.5 * len(comparison.cases), 4.5), squeeze=False)
+    for ax, case in zip(axes[0], comparison.cases):
+        r = case.regions
+        c = r.centroids * 1e3
+        groups = [
+            (r.compared & ~r.method1 & ~r.method3, "neither", "0.85"),
+            (r.method1 & r.method3, "both", "tab:green"),
+            (r.method3 & ~r.method1, "method 3 only", "tab:orange"),
+            (r.method1 & ~r.method3, "method 1 only", "tab:blue"),
+        ]
+        for mask, label, colour in groups:
+            ax.scatter(c[mask, 0], c[mask, 2], s=12, c=colour, label=f"{label} ({int(mask.sum())})")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("z above the palm (mm)")
+        ax.set_title(f"element centroids, mu = {case.friction:g}")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _figure_pullout(comparison, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(comparison.cases), figsize=(5.5 * len(comparison.cases), 4), squeeze=False)
+    for ax, case in zip(axes[0], comparison.cases):
+        idx = np.arange(len(case.pullout.directions))
+        ax.bar(idx - 0.2, case.pullout.pullout_force, 0.4, label="method 2: pull-out force")
+        ax.bar(idx + 0.2, case.restoring.max_restoring, 0.4, label="method 3: largest restoring force")
+        ax.set_xlabel("direction (0 = closest to the palm normal)")
+        ax.set_ylabel("force (N)")
+        ax.set_title(f"mu = {case.friction:g}")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _figure_superposition(comparison, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sup = comparison.superposition
+    fig, (ax_h, ax_s) = plt.subplots(1, 2, figsize=(10, 4))
+    rel = sup.relative_difference[np.isfinite(sup.relative_difference)]
+    ax_h.hist(rel, bins=20)
+    ax_h.set_xlabel("|F_full - F_superposed| / max(|F|)")
+    ax_h.set_ylabel("points")
+    full = np.linalg.norm(sup.full_force[sup.valid], axis=1)
+    superposed = np.linalg.norm(sup.superposed_force[sup.valid], axis=1)
+    ax_s.scatter(full, superposed, s=10)
+    top = max(float(full.max(initial=0)), float(superposed.max(initial=0)), 1e-9)
+    ax_s.plot([0, top], [0, top], "k--", lw=1)
+    ax_s.set_xlabel("|F| whole hand (N)")
+    ax_s.set_ylabel("|F| superposed (N)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(row) + " |" for row in rows]
+
+
+def report_markdown(summary: dict) -> str:
+    """The report text from the summary (see :meth:`Comparison.summary`)."""
+    s = summary
+    lines = [
+        f"# Cross-validation of method 3: {s['design']}, sphere r = {fmt(s['object_radius_mm'])} mm",
+        "",
+        f"Resolution `{s['resolution']}`: {s['points']} hand points at {fmt(s['spacing_mm'])} mm; medium `{s['medium']}`. "
+        f"Fingers touch at rest: {'yes' if s['fingers_touch_at_rest'] else 'no'}; "
+        f"fingers touch while closing: {'yes' if s['superposition']['fingers_interfere'] else 'no'}.",
+        "",
+        "Method 1 (free object) and method 3 (fixed object, whole hand, no superposition) run on the same points; "
+        "an element is acquired by method 1 when all its vertices are, and elements with a failed method 1 start "
+        "or an invalid method 3 point are left out of the comparison.",
+        "",
+        "## 1. Method 1 region against method 3 region",
+        "",
+    ]
+    rows = []
+    for case in s["cases"]:
+        r = case["regions"]
+        rows.append([fmt(case["friction"]), fmt(r["method1_volume_cm3"]), fmt(r["method3_volume_cm3"]), fmt(r["both_volume_cm3"]),
+                     fmt(r["jaccard"]), fmt(r["method3_only_volume_cm3"]), fmt(r["method1_only_volume_cm3"]),
+                     str(r["compared_elements"]), str(r["excluded_method1_elements"]), str(r["excluded_method3_elements"])])  # fmt: skip
+    lines += _table(
+        ["mu", "method 1 (cm^3)", "method 3 (cm^3)", "both (cm^3)", "Jaccard", "method 3 only (cm^3)",
+         "method 1 only (cm^3)", "compared", "left out (m1 failed)", "left out (m3 invalid)"], rows)  # fmt: skip
+    lines += ["", "Method 1 outcomes per start, and flags:", ""]
+    for case in s["cases"]:
+        flags = {k: v for k, v in case["method1_flags"].items() if v}
+        lines.append(f"- mu = {fmt(case['friction'])}: " + ", ".join(f"{k} {v}" for k, v in case["method1_outcomes"].items())
+                     + (f"; flags: " + ", ".join(f"{k} {v}" for k, v in flags.items()) if flags else ""))  # fmt: skip
+    lines += ["", "![regions](regions.png)", "", "Findings:", ""]
+    for case in s["cases"]:
+        lines += [f"- {text}" for text in region_findings(case)]
+    lines += ["", "## 2. Method 2 pull-out force beside method 3 restoring force", "",
+              "Method 3's restoring force along a direction d is the largest -F3 . d met on the ray from method 2's "
+              "grasp position along d (the method 3 field interpolated on its grid).", ""]  # fmt: skip
+    rows = []
+    for case in s["cases"]:
+        for i, p in enumerate(case["pullout"]):
+            rows.append([fmt(case["friction"]), str(i), ", ".join(fmt(v, 3) for v in p["direction"]), fmt(p["pullout_force_N"]),
+                         PULL_STATUS_NAMES[p["status"]], ", ".join(flag_names(p["flags"])) or "-",
+                         fmt(p["method3_max_restoring_N"]), fmt(p["method3_at_mm"])])  # fmt: skip
+    lines += _table(["mu", "#", "direction", "pull-out (N)", "status", "flags", "method 3 restoring (N)", "at (mm)"], rows)
+    lines += ["", "![pull-out](pullout.png)", ""]
+    lines += [f"Force-displacement curves: " + ", ".join(f"[mu = {fmt(c['friction'])}](pullout_curves_mu{c['friction']:g}.png)" for c in s["cases"]), ""]
+    lines += ["Findings:", ""]
+    for case in s["cases"]:
+        lines += [f"- {text}" for text in pullout_findings(case)]
+    sup = s["superposition"]
+    lines += ["", "## 3. Whole hand against superposition (frictionless)", "",
+              f"One finger's field on {sup['finger_points']} finger-frame points, superposed onto the hand points.", ""]  # fmt: skip
+    lines += _table(
+        ["median rel. diff.", "95th pct rel. diff.", "max diff (N)", "volume whole hand (cm^3)", "volume superposed (cm^3)",
+         "volume difference", "Jaccard", "compared points"],
+        [[fmt(sup["median_relative_difference"]), fmt(sup["p95_relative_difference"]), fmt(sup["max_abs_difference_N"]),
+          fmt(sup["full_volume_m3"] * 1e6), fmt(sup["superposed_volume_m3"] * 1e6), fmt(sup["volume_difference"]),
+          fmt(sup["volume_jaccard"]), str(sup["compared_points"])]],
+    )  # fmt: skip
+    lines += ["", "![superposition](superposition.png)", "", "Findings:", ""]
+    lines += [f"- {text}" for text in superposition_findings(sup)]
+    lines += ["", "## Cost", ""]
+    lines += _table(["stage", "seconds"], [[k, fmt(v)] for k, v in s["seconds"].items()])
+    lines += ["", "Data: `summary.json` (every number above) and `data/*.nc` (method 1 and 2 results, method 3 fields).", ""]
+    return "\n".join(lines)
+
+
+def write_report(comparison, folder: "str | Path") -> Path:
+    """Save the comparison's data, figures and ``report.md`` under ``folder``; returns the report path."""
+    import json
+
+    folder = Path(folder)
+    comparison.save(folder)
+    summary = json.loads((folder / "summary.json").read_text())
+    _figure_regions(comparison, folder / "regions.png")
+    _figure_pullout(comparison, folder / "pullout.png")
+    _figure_superposition(comparison, folder / "superposition.png")
+    import matplotlib.pyplot as plt
+
+    for case in comparison.cases:
+        fig = case.pullout.plot(folder / f"pullout_curves_mu{case.friction:g}.png")
+        plt.close(fig)
+    path = folder / "report.md"
+    path.write_text(report_markdown(summary))
+    return path
