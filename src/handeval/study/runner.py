@@ -438,6 +438,7 @@ def layout_summary(job: LayoutJob, sup: SuperposedField, region: Any, hand_point
         "positions": int(above.sum()),
         "infeasible": int((sup.infeasible & above).sum()),
         "failed": int(sup.failed.sum()),
+        "patched": int(sup.patched.sum()),
         "outside": int(sup.outside.any(axis=1).sum()),
     }
 
@@ -473,6 +474,7 @@ def layout_row(study: Study, case: Case, radius: float, summary: dict[str, Any],
         positions=summary["positions"],
         infeasible=summary["infeasible"],
         failed=summary["failed"],
+        patched=summary["patched"],
         outside=summary["outside"],
         excluded_elements=summary["excluded_elements"],
         flags=";".join(f for f, on in (("finger-contact", touching), ("failed-points", summary["failed"] > 0),

@@ -121,8 +121,8 @@ def count_flags(dataset: Any) -> dict[str, int]:
     """Flagged points of a result, by reason (each point counted once, most severe reason first).
 
     A point is flagged when its ``status`` (any level) is engine-error,
-    penetrated or step-capped, or when a float variable along ``point`` is not
-    finite there ("nan"). A result without a ``point`` dimension counts as one
+    penetrated or step-capped, or else when a float variable along ``point``
+    is not finite there ("nan"). A result without a ``point`` dimension counts as one
     point.
     """
     if "point" not in dataset.sizes:
@@ -132,16 +132,16 @@ def count_flags(dataset: Any) -> dict[str, int]:
         return {"nan": 1} if bad else {}
     n = int(dataset.sizes["point"])
     reason = np.full(n, "", dtype=object)
-    if "status" in dataset:
-        status = dataset["status"].transpose("point", ...).values.reshape(n, -1)
-        for code, name in reversed(list(FLAG_STATUSES.items())):  # most severe assigned last
-            reason[(status == code).any(axis=1)] = name
     nonfinite = np.zeros(n, dtype=bool)
     for variable in dataset.data_vars.values():
         if "point" in variable.dims and np.issubdtype(variable.dtype, np.floating):
             values = variable.transpose("point", ...).values.reshape(n, -1)
             nonfinite |= ~np.isfinite(values).all(axis=1)
     reason[nonfinite] = "nan"
+    if "status" in dataset:  # a status says more than a NaN: assigned after, most severe last
+        status = dataset["status"].transpose("point", ...).values.reshape(n, -1)
+        for code, name in reversed(list(FLAG_STATUSES.items())):
+            reason[(status == code).any(axis=1)] = name
     names, counts = np.unique(reason[reason != ""].astype(str), return_counts=True)
     return {str(k): int(c) for k, c in zip(names, counts)}
 

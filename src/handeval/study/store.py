@@ -49,8 +49,11 @@ STORE_VERSION = 1
 MARKER = "store.json"
 
 
-class StoreBusy(Exception):
-    """The store is locked by another process in a way that forbids this operation."""
+class StoreBusy(DesignError):
+    """The store is locked by a running study (``gc`` needs it alone); the CLI prints one line, exit 2."""
+
+    def __init__(self, root: Path):
+        super().__init__("store", str(root), "a store no study is running in (one is; try again when it has finished)")
 
 
 @dataclass(frozen=True)
@@ -192,9 +195,7 @@ class ResultStore:
             try:
                 fcntl.flock(handle.fileno(), mode | (0 if blocking else fcntl.LOCK_NB))
             except BlockingIOError:
-                raise StoreBusy(
-                    f"store {self.root} is in use by a running study; try again when it has finished"
-                ) from None
+                raise StoreBusy(self.root) from None
             try:
                 yield
             finally:

@@ -1,0 +1,32 @@
+"""The execution options every study command shares (``handeval study``, ``handeval paper``).
+
+Use them as parameter defaults of a typer command and pass the values on::
+
+    from handeval.study import cli_options as opt
+
+    def study_command(..., workers: Optional[int] = opt.WORKERS, scheduler: Optional[str] = opt.SCHEDULER,
+                      cluster: Optional[Path] = opt.CLUSTER, quiet: bool = opt.QUIET):
+        with open_study(out / "store", name=..., **opt.session_options(workers, scheduler, cluster, quiet)) as study:
+            ...
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+WORKERS = typer.Option(
+    None, "--workers", help="Local worker processes (default: one per CPU; 1 runs serially with MuJoCo's threads)."
+)
+SCHEDULER = typer.Option(None, "--scheduler", help="Run on a running Dask cluster, e.g. tcp://HOST:8786.")
+CLUSTER = typer.Option(
+    None, "--cluster", help="Start a Dask cluster on SLURM or PBS from this TOML file (docs/studies.md)."
+)
+QUIET = typer.Option(False, "--quiet", "-q", help="No progress output (plain log lines are used under CI=true).")
+
+
+def session_options(workers: int | None, scheduler: str | None, cluster: Path | None, quiet: bool) -> dict[str, Any]:
+    """Keyword arguments of :func:`handeval.study.open_study` from the shared options."""
+    return {"workers": workers, "scheduler": scheduler, "cluster": cluster, "quiet": quiet}
