@@ -21,8 +21,55 @@ AT_LIMIT_RAD = 1e-2
 HAND_FRAME_ATOL_M = 1e-9
 
 # --- statics (exact quasi-static reference) ----------------------------------
+# Sphere-phalanx gaps against MuJoCo's mj_geomDistance: both are closed-form
+# float64 distances on ~0.1 m coordinates (measured 1e-16 m), so round-off only.
+STATICS_GAP_ATOL_M = 1e-12
+# Analytic gap gradients and Hessians against central differences of the gap
+# and gradient with h = 1e-6 rad: truncation h^2 * |d3 gap| and round-off
+# eps / h are both ~1e-10 (measured 1e-10 on entries of order 1).
+STATICS_DERIVATIVE_ATOL = 1e-7
+# Joint-torque balance of a solved pose relative to the largest tendon or
+# spring torque: the SQP stops when its Newton step is below 1e-12 rad, so only
+# the round-off floor remains (measured <= 3e-12).
+STATICS_KKT_RTOL = 1e-9
+# The same balance rebuilt independently from MuJoCo's kinematics, spring and
+# actuator forces and contact Jacobians at the solved pose: round-off on both
+# sides (measured ~1e-12).
+STATICS_MUJOCO_BALANCE_RTOL = 1e-8
+# Closed-form one-phalanx force and angle: the solver is exact to its step
+# tolerance (1e-12 rad), so round-off only.
+STATICS_CLOSED_FORM_RTOL = 1e-9
+# Largest penetration of a solved pose into the sphere or palm, m: the
+# linearised constraints hold exactly at the converged Newton step.
+STATICS_PENETRATION_M = 1e-12
+# A feasible perturbation of a solved pose may lower the potential only by
+# round-off of potentials of order 0.1 J.
+STATICS_ENERGY_SLACK_J = 1e-13
 
 # --- field (method 3) --------------------------------------------------------
+# Closed form of a one-phalanx finger: the settled pose sits deeper than the
+# rigid one by the stiff contact's penetration (~10 um at these forces), which
+# moves the lever arm by ~1e-4 relative; 1e-3 leaves room for the settle tolerance.
+FIELD_CLOSED_FORM_RTOL = 1e-3
+# Direction of that force against the closed-form contact normal (unit vectors):
+# the penetration tilts the normal by ~penetration / lever arm.
+FIELD_DIRECTION_ATOL = 1e-3
+# A free joint (spring against tendon, no contact) stops settling once its speed
+# is below SettleSettings.velocity_tolerance (1e-3 rad/s); it is then within
+# about speed * damping / stiffness (1e-3 * 0.01 / 0.1 = 1e-4 rad) of rest.
+FIELD_FREE_ANGLE_ATOL_RAD = 2e-4
+# Moment about the centre of a frictionless sphere, N*m: every contact force
+# passes through the centre, so only round-off of (pos - c) x F remains
+# (|pos - c| ~ 0.05 m, |F| ~ 10 N, eps ~ 1e-16 -> 1e-15; 1e-9 is far above it).
+FIELD_MOMENT_ATOL_NM = 1e-9
+# Mirror symmetry y -> -y of the planar finger, N: MuJoCo's collision of the
+# mirrored geometry is not bit-symmetric; the settle tolerance (1e-3 rad/s over
+# the window) bounds the pose difference, so forces agree to ~1e-4 N.
+FIELD_MIRROR_ATOL_N = 1e-3
+# Accuracy against handeval.statics (issue 3): median and 99th percentile of the
+# relative force error over the points in contact.
+FIELD_STATICS_MEDIAN_RTOL = 1e-3
+FIELD_STATICS_P99_RTOL = 1e-2
 
 # --- region (superposition, acquisition) -------------------------------------
 # Acquisition region (owner: region). The region of a synthetic sink of radius
@@ -50,6 +97,12 @@ REGION_ROTATION_SCATTERED_RTOL = 1e-9
 # for it) and of rotated copies (the same arithmetic on rotated inputs): only
 # round-off of forces of order 1 N, N.
 SUPERPOSE_EXACT_ATOL_N = 1e-9
+# Full-hand field against superposition where no interpolation enters (hand
+# points on the palm axis map to one finger node) and the fingers do not touch
+# each other: measured 1e-16 relative (the engine steps each finger alike);
+# 1e-9 still catches any coupling, which is of order 1 (55-107% where the
+# fingers meet), relative.
+SUPERPOSE_FULL_HAND_RTOL = 1e-9
 
 # --- methods 1 and 2 ----------------------------------------------------------
 # Method 2 brackets the pull-out force between the last force held and the

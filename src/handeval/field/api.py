@@ -36,7 +36,7 @@ DEFAULT_LEVELS = 8
 # The engine options force fields are computed with unless the caller passes others:
 # the discrete-time integrator (implicit in position, stable with stiff contacts and
 # limits at large steps) and refsafe off (docs/field-format.md, "Accuracy").
-FIELD_ENGINE = EngineSettings(integrator="discrete", timestep=0.002)
+FIELD_ENGINE = EngineSettings(integrator="discrete", timestep=0.01)
 
 
 def tension_levels(design: HandDesign, tendon_levels: "int | Sequence[float] | np.ndarray | None") -> np.ndarray:

@@ -21,15 +21,21 @@ A model for this engine carries three sensors, added by
 
 Statuses (:data:`STATUS_NAMES`): 0 converged, 1 step-capped, 2 no-contact,
 3 infeasible-start, 4 penetrated. A simulation whose level hits the step cap
-(:attr:`SettleSettings.max_steps`) is rerun from the start at a smaller time
-step (:attr:`SettleSettings.retry_timestep_factor`) before its levels are
-flagged step-capped. A penetrated simulation stops: that level and every later
+(:attr:`SettleSettings.max_steps`) or penetrates is rerun from the start at a
+smaller time step (:attr:`SettleSettings.retry_timestep_factor`, up to
+:attr:`SettleSettings.retries` times) before its levels are flagged. A penetrated simulation stops: that level and every later
 one are flagged, with zero force. Forces are never NaN.
 
-Penetration ("tunnelling") is detected at every step, from the deepest contact
-between the object (or the palm) and the finger: deeper than
-:attr:`SettleSettings.penetration_limit` means the stiff contact did not hold,
-either because the finger jumped into the object or through it.
+Penetration ("tunnelling") is detected in two ways. (1) Depth: the deepest
+contact between the object (or the palm) and the finger is recorded at every
+step; deeper than :attr:`SettleSettings.penetration_limit` in the settled
+window means the stiff contact did not hold. (2) Pass-through: at every step,
+each finger link (the segment between its joint and the next, in the finger's
+plane) is checked for having swept across the object's centre, which a link
+outside the sphere never does; that catches a finger that jumped through the
+object between two steps and settled on its far side, where no contact is
+deep. A deep contact during a transient (a snap-through impact) that recovers
+is not flagged; ``max_depth`` reports it.
 
 Determinism: every simulation's trajectory depends only on its own inputs
 (``mujoco.batch`` is bit-identical at any thread count, and a simulation is
@@ -117,13 +123,19 @@ class SettleSettings:
     max_steps : int
         Step cap per level, at the model's time step (scaled up for reruns at a smaller step).
     retry_timestep_factor : float
-        Points that hit the cap are rerun from the start with the time step times this.
+        Points that hit the cap or penetrate are rerun from the start with the time step times this.
     retries : int
-        How many reruns, each at a further reduced step, before a level is flagged step-capped.
+        How many reruns, each at a further reduced step, before a level is flagged.
     penetration_limit : float or None
         Deepest allowed contact between the finger and the object or palm, m;
         deeper is "penetrated". None: half the thinnest phalanx half-thickness
         found in the model (see :func:`default_penetration_limit`).
+    joint_damping : float or None
+        Viscous damping of every finger joint during settling, N*m*s/rad,
+        replacing the design's; None keeps the design's. Damping does not
+        change a frictionless equilibrium, only how fast (and how smoothly)
+        the mechanism gets there. The default, 0.01, was tuned on the paper
+        finger with the discrete integrator at 10 ms (docs/field-format.md).
     batch_size : int
         Simulations per ``mujoco.batch.Batch``; bounds the memory.
     nthread : int
@@ -133,10 +145,11 @@ class SettleSettings:
     velocity_tolerance: float = 1e-3
     window: int = 5
     steps_per_call: int = 10
-    max_steps: int = 400
+    max_steps: int = 500
     retry_timestep_factor: float = 0.25
-    retries: int = 1
+    retries: int = 2
     penetration_limit: float | None = None
+    joint_damping: float | None = 0.01
     batch_size: int = 512
     nthread: int = 0
 
@@ -155,6 +168,8 @@ class SettleSettings:
             raise DesignError("settle.retries", self.retries, "zero or more")
         if self.penetration_limit is not None and not self.penetration_limit > 0:
             raise DesignError("settle.penetration_limit", self.penetration_limit, "a positive depth in m, or None")
+        if self.joint_damping is not None and not self.joint_damping >= 0:
+            raise DesignError("settle.joint_damping", self.joint_damping, "a non-negative damping in N*m*s/rad, or None")
         if self.batch_size < 1:
             raise DesignError("settle.batch_size", self.batch_size, "a positive number of simulations")
         if self.nthread < 0:
@@ -330,6 +345,59 @@ class _Sensors:
         self.palm_found, self.palm_dist = palm.start, palm.start + 1
 
 
+class _Chains:
+    """The planar link chains of the fingers, for the pass-through check."""
+
+    def __init__(self, model: mujoco.MjModel):
+        self.fingers = []
+        radius = float(model.geom_size[model.geom(OBJECT_GEOM).id][0])
+        i = 0
+        while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"f{i}_base") >= 0:
+            base = model.body(f"f{i}_base")
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, base.quat)
+            adr, lengths, reach = [], [], 0.0
+            j = 0
+            while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"f{i}_j{j}") >= 0:
+                adr.append(int(model.jnt_qposadr[model.joint(f"f{i}_j{j}").id]))
+                nxt = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"f{i}_p{j + 1}")
+                length = float(model.body_pos[nxt][2]) if nxt >= 0 else float(model.site(f"f{i}_tip").pos[2])
+                lengths.append(length)
+                geom = model.geom(f"f{i}_g{j}")
+                reach = max(reach, float(geom.size[1] if geom.type[0] == mujoco.mjtGeom.mjGEOM_BOX else geom.size[0]))
+                j += 1
+            # the sphere meets the finger plane only within this distance of it
+            self.fingers.append((rotation.reshape(3, 3), np.array(base.pos), np.array(adr), np.array(lengths), radius + reach))
+            i += 1
+
+    def crossed(self, centres: np.ndarray, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """(n,) bool: some link swept across the object's centre during these steps.
+
+        ``centres`` (n, 3) m; ``before`` (n, nq) the poses before the steps;
+        ``poses`` (n, k, nq) the poses after each step.
+        """
+        out = np.zeros(len(centres), dtype=bool)
+        q_all = np.concatenate([before[:, None, :], poses], axis=1)
+        for rotation, origin, adr, lengths, near in self.fingers:
+            local = (centres - origin) @ rotation  # finger frame
+            close = np.abs(local[:, 1]) < near
+            if not close.any():
+                continue
+            q = q_all[close][:, :, adr]
+            theta = np.cumsum(q, axis=2)
+            direction = np.stack([np.sin(theta), np.cos(theta)], axis=-1)  # (m, k+1, nj, 2) in (x, z)
+            steps = direction * lengths[None, None, :, None]
+            joints = np.cumsum(steps, axis=2) - steps  # each link's start
+            c = local[close][:, None, None, :][..., [0, 2]]
+            rel = c - joints
+            side = direction[..., 0] * rel[..., 1] - direction[..., 1] * rel[..., 0]
+            along = (direction * rel).sum(axis=-1) / lengths[None, None, :]
+            inside = (along >= 0.0) & (along <= 1.0)
+            flip = (np.sign(side[:, 1:]) * np.sign(side[:, :-1]) < 0) & inside[:, 1:] & inside[:, :-1]
+            out[np.flatnonzero(close)] |= flip.any(axis=(1, 2))
+        return out
+
+
 def _run(
     model: mujoco.MjModel,
     positions: np.ndarray,
@@ -346,6 +414,7 @@ def _run(
     result = SettleResult.empty(n, n_levels, nq)
     result.timestep[:] = model.opt.timestep
     sensors = _Sensors(model)
+    chains = _Chains(model)
     joint_dofs = np.arange(model.nv)
     mocap = int(model.body_mocapid[model.body("object").id])
     k = settings.steps_per_call
@@ -375,8 +444,10 @@ def _run(
                     records[key] = {
                         "sensordata": np.empty((key, k, model.nsensordata)),
                         "qvel": np.empty((key, k, model.nv)),
+                        "qpos": np.empty((key, k, model.nq)),
                     }
-                out = batch.rollout(k, record=("sensordata", "qvel"), ids=ids, out=records[key])
+                before = qpos[ids].copy()
+                out = batch.rollout(k, record=("sensordata", "qvel", "qpos"), ids=ids, out=records[key])
                 sens = out["sensordata"]
                 steps[ids] += k
                 obj_depth = np.where(sens[:, :, sensors.obj_found] > 0, -sens[:, :, sensors.obj_dist], 0.0)
@@ -384,16 +455,20 @@ def _run(
                 deepest = np.maximum(obj_depth.max(axis=1), palm_depth.max(axis=1))
                 depth[ids] = np.maximum(depth[ids], deepest)
                 speed = np.abs(out["qvel"][:, -w:, joint_dofs]).max(axis=(1, 2))
-                penetrated = deepest > limit
+                settled_depth = np.maximum(obj_depth[:, -w:].max(axis=1), palm_depth[:, -w:].max(axis=1))
+                crossed = chains.crossed(positions[start + ids], before, out["qpos"])
+                penetrated = (settled_depth > limit) | crossed
                 settled = (speed < settings.velocity_tolerance) & ~penetrated
                 capped = (steps[ids] >= max_steps) & ~settled & ~penetrated
                 done = settled | capped | penetrated
                 if done.any():
                     rows = ids[done]
                     win = sens[done, -w:]
-                    force = win[:, :, sensors.force].mean(axis=1)
+                    # The sensor's wrench acts on the finger (its normal points from the
+                    # object to the finger); the object gets the opposite.
+                    force = -win[:, :, sensors.force].mean(axis=1)
                     arm = win[:, :, sensors.pos] - positions[start + rows][:, None, :]
-                    moment = (win[:, :, sensors.torque] + np.cross(arm, win[:, :, sensors.force])).mean(axis=1)
+                    moment = -(win[:, :, sensors.torque] + np.cross(arm, win[:, :, sensors.force])).mean(axis=1)
                     count = win[:, -1, sensors.count].astype(np.int32)
                     status = np.where(capped[done], STEP_CAPPED, CONVERGED).astype(np.int8)
                     empty = (count == 0) & settled[done]
@@ -468,6 +543,9 @@ def settle_levels(
     else:
         qpos0 = np.broadcast_to(np.asarray(initial_qpos, dtype=float), (n, model.nq)).copy()
     limit = settings.penetration_limit or default_penetration_limit(model)
+    if settings.joint_damping is not None:
+        model = copy.copy(model)
+        model.dof_damping[:] = settings.joint_damping
     n_levels = tensions.shape[1]
     result = SettleResult.empty(n, n_levels, model.nq)
     infeasible = start_overlaps(model, positions, qpos0)
@@ -484,7 +562,8 @@ def settle_levels(
     run_model = model
     factor = 1.0
     for _ in range(settings.retries):
-        capped = todo[(result.status[todo] == STEP_CAPPED).any(axis=1)]
+        failed = (result.status[todo] == STEP_CAPPED) | (result.status[todo] == PENETRATED)
+        capped = todo[failed.any(axis=1)]
         if len(capped) == 0:
             break
         factor *= settings.retry_timestep_factor
