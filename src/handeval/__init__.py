@@ -24,3 +24,6 @@ from handeval.region.superpose import superpose as superpose
 from handeval.field import ForceField as ForceField
 from handeval.field import force_field as force_field
 from handeval.field import load_field as load_field
+from handeval.methods import direct_test as direct_test
+from handeval.methods import pullout_test as pullout_test
+from handeval.methods import compare_methods as compare_methods

@@ -11,3 +11,9 @@ from handeval.methods.pullout import PullOutResult as PullOutResult
 from handeval.methods.pullout import PullSettings as PullSettings
 from handeval.methods.pullout import hemisphere_directions as hemisphere_directions
 from handeval.methods.pullout import pullout_test as pullout_test
+from handeval.methods.compare import RESOLUTIONS as RESOLUTIONS
+from handeval.methods.compare import Comparison as Comparison
+from handeval.methods.compare import compare_methods as compare_methods
+from handeval.methods.compare_report import write_report as write_report
+from handeval.methods.superposition import fingers_interfere as fingers_interfere
+from handeval.methods.superposition import superposition_error as superposition_error

@@ -74,8 +74,8 @@ RESOLUTIONS: dict[str, Resolution] = {
         RunSettings(ramp_time=0.5, max_time=3.0),
         PullSettings(growth=2.0, bisections=1, level_time=0.5),
     ),  # fmt: skip
-    # 11 x 11 x 8 points at 15 mm, 8 directions: minutes on two cores.
-    "quick": Resolution("quick", 0.015, 0.075, 0.105, 4, 8),
+    # 7 x 7 x 6 points at 20 mm, 6 directions: minutes on two cores.
+    "quick": Resolution("quick", 0.02, 0.06, 0.1, 4, 6),
     # 17 x 17 x 15 points at 10 mm, 24 directions.
     "full": Resolution("full", 0.01, 0.08, 0.14, 8, 24),
 }

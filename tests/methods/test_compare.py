@@ -1,0 +1,131 @@
+"""`handeval compare` on tiny grids: the report is produced, and its numbers are those of its data files."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from handeval import load_field
+from handeval.cli import run_app
+from handeval.design.toml_format import design_from_toml
+from handeval.methods.compare import region_comparison, restoring_forces
+from handeval.methods.compare_report import fmt
+from handeval.methods.superposition import compare_fields
+
+RADIUS = 0.03
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory, examples_dir):
+    # The paper hand with s = 60 mm: a 30 mm sphere fits on the palm between the fingers.
+    folder = tmp_path_factory.mktemp("compare")
+    text = (examples_dir / "paper_hand.toml").read_text().replace('spacing = "30 mm"', 'spacing = "60 mm"')
+    design_file = folder / "wide.toml"
+    design_file.write_text(text)
+    out = folder / "report"
+    assert run_app(["compare", str(design_file), "--radius", "30mm", "--resolution", "test", "-o", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def summary(report_dir):
+    return json.loads((report_dir / "summary.json").read_text())
+
+
+def test_report_and_figures_are_written(report_dir):
+    text = (report_dir / "report.md").read_text()
+    for heading in ("## 1. Method 1 region against method 3 region", "## 2. Method 2", "## 3. Whole hand against superposition"):
+        assert heading in text
+    for name in ("regions.png", "pullout.png", "superposition.png", "pullout_curves_mu0.png", "pullout_curves_mu0.5.png"):
+        assert (report_dir / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"{name})" in text
+
+
+def _case_files(report_dir, tag):
+    direct = xr.open_dataset(report_dir / "data" / f"method1_{tag}.nc", engine="h5netcdf")
+    field = load_field(report_dir / "data" / f"method3_{tag}.nc")
+    pull = xr.open_dataset(report_dir / "data" / f"method2_{tag}.nc", engine="h5netcdf")
+    return direct, field, pull
+
+
+@pytest.mark.parametrize("index, tag", [(0, "mu0"), (1, "mu0.5")])
+def test_region_numbers_match_data_files(report_dir, summary, index, tag):
+    case = summary["cases"][index]
+    direct, field, _ = _case_files(report_dir, tag)
+    design = design_from_toml(direct.attrs["design_toml"])
+    points = direct["starts"].values
+    np.testing.assert_array_equal(points, field.dataset["points"].values)  # both methods on the same points
+    outcome = direct["outcome"].values
+    counts = case["method1_outcomes"]
+    assert [counts[k] for k in ("acquired", "held", "ejected", "missed", "failed")] == np.bincount(outcome, minlength=5).tolist()
+    again = region_comparison(
+        design, RADIUS, points, outcome, field.dataset["force"].values[:, -1], field.valid[:, -1]
+    ).summary()
+    regions = case["regions"]
+    for key in ("jaccard", "method1_volume_cm3", "method3_volume_cm3", "both_volume_cm3", "compared_elements"):
+        assert regions[key] == again[key]
+    union = regions["method1_volume_cm3"] + regions["method3_volume_cm3"] - regions["both_volume_cm3"]
+    if union > 0:
+        assert regions["jaccard"] == pytest.approx(regions["both_volume_cm3"] / union, rel=1e-12)
+    side = regions["where"]["method3_only"]["side_cm3"]
+    assert sum(side.values()) == pytest.approx(regions["method3_only_volume_cm3"], rel=1e-12, abs=1e-12)
+    row = f"| {fmt(case['friction'])} | {fmt(again['method1_volume_cm3'])} | {fmt(again['method3_volume_cm3'])} | "
+    assert row + f"{fmt(again['both_volume_cm3'])} | {fmt(again['jaccard'])} |" in (report_dir / "report.md").read_text()
+
+
+@pytest.mark.parametrize("index, tag", [(0, "mu0"), (1, "mu0.5")])
+def test_pullout_numbers_match_data_files(report_dir, summary, index, tag):
+    rows = summary["cases"][index]["pullout"]
+    _, field, pull = _case_files(report_dir, tag)
+    np.testing.assert_array_equal([r["pullout_force_N"] for r in rows], pull["pullout_force"].values)
+    ds = field.dataset
+    again = restoring_forces(
+        ds["points"].values, ds["force"].values[:, -1], field.valid[:, -1], pull["grasp_position"].values,
+        pull["directions"].values, summary["spacing_mm"] * 1e-3 / 4,
+    )  # fmt: skip
+    np.testing.assert_array_equal([r["method3_max_restoring_N"] for r in rows], again.max_restoring)
+    text = (report_dir / "report.md").read_text()
+    for r in rows:
+        assert f"| {fmt(r['pullout_force_N'])} |" in text
+
+
+def test_frictional_pullout_holds_and_method3_resists(summary):
+    # with friction the grasp forms and every direction releases at a positive, finite force;
+    # method 3 pushes the object back towards the grasp along every pull direction.
+    rows = summary["cases"][1]["pullout"]
+    for r in rows:
+        assert r["status"] == 0 and 0 < r["pullout_force_N"] < np.inf
+        assert r["method3_max_restoring_N"] > 0
+
+
+def test_superposition_numbers_match_data_files(report_dir, summary):
+    full = load_field(report_dir / "data" / "method3_mu0.nc")
+    finger = load_field(report_dir / "data" / "method3_finger0_mu0.nc")
+    design = design_from_toml(full.dataset.attrs["design_toml"])
+    again = compare_fields(design, full, finger).summary()
+    sup = summary["superposition"]
+    for key in ("median_relative_difference", "p95_relative_difference", "full_volume_m3", "superposed_volume_m3", "compared_points"):
+        assert sup[key] == again[key] or (np.isnan(sup[key]) and np.isnan(again[key]))
+    assert sup["compared_points"] > 0
+    assert f"| {fmt(again['median_relative_difference'])} | {fmt(again['p95_relative_difference'])} |" in (
+        report_dir / "report.md"
+    ).read_text()
+
+
+@pytest.mark.parametrize(
+    "args, field",
+    [(["--resolution", "huge"], "resolution"), (["--radius", "-3mm"], "--radius"), (["--medium", "honey"], "medium")],
+)
+def test_compare_bad_input_is_one_line_exit_2(tmp_path, examples_dir, capsys, args, field):
+    out = tmp_path / "out"
+    argv = ["compare", str(examples_dir / "paper_hand.toml"), "--radius", "30mm", "-o", str(out)]
+    for i in range(0, len(args), 2):
+        if args[i] in argv:
+            argv[argv.index(args[i]) + 1] = args[i + 1]
+        else:
+            argv += args[i : i + 2]
+    assert run_app(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0]
+    assert not out.exists()
