@@ -17,7 +17,6 @@ from handeval.cli import field_cmd as _field_cmd  # noqa: F401,E402
 from handeval.cli import render_cmd as _render_cmd  # noqa: F401,E402
 from handeval.cli import compare_cmd as _compare_cmd  # noqa: F401,E402
 from handeval.cli import planar_cmd as _planar_cmd  # noqa: F401,E402
-from handeval.cli import store_cmd as _store_cmd  # noqa: F401,E402
 from handeval.cli import paper_cmd as _paper_cmd  # noqa: F401,E402
 from handeval.cli import study_cmd as _study_cmd  # noqa: F401,E402
 from handeval.cli import store_cmd as _store_cmd  # noqa: F401,E402
