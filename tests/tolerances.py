@@ -70,6 +70,10 @@ FIELD_MIRROR_ATOL_N = 1e-3
 # relative force error over the points in contact.
 FIELD_STATICS_MEDIAN_RTOL = 1e-3
 FIELD_STATICS_P99_RTOL = 1e-2
+# Point-levels the engine may flag (step-capped or penetrated after its reruns)
+# in that test: snap-through events of the cylinder tip on the palm that even a
+# 4x and 16x smaller step do not settle; 2 % keeps the field usable.
+FIELD_FLAGGED_FRACTION = 0.02
 
 # --- region (superposition, acquisition) -------------------------------------
 # Acquisition region (owner: region). The region of a synthetic sink of radius

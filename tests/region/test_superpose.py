@@ -19,7 +19,7 @@ from handeval.region.superpose import (
     grid_points_from_axes,
     superpose,
 )
-from tolerances import SUPERPOSE_EXACT_ATOL_N
+from tolerances import SUPERPOSE_EXACT_ATOL_N, SUPERPOSE_FULL_HAND_RTOL
 
 RADIUS = 0.04
 
@@ -59,6 +59,19 @@ def linear_force(q):
     return q @ A.T + B
 
 
+def overlaps_a_rest_finger(design, p, radius=RADIUS):
+    """Independent check: within radius + 5 mm of a straight finger's axis (a capped cylinder), hand frame."""
+    hit = np.zeros(len(p), dtype=bool)
+    for t in finger_transforms(design):
+        base = t.translation
+        rel = p - base
+        along = rel[:, 2]
+        radial = np.maximum(np.hypot(rel[:, 0], rel[:, 1]) - 0.005, 0.0)
+        axial = np.maximum(np.abs(along - 0.0625) - 0.0625, 0.0)
+        hit |= np.hypot(radial, axial) < radius - 1e-6
+    return hit
+
+
 def hand_points(rng, n=400):
     return np.column_stack([rng.uniform(-0.1, 0.1, n), rng.uniform(-0.1, 0.1, n), rng.uniform(RADIUS, 0.2, n)])
 
@@ -78,8 +91,10 @@ def test_three_copies_equal_the_direct_sum_of_the_rotated_fields(tri_design):
     for transform in finger_transforms(tri_design):
         local = (p - transform.translation) @ transform.rotation  # R^T (p - t)
         expected += linear_force(local) @ transform.rotation.T
-    assert result.valid.all()
-    np.testing.assert_allclose(result.force, expected, rtol=0, atol=SUPERPOSE_EXACT_ATOL_N)
+    np.testing.assert_array_equal(result.valid, ~overlaps_a_rest_finger(tri_design, p))
+    assert result.valid.sum() > 200
+    ok = result.valid
+    np.testing.assert_allclose(result.force[ok], expected[ok], rtol=0, atol=SUPERPOSE_EXACT_ATOL_N)
     np.testing.assert_allclose(result.finger_forces.sum(axis=0), result.force, rtol=0, atol=SUPERPOSE_EXACT_ATOL_N)
 
 
@@ -94,6 +109,7 @@ def test_three_copies_at_120_deg_give_a_three_fold_symmetric_field(tri_design):
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     base = superpose(field, tri_design, p)
     turned = superpose(field, tri_design, p @ rot.T)
+    np.testing.assert_array_equal(turned.valid, base.valid)
     np.testing.assert_allclose(turned.force, base.force @ rot.T, rtol=0, atol=SUPERPOSE_EXACT_ATOL_N)
     # and each finger's share moves to the next finger (0 -> +theta -> -theta -> 0)
     np.testing.assert_allclose(turned.finger_forces[1], base.finger_forces[0] @ rot.T, atol=SUPERPOSE_EXACT_ATOL_N)
@@ -108,6 +124,7 @@ def test_scattered_finger_points_interpolate_a_linear_field_exactly(tri_design):
     p = hand_points(rng, 100)
     grid_result = superpose(synthetic_field(covering_grid(), linear_force(covering_grid())), tri_design, p)
     scattered_result = superpose(field, tri_design, p)
+    np.testing.assert_array_equal(scattered_result.valid, grid_result.valid)
     np.testing.assert_allclose(scattered_result.force, grid_result.force, rtol=0, atol=SUPERPOSE_EXACT_ATOL_N)
 
 
@@ -138,35 +155,56 @@ def test_beyond_reach_contributes_zero_and_inside_reach_off_grid_is_flagged(pape
     np.testing.assert_array_equal(part.outside_count, part.outside.sum(axis=0))
 
 
-def test_infeasible_nodes_and_palm_make_hand_points_infeasible(tri_design):
+def test_infeasible_positions_come_from_the_rest_geometry_and_the_palm(paper_design):
+    """Exact: the object overlaps a rest finger (any shape) or cuts the palm plane."""
+    from handeval.region.superpose import rest_overlap
+
+    rng = np.random.default_rng(8)
+    for shape, design in (("cylinder", paper_design), ("box", None)):
+        if design is None:
+            from handeval.analysis.paper import paper_hand
+
+            design = paper_hand("box")
+        q = np.column_stack([rng.uniform(-0.08, 0.08, 4000), rng.uniform(-0.08, 0.08, 4000), rng.uniform(-0.05, 0.2, 4000)])
+        hit = rest_overlap(design.finger, q, RADIUS)
+        half_x, half_y = (0.005, 0.005) if shape == "cylinder" else (0.005, 0.030)
+        # far from the finger: never; deep inside the finger's slab: always
+        far = (np.abs(q[:, 0]) > half_x + RADIUS) | (np.abs(q[:, 1]) > half_y + RADIUS) | (q[:, 2] > 0.125 + RADIUS)
+        assert not hit[far].any()
+        inside = (np.abs(q[:, 0]) < half_x) & (np.abs(q[:, 1]) < half_y) & (q[:, 2] > 0) & (q[:, 2] < 0.125)
+        assert hit[inside].all()
+        if shape == "cylinder":
+            radial = np.maximum(np.hypot(q[:, 0], q[:, 1]) - 0.005, 0.0)
+            axial = np.maximum(np.abs(q[:, 2] - 0.0625) - 0.0625, 0.0)
+            np.testing.assert_array_equal(hit, np.hypot(radial, axial) < RADIUS - 1e-6)
+    design = with_layout(paper_design, np.radians(120.0), 0.06)
     points = covering_grid()
+    field = synthetic_field(points, linear_force(points))
+    p = hand_points(rng, 500)
+    p[:20, 2] = RADIUS - 0.002  # cuts the palm
+    result = superpose(field, design, p)
+    assert result.infeasible[:20].all()
+    np.testing.assert_array_equal(result.infeasible[20:], overlaps_a_rest_finger(design, p[20:]))
+
+
+def test_nodes_without_data_never_leak_zero_forces(tri_design):
+    """A constant field with infeasible and failed nodes: every valid point gets the constant exactly."""
+    points = covering_grid()
+    rng = np.random.default_rng(9)
     status = np.zeros(len(points), dtype=np.int8)
-    # the object overlaps the rest finger within 12 mm of its axis (a column x = y = 0 in the finger frame)
-    status[np.hypot(points[:, 0], points[:, 1]) < 0.012] = 3
-    failed_node = np.array([0.1, 0.0, 0.1])
-    status[np.all(np.abs(points - failed_node) < 1e-9, axis=1)] = 4  # one failed simulation
-    assert (status == 4).sum() == 1
-    field = synthetic_field(points, linear_force(points), status=status)
-    p = hand_points(np.random.default_rng(5), 2000)
-    p[:5, 2] = RADIUS - 0.002  # cuts the palm
-    finger0 = finger_transforms(tri_design)[0]
-    p[5] = finger0.apply(failed_node[None, :] + 0.004)[0]  # in a cell next to the failed node of finger 0
+    status[rng.random(len(points)) < 0.15] = 3
+    status[rng.random(len(points)) < 0.05] = 4
+    constant = np.array([0.4, -1.0, 2.5])
+    field = synthetic_field(points, np.tile(constant, (len(points), 1)), status=status)
+    p = hand_points(rng, 1500)
     result = superpose(field, tri_design, p)
-    assert result.infeasible[:5].all()
-    assert result.failed[5] and not result.valid[5]
-    reach = 0.012 + 0.01 * np.sqrt(2)  # a cell's nodes lie within one cell diagonal (in x-y) of the point
-    near_any = np.zeros(len(p), dtype=bool)
-    for transform in finger_transforms(tri_design):
-        local = transform.inverse().apply(p)
-        radial = np.hypot(local[:, 0], local[:, 1])
-        assert result.infeasible[radial < 0.012 - 0.01 * np.sqrt(2)].all()
-        near_any |= radial <= reach
-    # away from every infeasible column, and from the palm, the point is valid and the force exact
-    clear = ~near_any & (p[:, 2] >= RADIUS) & ~result.failed
-    assert clear.sum() > 0.3 * len(p)
-    assert result.valid[clear].all()
-    assert not result.valid[result.infeasible | result.failed].any()
-    np.testing.assert_array_equal(result.force[~result.valid], 0.0)
+    expected = sum(constant @ t.rotation.T for t in finger_transforms(tri_design))
+    ok = result.valid
+    assert ok.sum() > 500
+    np.testing.assert_allclose(result.force[ok], np.tile(expected, (ok.sum(), 1)), rtol=0, atol=SUPERPOSE_EXACT_ATOL_N)
+    assert result.failed.sum() > 0 and result.patched.sum() > 0
+    assert not (result.valid & result.failed).any() and not (result.valid & result.infeasible).any()
+    np.testing.assert_array_equal(result.force[~ok], 0.0)
 
 
 def test_reach_box_bounds_the_finger_in_every_pose(paper_design):
@@ -192,3 +230,55 @@ def test_a_hand_frame_field_is_refused(tri_design):
     field.attrs["frame"] = "hand"
     with pytest.raises(DesignError, match="frame"):
         superpose(field, tri_design, hand_points(np.random.default_rng(7), 5))
+
+
+def test_superposition_matches_a_full_hand_simulation(paper_design, capsys):
+    """Three fingers press on one object: full hand = sum of the three fingers, while they do not touch each other.
+
+    (tests/methods covers two far-apart fingers; here three forces add.) Hand
+    points on the palm axis map to the same finger-frame node for all three
+    fingers, so no interpolation enters: the difference is the engine's alone.
+    Whether the fingers touch each other is read from the full hand's settled
+    pose at each tendon level; they do once they wrap over the object, and the
+    difference there is printed, not bounded.
+    """
+    import mujoco
+
+    from handeval.field import force_field
+    from handeval.model import build_model
+
+    spacing, radius, levels = 0.07, RADIUS, 4
+    design = with_layout(paper_design, np.radians(120.0), spacing)
+    h = design.palm.base_height
+    heights = np.array([0.05, 0.07, 0.09])
+    hand = np.column_stack([np.zeros(3), np.zeros(3), heights])
+    finger_points = grid_points_from_axes((np.array([spacing - 0.01, spacing]), np.array([0.0, 0.01]), heights - h))
+    full = force_field(design, object_radius=radius, points=hand, finger=None, tendon_levels=levels).dataset
+    single = force_field(design, object_radius=radius, points=finger_points, finger=0, tendon_levels=levels)
+    model = build_model(design, allow_finger_contact=True)
+    data = mujoco.MjData(model)
+    owner = [model.geom(g).name.split("_")[0] for g in range(model.ngeom)]
+    apart, touching = [], []
+    for level in range(levels):
+        sup = superpose(single, design, hand, level=level)
+        assert sup.valid.all()
+        for k in range(len(hand)):
+            data.qpos[:] = full["qpos"].values[k, level]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_collision(model, data)
+            meet = any(
+                owner[c.geom[0]] != owner[c.geom[1]] and "palm" not in (owner[c.geom[0]], owner[c.geom[1]])
+                for c in data.contact[: data.ncon]
+                if c.dist < 0
+            )
+            f_full = full["force"].values[k, level]
+            if np.linalg.norm(f_full) < 1.0 or full["status"].values[k, level] > 1:
+                continue
+            rel = float(np.linalg.norm(f_full - sup.force[k]) / np.linalg.norm(f_full))
+            (touching if meet else apart).append((heights[k], level, rel))
+    with capsys.disabled():
+        print("\nfull hand vs superposition on the palm axis (theta 120 deg, s 70 mm, r 40 mm), relative difference:")
+        for name, cases in (("fingers apart", apart), ("fingers touching", touching)):
+            print(f"  {name}: " + ", ".join(f"z={z * 1e3:g} mm level {lv}: {rel:.2e}" for z, lv, rel in cases))
+    assert len(apart) >= 2
+    assert max(rel for _, _, rel in apart) <= SUPERPOSE_FULL_HAND_RTOL

@@ -8,8 +8,12 @@ box variant of Fig. 8e) in code; the shipped ``examples/paper_hand.toml`` and
 
 Choices the paper leaves open (see ../shared/notes/paper.md) are ours and
 named here: base joints 10 mm above the palm plate; one tendon per finger
-at 40 N; the box variant evaluated at theta = 120 deg, s = 30 mm (Fig. 8b vs
-8e); Fig. 8 at s = 30 mm.
+at 40 N; the box variant compared at theta = 120 deg (Fig. 8b vs
+8e) at each one's best spacing and at the cylinder's; Fig. 8 at the best
+spacing for r = 40 mm (from the data). With the fingers standing straight at
+rest, an object of radius r can rest on the palm centre only when
+s > r + 5 mm (half the finger diameter), so s = 30 mm leaves a 40 mm sphere no
+seat.
 """
 
 from __future__ import annotations
@@ -69,10 +73,11 @@ _ALL_SPACINGS = tuple(s * MM for s in SPACINGS_MM)
 _ALL_RADII = tuple(r * MM for r in RADII_MM)
 
 RESOLUTIONS: dict[str, Resolution] = {
-    # A tiny run for CI: every stage and every output, two radii, a coarse grid.
-    "test": Resolution(20 * MM, 20 * MM, (30 * MM, 40 * MM), (40 * MM,), _ALL_THETAS, (0.0, 30 * MM, 60 * MM), 2),
-    # The default: the whole sweep in at most 5 minutes on two cores.
-    "quick": Resolution(10 * MM, 10 * MM, _ALL_RADII, (FIG8_RADIUS_MM * MM,), _ALL_THETAS, _ALL_SPACINGS, 4),
+    # A tiny run for CI: every stage and every output, one radius, a coarse grid.
+    "test": Resolution(25 * MM, 20 * MM, (40 * MM,), (40 * MM,), _ALL_THETAS, (0.0, 30 * MM, 60 * MM), 2),
+    # The default: the whole sweep in at most 5 minutes on two cores (12.5 mm finger grid: 6,836
+    # simulations for 5 fields; 10 mm would take 12,288, about 4.5 minutes of fields alone).
+    "quick": Resolution(12.5 * MM, 10 * MM, _ALL_RADII, (FIG8_RADIUS_MM * MM,), _ALL_THETAS, _ALL_SPACINGS, 4),
     # The paper's fidelity: 5 mm grids, the box variant at every radius.
     "fine": Resolution(5 * MM, 5 * MM, _ALL_RADII, _ALL_RADII, _ALL_THETAS, _ALL_SPACINGS, 8),
 }
@@ -114,15 +119,12 @@ def paper_study(resolution: str = "quick") -> tuple[Study, Resolution]:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     res = RESOLUTIONS[resolution]
     sweep = (Parameter("layout.theta", res.thetas, "angle"), Parameter("layout.spacing", res.spacings, "length"))
-    reference = (
-        Parameter("layout.theta", (REFERENCE_THETA_DEG * DEG,), "angle"),
-        Parameter("layout.spacing", (REFERENCE_SPACING_MM * MM,), "length"),
-    )
     study = Study(
         name=f"paper_analysis2_{resolution}",
         series=(
             Series("cylinder", paper_hand("cylinder"), res.radii, sweep),
-            Series("box", paper_hand("box"), res.box_radii, reference),
+            # the box variant costs one field per radius; its layouts are cheap, so it gets the whole sweep
+            Series("box", paper_hand("box"), res.box_radii, sweep),
         ),
         grid=GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing),
     )

@@ -109,8 +109,8 @@ def run_checks(result: StudyResult, findings: dict[str, Any]) -> dict[str, Any]:
     radius = radius_mm * 1e-3
     thetas = sorted({r["theta_deg"] for r in select(rows, series="cylinder")})
     theta = nearest(thetas, REFERENCE_THETA_DEG)
-    candidates = select(rows, series="cylinder", radius_mm=radius_mm, theta_deg=theta)
-    s_mm = max(candidates, key=lambda r: r["volume_cm3"])["s_mm"]
+    candidates = sorted(select(rows, series="cylinder", radius_mm=radius_mm, theta_deg=theta), key=lambda r: r["s_mm"])
+    s_mm = max(candidates, key=lambda r: r["volume_cm3"])["s_mm"]  # the first largest (the smallest s on ties)
     index = case_index(result, "cylinder", theta, s_mm)
     study = result.study
     grid = study.grid
@@ -178,6 +178,8 @@ def figure_panels(result: StudyResult, findings: dict[str, Any]) -> dict[str, An
 
     r8 = nearest(radii, FIG8_RADIUS_MM)
     s8 = findings["spacing"]["per_radius"][r8]["best_s_mm"]
+    if math.isnan(s8):  # every region of this radius is empty: show the reference spacing
+        s8 = nearest(spacings, REFERENCE_SPACING_MM)
     fig8 = []
     for letter, theta in zip("abcd", thetas):
         i = case_index(result, "cylinder", theta, s8)

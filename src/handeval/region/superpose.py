@@ -23,13 +23,25 @@ For every hand point ``p`` and finger ``i`` the point is mapped into finger
   unknown. The hand point is flagged ``outside`` for that finger and is not
   valid. A field computed on :func:`finger_workspace_bounds` has none.
 
-A field node whose status is ``infeasible-start`` (the object overlaps the
-finger or the palm at rest) or ``penetrated`` carries no usable force. A hand
-point whose interpolation gives weight (more than :data:`NODE_WEIGHT_EPS`) to
-such a node is not valid: ``infeasible`` for the first, ``failed`` for the
-second. A hand point where the object would cut the palm plane
-(``z < radius``; the single-finger model's palm is a large plate) is
-``infeasible`` as well.
+Where the object cannot be
+-------------------------
+A hand point is ``infeasible`` where the object would overlap a finger at
+rest (checked exactly, on the rest pose's shapes: :func:`rest_overlap`) or
+reach below the palm plane (``z < radius``; the single-finger model's palm is
+a plate larger than any reach, and the hand's palm is treated the same way).
+Infeasible points are excluded from the region.
+
+Nodes without data
+------------------
+Field nodes with status ``infeasible-start`` or ``penetrated`` carry no
+usable force. The force at a hand point is interpolated over the usable nodes
+only (the linear weights renormalised to the usable ones), so the zero forces
+stored at such nodes never leak into their neighbours. A point whose usable
+weight is at most one half lacks data: it is ``failed`` when a penetrated
+node took part (a failed simulation; counted and excluded, the study goes on)
+and ``infeasible`` otherwise (a sliver next to a finger that the grid cannot
+resolve). Points that used a penetrated node but kept most of their weight are
+valid and counted in ``patched``.
 """
 
 from __future__ import annotations
@@ -52,6 +64,13 @@ STATUS_PENETRATED = 4
 # gives its neighbour layer a weight of that order, far below this.
 NODE_WEIGHT_EPS = 1e-6
 
+# A hand point needs more than this share of its interpolation weight on usable nodes.
+MIN_USABLE_WEIGHT = 0.5
+
+# Overlap deeper than this between the object and a rest finger makes a position infeasible, m
+# (the field engine's start-overlap depth, handeval.field.engine.START_OVERLAP_DEPTH).
+REST_OVERLAP_DEPTH_M = 1e-6
+
 # Round-off allowance when a point is tested against a box or the palm, m.
 GEOMETRY_TOLERANCE_M = 1e-9
 
@@ -71,9 +90,11 @@ class SuperposedField:
     valid : (n,) bool
         Usable points: not infeasible, not failed, outside no finger's data.
     infeasible : (n,) bool
-        The object overlaps a finger or the palm at rest.
+        The object overlaps a finger or the palm at rest (or a sliver the grid cannot resolve).
     failed : (n,) bool
-        A finger node used here has status ``penetrated`` (a failed simulation).
+        Not enough data here because of failed (penetrated) simulations.
+    patched : (n,) bool
+        Valid, but a failed node's share of the interpolation was dropped.
     outside : (n, n_fingers) bool
         The point is within finger ``i``'s reach but outside its field's points.
     object_radius : float
@@ -86,6 +107,7 @@ class SuperposedField:
     valid: np.ndarray
     infeasible: np.ndarray
     failed: np.ndarray
+    patched: np.ndarray
     outside: np.ndarray
     object_radius: float
 
@@ -179,7 +201,7 @@ def finger_workspace_bounds(design: HandDesign, object_radius: float) -> tuple[n
 
 
 class FingerFieldInterpolator:
-    """Linear interpolation of one finger's field and of its unusable-node indicators.
+    """Linear interpolation of one finger's field over its usable nodes.
 
     Parameters
     ----------
@@ -188,13 +210,14 @@ class FingerFieldInterpolator:
     force : (m, 3) float
         N, finger frame.
     infeasible, failed : (m,) bool
-        Nodes with status infeasible-start, and penetrated.
+        Nodes with status infeasible-start, and penetrated: not usable.
     """
 
     def __init__(self, points: np.ndarray, force: np.ndarray, infeasible: np.ndarray, failed: np.ndarray):
         points = np.asarray(points, dtype=float)
-        values = np.column_stack([np.asarray(force, dtype=float), infeasible.astype(float), failed.astype(float)])
-        values[infeasible | failed, :3] = 0.0
+        usable = ~(infeasible | failed)
+        # interpolated: force * usable, usable, failed; the force is the first over the second
+        values = np.column_stack([np.asarray(force, dtype=float) * usable[:, None], usable.astype(float), failed.astype(float)])
         axes = _grid_axes(points)
         if axes is not None:
             from scipy.interpolate import RegularGridInterpolator
@@ -218,9 +241,14 @@ class FingerFieldInterpolator:
 
         Returns
         -------
-        force : (k, 3) float, N (0 where not inside)
+        force : (k, 3) float
+            N; 0 where not inside or without usable data.
         inside : (k,) bool
-        infeasible, failed : (k,) bool
+            Within the field's points.
+        usable : (k,) float
+            Share of the interpolation weight on usable nodes (0 outside).
+        failed : (k,) float
+            Share on penetrated nodes (0 outside).
         """
         query = np.asarray(query, dtype=float)
         out = np.full((len(query), 5), np.nan)
@@ -229,10 +257,48 @@ class FingerFieldInterpolator:
             clipped = np.clip(query[boxed], self.lo, self.hi)
             out[boxed] = self._interp(clipped)
         inside = ~np.isnan(out[:, 0])
-        force = np.where(inside[:, None], out[:, :3], 0.0)
-        infeasible = inside & (out[:, 3] > NODE_WEIGHT_EPS)
-        failed = inside & (out[:, 4] > NODE_WEIGHT_EPS)
-        return force, inside, infeasible, failed
+        out[~inside] = 0.0
+        usable = out[:, 3]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            force = np.where(usable[:, None] > NODE_WEIGHT_EPS, out[:, :3] / usable[:, None], 0.0)
+        return force, inside, usable, out[:, 4]
+
+
+def rest_overlap(finger: FingerDesign, local_points: np.ndarray, object_radius: float) -> np.ndarray:
+    """(n,) bool: a sphere at these finger-frame points overlaps the finger in its rest pose.
+
+    Exact distances to each phalanx's shape (cylinder, capsule with its caps,
+    box) in the rest pose (joint angles ``rest``); overlap deeper than
+    :data:`REST_OVERLAP_DEPTH_M` counts, as in the field engine's start check.
+    """
+    q = np.asarray(local_points, dtype=float)
+    hit = np.zeros(len(q), dtype=bool)
+    angle, origin = 0.0, np.zeros(3)
+    for phalanx, joint in zip(finger.phalanges, finger.joints):
+        angle += joint.rest
+        c, s = np.cos(angle), np.sin(angle)
+        axis_z = np.array([s, 0.0, c])  # the phalanx axis (rotation about +y)
+        axis_x = np.array([c, 0.0, -s])
+        rel = q - origin
+        along = rel @ axis_z
+        across_x = rel @ axis_x
+        across_y = rel[:, 1]
+        length = phalanx.length
+        if phalanx.shape == "box":
+            dx = np.maximum(np.abs(across_x) - 0.5 * phalanx.depth, 0.0)
+            dy = np.maximum(np.abs(across_y) - 0.5 * phalanx.width, 0.0)
+            dz = np.maximum(np.abs(along - 0.5 * length) - 0.5 * length, 0.0)
+            distance = np.sqrt(dx**2 + dy**2 + dz**2)
+        elif phalanx.shape == "capsule":
+            t = np.clip(along, 0.0, length)
+            distance = np.maximum(np.linalg.norm(rel - t[:, None] * axis_z, axis=1) - 0.5 * phalanx.diameter, 0.0)
+        else:
+            radial = np.maximum(np.hypot(across_x, across_y) - 0.5 * phalanx.diameter, 0.0)
+            axial = np.maximum(np.abs(along - 0.5 * length) - 0.5 * length, 0.0)
+            distance = np.hypot(radial, axial)
+        hit |= distance < object_radius - REST_OVERLAP_DEPTH_M
+        origin = origin + length * axis_z
+    return hit
 
 
 def _grid_axes(points: np.ndarray) -> tuple[np.ndarray, ...] | None:
@@ -315,14 +381,20 @@ def superpose(
     outside = np.zeros((n, len(transforms)), dtype=bool)
     infeasible = _cuts_palm(hand_points, design, radius)
     failed = np.zeros(n, dtype=bool)
+    patched = np.zeros(n, dtype=bool)
     for i, transform in enumerate(transforms):
         local = transform.inverse().apply(hand_points)
-        force, inside, bad, broken = interpolator(local)
+        force, inside, usable, broken = interpolator(local)
+        infeasible |= rest_overlap(design.finger, local, radius)
         in_reach = np.all((local >= reach_lo) & (local <= reach_hi), axis=1)
-        outside[:, i] = in_reach & ~inside & ~infeasible
+        outside[:, i] = in_reach & ~inside
+        lacking = inside & (usable <= MIN_USABLE_WEIGHT)
+        failed |= lacking & (broken > NODE_WEIGHT_EPS)
+        infeasible |= lacking & ~(broken > NODE_WEIGHT_EPS)
+        patched |= inside & ~lacking & (broken > NODE_WEIGHT_EPS)
         finger_forces[i] = transform.apply_vector(force)
-        infeasible |= bad
-        failed |= broken
+    outside &= ~infeasible[:, None]
+    failed &= ~infeasible
     valid = ~infeasible & ~failed & ~outside.any(axis=1)
     finger_forces[:, ~valid] = 0.0
     return SuperposedField(
@@ -331,7 +403,8 @@ def superpose(
         finger_forces=finger_forces,
         valid=valid,
         infeasible=infeasible,
-        failed=failed & ~infeasible,
+        failed=failed,
+        patched=patched & valid,
         outside=outside,
         object_radius=radius,
     )
@@ -366,6 +439,7 @@ __all__ = [
     "FingerFieldInterpolator",
     "superpose",
     "finger_reach_box",
+    "rest_overlap",
     "finger_workspace_bounds",
     "field_arrays",
     "field_dataset",

@@ -171,7 +171,8 @@ def fig9(out_dir: Path, rows: Sequence[dict[str, Any]], best_s_mm: dict[float, f
     radii = sorted({r["radius_mm"] for r in select(rows, series=series)})
     for radius in radii:
         thetas, spacings, volume = volume_grid(rows, series, radius)
-        j = int(np.argmin(np.abs(spacings - best_s_mm[radius])))
+        best = best_s_mm[radius]
+        j = int(np.argmin(np.abs(spacings - best))) if not math.isnan(best) else 0
         ax_a.plot(thetas, volume[:, j], marker="o", label=f"r = {radius:g} mm (s = {spacings[j]:g} mm)")
         mean = np.nanmean(volume, axis=0)
         line = ax_b.plot(spacings, mean, marker="o", label=f"r = {radius:g} mm")[0]

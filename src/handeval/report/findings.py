@@ -59,7 +59,8 @@ def best_spacings(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> d
         mean = np.nanmean(volume, axis=0)
         best = int(np.argmax(mean))
         per_radius[radius] = {
-            "best_s_mm": float(spacings[best]),
+            # no spacing is best when every region of this radius is empty
+            "best_s_mm": float(spacings[best]) if mean[best] > 0 else math.nan,
             "best_mean_volume_cm3": float(mean[best]),
             "mean_volume_cm3": {float(s): float(v) for s, v in zip(spacings, mean)},
         }
@@ -83,6 +84,9 @@ def orientation_effect(rows: Sequence[dict[str, Any]], series: str = "cylinder")
     per_radius = {}
     for radius, info in best.items():
         thetas, spacings, volume = volume_grid(rows, series, radius)
+        if math.isnan(info["best_s_mm"]):
+            per_radius[radius] = {"s_mm": math.nan, "volume_cm3_by_theta": {}, "spread": math.nan, "weak": False}
+            continue
         j = int(np.argmin(np.abs(spacings - info["best_s_mm"])))
         column = volume[:, j]
         mean = float(np.nanmean(column))
@@ -113,8 +117,8 @@ def box_ratio(rows: Sequence[dict[str, Any]], cylinder: str = "cylinder", box: s
             continue
         cyl_by_s = {r["s_mm"]: r["volume_cm3"] for r in cyl}
         box_by_s = {r["s_mm"]: r["volume_cm3"] for r in bx}
-        cyl_best_s = max(cyl_by_s, key=lambda s: cyl_by_s[s])
-        box_best_s = max(box_by_s, key=lambda s: box_by_s[s])
+        cyl_best_s = max(sorted(cyl_by_s), key=lambda s: cyl_by_s[s])
+        box_best_s = max(sorted(box_by_s), key=lambda s: box_by_s[s])
         best_ratio = box_by_s[box_best_s] / cyl_by_s[cyl_best_s] if cyl_by_s[cyl_best_s] > 0 else math.nan
         same_s = box_by_s.get(cyl_best_s, math.nan)
         same_ratio = same_s / cyl_by_s[cyl_best_s] if cyl_by_s[cyl_best_s] > 0 else math.nan

@@ -23,6 +23,11 @@ def _pct(value: float) -> str:
     return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{100 * value:.1f}%"
 
 
+def _s(value: float) -> str:
+    """A spacing in mm, or a dash when undefined (every region of that radius is empty)."""
+    return "- (all regions empty)" if math.isnan(value) else f"{value:g}"
+
+
 def _yes(flag: bool) -> str:
     return "**agrees**" if flag else "**does not agree**"
 
@@ -58,7 +63,7 @@ def write_paper_report(
     add("| radius [mm] | best s [mm] | mean volume there [cm^3] |")
     add("| --- | --- | --- |")
     for radius, info in sp["per_radius"].items():
-        add(f"| {radius:g} | {info['best_s_mm']:g} | {_f(info['best_mean_volume_cm3'])} |")
+        add(f"| {radius:g} | {_s(info['best_s_mm'])} | {_f(info['best_mean_volume_cm3'])} |")
     add("")
     if sp["overall"] is not None:
         add(f"Overall best spacing (mean over radii of the volume normalised by each radius's best): "
@@ -78,7 +83,7 @@ def write_paper_report(
     add("| --- | --- | --- | --- |")
     for radius, info in ori["per_radius"].items():
         by_theta = ", ".join(f"{t:g} deg: {_f(v)}" for t, v in info["volume_cm3_by_theta"].items())
-        add(f"| {radius:g} | {info['s_mm']:g} | {by_theta} | {_pct(info['spread'])} |")
+        add(f"| {radius:g} | {_s(info['s_mm'])} | {by_theta} | {_pct(info['spread'])} |")
     add("")
     add(f"Weak for {ori['weak_count']} of {ori['radii']} radii: the paper's finding {_yes(ori['agrees'])} with our data.")
     add("")

@@ -10,7 +10,7 @@ from typing import Any, Sequence
 import numpy as np
 
 # Columns written as integers.
-INTEGER_COLUMNS = ("count", "goal_count", "positions", "infeasible", "failed", "outside", "excluded_elements")
+INTEGER_COLUMNS = ("count", "goal_count", "positions", "infeasible", "failed", "patched", "outside", "excluded_elements")
 TEXT_COLUMNS = ("series", "shape", "flags")
 
 

@@ -1,0 +1,62 @@
+"""``handeval paper``: the paper's Analysis II (three-finger layout study) end to end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from handeval.cli.app import app, output_path
+
+
+def study_execution(workers: Optional[int], scheduler: Optional[str], cluster: Optional[Path], store: bool,
+                    out_dir: Path, quiet: bool):
+    """The executor, result store and progress display that the CLI options ask for."""
+    from handeval.study.executors import make_executor
+    from handeval.study.progress import Progress
+
+    executor = make_executor(workers=workers, scheduler=scheduler, cluster=cluster)
+    result_store = None
+    if store:
+        from handeval.study.store import ResultStore
+
+        result_store = ResultStore.open(out_dir / "store")
+    return executor, result_store, Progress.from_env(quiet=quiet)
+
+
+def store_session(result_store):
+    """The store's study session (shared lock), or nothing without a store."""
+    import contextlib
+
+    return result_store.session() if result_store is not None else contextlib.nullcontext()
+
+
+@app.command("paper")
+def paper_command(
+    output: Path = typer.Option(Path("paper_analysis2"), "-o", "--output", help="Output folder."),
+    resolution: str = typer.Option(
+        "quick", "--resolution", help="test (tiny, for CI), quick (default, minutes) or fine (5 mm grids, the paper's fidelity)."
+    ),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per CPU; 1: serial)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786."),
+    cluster: Optional[Path] = typer.Option(None, "--cluster", help="Dask cluster file (dask-jobqueue)."),
+    store: bool = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in OUTPUT/store (reuse, resume)."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress output."),
+) -> None:
+    """Analysis II of Aukes & Cutkosky: volume against finger orientation and spacing, 4 spheres, box variant.
+
+    Writes results.csv, findings.json, report.md and Figs. 7-9 (PNG, and HTML for the 3-D ones) into OUTPUT.
+    """
+    from handeval.analysis.paper import RESOLUTIONS
+    from handeval.analysis.paper_run import run_paper
+    from handeval.design.errors import DesignError
+
+    if resolution not in RESOLUTIONS:
+        raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
+    folder = output_path(output, folder=True)
+    executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet)
+    with executor, store_session(result_store):
+        run = run_paper(folder, resolution=resolution, executor=executor, store=result_store, progress=progress)
+    stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in run.timings.items())
+    typer.echo(f"wrote {folder}/report.md, results.csv and figures ({stages})")

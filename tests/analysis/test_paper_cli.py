@@ -1,0 +1,94 @@
+"""``handeval paper --resolution test`` end to end: outputs exist, and the report's numbers are the CSV's."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from handeval.cli import run_app
+from handeval.report.table import read_csv
+
+FIGURES = ("fig7_force_fields.png", "fig7_force_fields.html", "fig8_regions.png", "fig8_regions.html", "fig9_volume_curves.png")
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    code = run_app(["paper", "--resolution", "test", "-o", str(out), "--no-store", "--workers", "1", "--quiet"])
+    assert code == 0
+    return out
+
+
+def test_every_output_is_written(paper_run):
+    for name in ("results.csv", "findings.json", "report.md", *FIGURES):
+        assert (paper_run / name).stat().st_size > 0, name
+    for name in FIGURES:
+        head = (paper_run / name).read_bytes()[:200]
+        assert head.startswith(b"\x89PNG") if name.endswith(".png") else b"<html" in head.lower()
+
+
+def test_the_table_holds_every_layout_with_its_counts(paper_run):
+    from handeval.analysis.paper import RESOLUTIONS
+
+    res = RESOLUTIONS["test"]
+    rows = read_csv(paper_run / "results.csv")
+    expected = len(res.thetas) * len(res.spacings) * (len(res.radii) + len(res.box_radii))
+    assert len(rows) == expected
+    for row in rows:
+        assert 0 <= row["infeasible"] <= row["positions"]
+        assert (row["count"] == 0) == (row["volume_cm3"] == 0.0)
+        # all three bases at the palm centre intersect; 30 mm apart or more, 10 mm fingers do not
+        assert ("finger-contact" in row["flags"]) == (row["s_mm"] == 0.0)
+        if row["s_mm"] == 0.0:
+            assert row["infeasible"] > 0  # the object cannot sit where the fingers stand
+
+
+def _best_spacing_from_csv(rows, radius):
+    by_s = {}
+    for row in rows:
+        if row["series"] == "cylinder" and row["radius_mm"] == radius:
+            by_s.setdefault(row["s_mm"], []).append(row["volume_cm3"])
+    means = {s: sum(v) / len(v) for s, v in sorted(by_s.items())}
+    best = max(means, key=lambda s: means[s])
+    return (best if means[best] > 0 else math.nan), means[best]
+
+
+def test_the_findings_are_the_csv_numbers(paper_run):
+    rows = read_csv(paper_run / "results.csv")
+    findings = json.loads((paper_run / "findings.json").read_text())["findings"]
+    report = (paper_run / "report.md").read_text()
+    radii = sorted({r["radius_mm"] for r in rows if r["series"] == "cylinder"})
+    for radius in radii:
+        best, volume = _best_spacing_from_csv(rows, radius)
+        stored = findings["spacing"]["per_radius"][f"{radius:g}"]
+        assert (stored["best_s_mm"] is None) if math.isnan(best) else stored["best_s_mm"] == best
+        assert stored["best_mean_volume_cm3"] == pytest.approx(volume, rel=1e-9, abs=1e-12)
+        shown = "- (all regions empty)" if math.isnan(best) else f"{best:g}"
+        assert f"| {radius:g} | {shown} | {volume:.1f} |" in report
+    for radius, info in findings["box"]["per_radius"].items():
+        box = max(r["volume_cm3"] for r in rows if r["series"] == "box" and r["radius_mm"] == float(radius) and r["theta_deg"] == 120)
+        cyl = max(r["volume_cm3"] for r in rows if r["series"] == "cylinder" and r["radius_mm"] == float(radius) and r["theta_deg"] == 120)
+        assert info["box_volume_cm3"] == pytest.approx(box) and info["cylinder_volume_cm3"] == pytest.approx(cyl)
+        ratio = box / cyl if cyl > 0 else None
+        assert info["ratio_best"] == (pytest.approx(ratio) if ratio is not None else None)
+    # the per-layout table of the report repeats the CSV's infeasible counts
+    for row in rows:
+        line = (f"| {row['series']} | {row['theta_deg']:g} | {row['s_mm']:g} | {row['radius_mm']:g} | {row['positions']} | "
+                f"{row['infeasible']} | {row['failed']} | {row['volume_cm3']:.1f} |")
+        assert line in report, line
+
+
+def test_the_report_states_stage_times_and_checks(paper_run):
+    document = json.loads((paper_run / "findings.json").read_text())
+    for stage in ("fields", "triangulation", "layouts", "checks", "figures", "total"):
+        assert document["timings_s"][stage] >= 0
+        assert re.search(rf"\| {stage} \| \d+\.\d\d \|", (paper_run / "report.md").read_text())
+    checks = document["checks"]
+    assert set(checks) >= {"grid", "scattered", "convergence", "layout"}
+    assert len(checks["grid"]["volumes_cm3"]) == 3
+    sectors = np.array(checks["grid"]["volumes_cm3"])
+    assert sum(sectors) == pytest.approx(checks["grid"]["volume_cm3"], rel=1e-9, abs=1e-12)
