@@ -115,11 +115,15 @@ SUPERPOSE_FULL_HAND_RTOL = 1e-9
 # differ only when they differ by more than twice that.
 PULLOUT_BRACKET_RTOL = 1.5 ** (1 / 16) - 1
 # Full hand vs superposition with far-apart fingers on coinciding nodes: the
-# fingers interact only through finger-finger contact (the object is fixed), so
-# the only difference is the field's settling residual. Measured: median 4e-8,
-# 95th percentile 7e-5 of the force on a 1,120-point grid; 1e-3 leaves margin
-# for step-capped points, and a real interference error is of order 1.
-SUPERPOSITION_P95_RTOL = 1e-3
+# fingers interact only through finger-finger contact (the object is fixed).
+# With the field engine of commit efcd924 (discrete, 10 ms) the whole-hand and
+# one-finger models settle to slightly different equilibria: measured median
+# 3e-4, 95th percentile 1.4e-3, max 3e-3 relative on the test's 16 points. It is
+# not the settle residual (a 100x tighter velocity tolerance leaves it as it
+# is); a 2 ms step lowers the max to 1.3e-3. (The engine before that commit:
+# median 4e-8, 95th percentile 7e-5.) 1e-2 still separates this from a real
+# interference error, which is of order 1.
+SUPERPOSITION_P95_RTOL = 1e-2
 # An untouched object in a fluid at rest with gravity off feels no force at all:
 # its final position equals its start to round-off, m.
 UNTOUCHED_DRIFT_M = 1e-12

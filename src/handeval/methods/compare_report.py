@@ -114,51 +114,47 @@ def superposition_findings(sup: dict) -> list[str]:
     return [text, cause]
 
 
-def _figure_regions(comparison, path: Path) -> None:
+def _case_panels(comparison, path: Path, height: float, draw) -> None:
+    """One panel per friction case, ``draw(ax, case)`` in each, saved as PNG to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(comparison.cases), figsize=(5.5 * len(comparison.cases), 4.5), squeeze=False)
+    n = len(comparison.cases)
+    fig, axes = plt.subplots(1, n, figsize=(5.5 * n, height), squeeze=False)
     for ax, case in zip(axes[0], comparison.cases):
-        r = case.regions
-        c = r.centroids * 1e3
-        groups = [
-            (r.compared & ~r.method1 & ~r.method3, "neither", "0.85"),
-            (r.method1 & r.method3, "both", "tab:green"),
-            (r.method3 & ~r.method1, "method 3 only", "tab:orange"),
-            (r.method1 & ~r.method3, "method 1 only", "tab:blue"),
-        ]
-        for mask, label, colour in groups:
-            ax.scatter(c[mask, 0], c[mask, 2], s=12, c=colour, label=f"{label} ({int(mask.sum())})")
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("z above the palm (mm)")
-        ax.set_title(f"element centroids, mu = {case.friction:g}")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _figure_pullout(comparison, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(comparison.cases), figsize=(5.5 * len(comparison.cases), 4), squeeze=False)
-    for ax, case in zip(axes[0], comparison.cases):
-        idx = np.arange(len(case.pullout.directions))
-        ax.bar(idx - 0.2, case.pullout.pullout_force, 0.4, label="method 2: pull-out force")
-        ax.bar(idx + 0.2, case.restoring.max_restoring, 0.4, label="method 3: largest restoring force")
-        ax.set_xlabel("direction (0 = closest to the palm normal)")
-        ax.set_ylabel("force (N)")
+        draw(ax, case)
         ax.set_title(f"mu = {case.friction:g}")
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _draw_regions(ax, case) -> None:
+    """Element centroids (x-z projection) by which method acquires them."""
+    r = case.regions
+    c = r.centroids * 1e3
+    groups = [
+        (r.compared & ~r.method1 & ~r.method3, "neither", "0.85"),
+        (r.method1 & r.method3, "both", "tab:green"),
+        (r.method3 & ~r.method1, "method 3 only", "tab:orange"),
+        (r.method1 & ~r.method3, "method 1 only", "tab:blue"),
+    ]
+    for mask, label, colour in groups:
+        ax.scatter(c[mask, 0], c[mask, 2], s=12, c=colour, label=f"{label} ({int(mask.sum())})")
+    ax.set_xlabel("element centroid x (mm)")
+    ax.set_ylabel("z above the palm (mm)")
+
+
+def _draw_pullout(ax, case) -> None:
+    """Pull-out force and largest method 3 restoring force per direction."""
+    idx = np.arange(len(case.pullout.directions))
+    ax.bar(idx - 0.2, case.pullout.pullout_force, 0.4, label="method 2: pull-out force")
+    ax.bar(idx + 0.2, case.restoring.max_restoring, 0.4, label="method 3: largest restoring force")
+    ax.set_xlabel("direction (0 = closest to the palm normal)")
+    ax.set_ylabel("force (N)")
 
 
 def _figure_superposition(comparison, path: Path) -> None:
@@ -264,8 +260,8 @@ def write_report(comparison, folder: "str | Path") -> Path:
     folder = Path(folder)
     comparison.save(folder)
     summary = json.loads((folder / "summary.json").read_text())
-    _figure_regions(comparison, folder / "regions.png")
-    _figure_pullout(comparison, folder / "pullout.png")
+    _case_panels(comparison, folder / "regions.png", 4.5, _draw_regions)
+    _case_panels(comparison, folder / "pullout.png", 4.0, _draw_pullout)
     _figure_superposition(comparison, folder / "superposition.png")
     import matplotlib.pyplot as plt
 

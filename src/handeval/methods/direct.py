@@ -168,6 +168,12 @@ class DirectTestResult:
         )
 
 
+def check_friction(friction: float) -> None:
+    """Raise DesignError unless ``friction`` is a finite, non-negative Coulomb coefficient."""
+    if not (math.isfinite(friction) and friction >= 0):
+        raise DesignError("friction", friction, "a non-negative Coulomb coefficient")
+
+
 def _check_starts(starts: np.ndarray) -> np.ndarray:
     starts = np.asarray(starts, dtype=float)
     if starts.ndim != 2 or starts.shape[1] != 3 or len(starts) == 0:
@@ -226,6 +232,14 @@ class Monitor:
     def motion(self, ids: np.ndarray, duration: float, criteria: motion.SettleCriteria) -> motion.WindowMotion:
         return motion.window_motion(self.object_hist[ids], self.joint_hist[ids], duration, criteria)
 
+    def unsettled_flags(self, ids: np.ndarray, duration: float, criteria: motion.SettleCriteria) -> np.ndarray:
+        """(len(ids),) int32 flags of simulations that stopped unsettled: step-capped, and creep or limit cycle."""
+        moving = self.motion(ids, duration, criteria)
+        out = np.full(len(ids), motion.FLAG_STEP_CAPPED, dtype=np.int32)
+        out[moving.creep] |= motion.FLAG_CREEP
+        out[moving.limit_cycle] |= motion.FLAG_LIMIT_CYCLE
+        return out
+
 
 def direct_test(
     design: HandDesign,
@@ -272,8 +286,7 @@ def direct_test(
     from mujoco.batch import Batch
 
     starts = _check_starts(starts)
-    if not (math.isfinite(friction) and friction >= 0):
-        raise DesignError("friction", friction, "a non-negative Coulomb coefficient")
+    check_friction(friction)
     if not object_radius > 0:
         raise DesignError("object_radius", object_radius, "a positive radius in m")
     medium = resolve_medium(medium)
@@ -342,10 +355,7 @@ def direct_test(
     # What was still running at max_time: creep or limit cycle.
     still = np.flatnonzero(~done)
     if len(still):
-        moving = monitor.motion(still, window_chunks * chunk_time, run.criteria)
-        flags[still[moving.creep]] |= motion.FLAG_CREEP
-        flags[still[moving.limit_cycle]] |= motion.FLAG_LIMIT_CYCLE
-        flags[still] |= motion.FLAG_STEP_CAPPED
+        flags[still] |= monitor.unsettled_flags(still, window_chunks * chunk_time, run.criteria)
     flags[warned] |= motion.FLAG_WARNING
 
     final = qpos[:, fm.object_qpos][:, :3].copy()

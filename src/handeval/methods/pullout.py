@@ -33,7 +33,7 @@ import numpy as np
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.methods import motion
-from handeval.methods.direct import PALM_CENTER, PALM_NORMAL, Monitor, default_engine, hand_reach, start_overlaps
+from handeval.methods.direct import PALM_CENTER, PALM_NORMAL, Monitor, check_friction, default_engine, hand_reach, start_overlaps
 from handeval.methods.freebody import FreeObjectModel, build_free_object_model
 from handeval.region.goal import PalmGoal
 from handeval.methods.medium import Medium, resolve_medium
@@ -267,10 +267,7 @@ def _settle(batch, fm, ids, monitor, chunk, window_chunks, max_chunks, criteria,
         active[local[stop]] = False
     still = np.flatnonzero(active)
     if len(still):
-        moving = monitor.motion(ids[still], window_chunks * chunk * fm.model.opt.timestep, criteria)
-        flags[still[moving.creep]] |= motion.FLAG_CREEP
-        flags[still[moving.limit_cycle]] |= motion.FLAG_LIMIT_CYCLE
-        flags[still] |= motion.FLAG_STEP_CAPPED
+        flags[still] |= monitor.unsettled_flags(ids[still], window_chunks * chunk * fm.model.opt.timestep, criteria)
     return settled, released, flags
 
 
@@ -319,8 +316,7 @@ def pullout_test(
     if not np.all(norms > 0):
         raise DesignError("directions", "a zero vector", "non-zero direction vectors")
     directions = directions / norms[:, None]
-    if not (math.isfinite(friction) and friction >= 0):
-        raise DesignError("friction", friction, "a non-negative Coulomb coefficient")
+    check_friction(friction)
     medium = resolve_medium(medium)
     pull = pull or PullSettings()
     goal = goal or PalmGoal(object_radius)
