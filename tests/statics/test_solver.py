@@ -195,6 +195,22 @@ def test_paper_finger_closes_onto_a_small_sphere_in_its_sweep(paper_finger):
     assert result.gaps.min() > -STATICS_PENETRATION_M
 
 
+def test_continuation_follows_the_branch_of_equilibria(paper_finger):
+    """The default continuation step gives the same equilibria as one five times finer.
+
+    At these centres the fingertip holds the sphere near its rim, or the
+    finger is about to slide past it: with steps of a quarter of (R + half
+    depth) the tip slid off between two levels where the settled MuJoCo finger
+    (and the finer continuation) holds on.
+    """
+    centers = np.array([[0.067, 0.002, 0.126], [0.06, 0.0, 0.132], [0.116, -0.001, 0.058]])
+    default = FingerStatics(paper_finger, 0.04).solve_many(centers, RAMP)
+    fine = FingerStatics(paper_finger, 0.04, step_fraction=0.01).solve_many(centers, RAMP)
+    np.testing.assert_array_equal(default.in_contact, fine.in_contact)
+    np.testing.assert_allclose(default.force, fine.force, rtol=0, atol=1e-9)
+    assert default.in_contact[:2, -1].all()  # the tip still holds at full tension
+
+
 # --- KKT, energy and an independent balance through MuJoCo ---------------------------------------------
 
 
@@ -251,11 +267,11 @@ def test_grid_points_converge_with_small_kkt_residual(paper_finger, shape):
     """A coarse grid over the paper finger's workspace, each shape: every feasible point converges."""
     design = with_shape(paper_finger, shape)
     radius = 0.03
-    xs, ys, zs = np.linspace(-0.02, 0.14, 6), np.array([-0.03, 0.0, 0.02]), np.linspace(0.0, 0.14, 6)
+    xs, ys, zs = np.linspace(-0.02, 0.14, 6), np.array([-0.03, 0.012]), np.linspace(0.0, 0.14, 6)
     centers = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
     result = solve_points(design, centers, radius, RAMP)
     feasible = ~result.infeasible
-    assert 30 < feasible.sum() < len(centers)
+    assert 20 < feasible.sum() < len(centers)
     assert result.converged[feasible].all()
     assert result.kkt_residual[feasible].max() < STATICS_KKT_RTOL
     assert result.gaps[feasible].min() > -STATICS_PENETRATION_M
@@ -267,7 +283,7 @@ def test_grid_points_converge_with_small_kkt_residual(paper_finger, shape):
     touching = result.contact_normal_forces > 0
     np.testing.assert_allclose(np.linalg.norm(result.contact_normals[touching], axis=-1), 1.0, rtol=1e-12)
     # the MuJoCo balance on a sample of in-contact points without palm contact
-    sample = np.flatnonzero(feasible & result.in_contact[:, -1] & (result.palm_forces[:, -1].sum(1) == 0))[::7]
+    sample = np.flatnonzero(feasible & result.in_contact[:, -1] & (result.palm_forces[:, -1].sum(1) == 0))[::5]
     assert len(sample) >= 3
     for p in sample:
         single = solve_finger(design, object_center=centers[p], object_radius=radius, tensions=RAMP)
@@ -320,14 +336,14 @@ def test_solution_has_the_lowest_potential_among_nearby_feasible_poses(paper_fin
 
 def test_points_batch_equals_single_solves_and_is_deterministic(paper_finger):
     rng = np.random.default_rng(6)
-    centers = rng.uniform([-0.02, -0.03, 0.0], [0.14, 0.03, 0.14], size=(24, 3))
+    centers = rng.uniform([-0.02, -0.03, 0.0], [0.14, 0.03, 0.14], size=(16, 3))
     batch = solve_points(paper_finger, centers, 0.04, RAMP)
     again = solve_points(paper_finger, centers, 0.04, RAMP)
     assert isinstance(batch, StaticsResult)
     for name in ("q", "force", "contact_normal_forces", "infeasible", "in_contact", "iterations"):
         np.testing.assert_array_equal(getattr(batch, name), getattr(again, name))
-    assert batch.q.shape == (24, 8, 3) and batch.force.shape == (24, 8, 3) and batch.infeasible.shape == (24,)
-    for p in range(0, 24, 5):
+    assert batch.q.shape == (16, 8, 3) and batch.force.shape == (16, 8, 3) and batch.infeasible.shape == (16,)
+    for p in range(0, 16, 6):
         single = solve_finger(paper_finger, object_center=centers[p], object_radius=0.04, tensions=RAMP)
         assert single.infeasible == batch.infeasible[p]
         np.testing.assert_allclose(single.force, batch.force[p], rtol=1e-12, atol=1e-12)

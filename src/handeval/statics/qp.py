@@ -220,7 +220,13 @@ def _solve_on_active_sets(H, g, A, b, active):
     try:
         solution = np.linalg.solve(kkt, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
-        return np.zeros((P, n)), np.zeros((P, m)), np.zeros(P, dtype=bool), active
+        # Some guess holds dependent rows: solve one by one so that only those problems fail.
+        solution = np.full((P, n + m), np.nan)
+        for p in range(P):
+            try:
+                solution[p] = np.linalg.solve(kkt[p], rhs[p])
+            except np.linalg.LinAlgError:
+                pass
     x, u = solution[:, :n], solution[:, n:] * mask
     slack = np.einsum("pmn,pn->pm", A, x) - b
     slack = np.where(active, np.inf, slack)
@@ -229,6 +235,6 @@ def _solve_on_active_sets(H, g, A, b, active):
     negative = active & (u < 0.0)
     finite = np.all(np.isfinite(solution), axis=1)
     solved = finite & ~violated & ~np.any(negative, axis=1)
-    corrected = active & ~negative
+    corrected = np.where(finite[:, None], active & ~negative, active)
     corrected[np.arange(P)[violated], worst[violated]] = True
     return x, np.maximum(u, 0.0), solved, corrected

@@ -43,8 +43,12 @@ from handeval.statics.qp import solve_qp_batch
 # A phalanx counts as touching the sphere when its normal force exceeds this, N.
 CONTACT_FORCE_THRESHOLD = 1e-9
 # Continuation step: no point of the finger moves more than this fraction of
-# (sphere radius + thinnest phalanx half-depth) in one step (unless the gap is larger).
-STEP_FRACTION = 0.25
+# (sphere radius + thinnest phalanx half-depth) in one step, unless the gap to
+# the sphere is larger. Small steps keep the iterates on the branch of
+# equilibria that the ramp follows: at 0.25 a fingertip holding the sphere
+# could slide off it between two levels where the settled MuJoCo finger holds
+# on (3 of 1958 point-levels of the paper finger); at 0.1 and below none did.
+STEP_FRACTION = 0.05
 # Converged when the SQP step is below this, rad.
 STEP_TOLERANCE = 1e-12
 # A step below this (rad) that no longer shrinks quadratically is at the round-off floor: converged.
@@ -149,16 +153,21 @@ class FingerStatics:
     ----------
     design : HandDesign
     object_radius : float, m
+    step_fraction : float
+        Continuation step cap, a fraction of (object radius + thinnest
+        phalanx half-depth); see :data:`STEP_FRACTION`.
     """
 
-    def __init__(self, design: HandDesign, object_radius: float) -> None:
+    def __init__(self, design: HandDesign, object_radius: float, *, step_fraction: float = STEP_FRACTION) -> None:
         if not (np.isfinite(object_radius) and object_radius > 0):
             raise DesignError("object_radius", object_radius, "a positive radius in m")
+        if not (np.isfinite(step_fraction) and 0 < step_fraction <= 1):
+            raise DesignError("step_fraction", step_fraction, "a fraction in (0, 1]")
         self.geometry = FingerGeometry.from_design(design)
         self.palm_points = PalmPoints.from_geometry(self.geometry)
         self.radius = float(object_radius)
         g = self.geometry
-        self.max_step = STEP_FRACTION * (self.radius + float(g.half_depth.min()))
+        self.max_step = step_fraction * (self.radius + float(g.half_depth.min()))
         n = g.n
         self._bound_rows = np.vstack([np.eye(n), -np.eye(n)])
 
