@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from handeval.field.engine import STATUS_NAMES
 from handeval.methods.motion import flag_names
 from handeval.methods.pullout import PULL_STATUS_NAMES
 
@@ -217,6 +218,10 @@ def report_markdown(summary: dict) -> str:
         flags = {k: v for k, v in case["method1_flags"].items() if v}
         lines.append(f"- mu = {fmt(case['friction'])}: " + ", ".join(f"{k} {v}" for k, v in case["method1_outcomes"].items())
                      + (f"; flags: " + ", ".join(f"{k} {v}" for k, v in flags.items()) if flags else ""))  # fmt: skip
+    lines += ["", "Method 3 status per point at full actuation (whole hand):", ""]
+    for case in s["cases"]:
+        lines.append(f"- mu = {fmt(case['friction'])}: "
+                     + ", ".join(f"{STATUS_NAMES[int(k)]} {v}" for k, v in case["method3_status"].items()))  # fmt: skip
     lines += ["", "![regions](regions.png)", "", "Findings:", ""]
     for case in s["cases"]:
         lines += [f"- {text}" for text in region_findings(case)]
