@@ -408,13 +408,13 @@ class Comparison:
 
 
 def save_field(force_field, path: Path) -> None:
-    """Write a ForceField as netCDF, leaving out attributes that are None (netCDF has no null).
+    """Write a ForceField as netCDF, with attributes netCDF can hold.
 
-    ``handeval.load_field`` reads it back; a None attribute (an engine default)
-    is then simply absent.
+    netCDF has no null and no boolean: a None attribute (a settings default) is
+    left out and a bool is written as 0/1. ``handeval.load_field`` reads it back.
     """
     ds = force_field.dataset.copy()
-    ds.attrs = {k: v for k, v in ds.attrs.items() if v is not None}
+    ds.attrs = {k: (int(v) if isinstance(v, bool) else v) for k, v in ds.attrs.items() if v is not None}
     ds.to_netcdf(path, engine="h5netcdf", mode="w")
 
 
