@@ -291,6 +291,23 @@ def test_grid_points_converge_with_small_kkt_residual(paper_finger, shape):
         assert imbalance < STATICS_MUJOCO_BALANCE_RTOL and distance < STATICS_GAP_ATOL_M
 
 
+@pytest.mark.parametrize("shape", SHAPES)
+def test_contact_next_to_the_base_joint_converges(paper_finger, shape):
+    """A small sphere against the base phalanx, next to its joint, with a second contact closing in.
+
+    The base contact's gradient is tiny (a lever of a few mm) and the
+    contact, the joint's lower limit and the middle phalanx's approaching
+    contact compete for the active set; once this stalled at a pose that did
+    not balance (a residual of 0.98) while reporting convergence.
+    """
+    center = np.array([0.02673785, -0.02996376, 0.03073736])
+    result = solve_finger(with_shape(paper_finger, shape), object_center=center, object_radius=0.02, tensions=RAMP)
+    assert result.converged.all() and result.kkt_residual.max() < STATICS_KKT_RTOL
+    assert result.gaps.min() > -STATICS_PENETRATION_M
+    if shape == "box":  # the 60 mm wide box reaches the sphere 30 mm off the finger's plane
+        assert result.in_contact.all() and (result.contact_normal_forces[-1] > 0).sum() >= 2
+
+
 def _feasible(problem, q, center):
     """(N,) bool: poses q (N, n) within the limits and clear of the sphere and the palm."""
     g = problem.geometry

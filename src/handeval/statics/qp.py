@@ -236,5 +236,13 @@ def _solve_on_active_sets(H, g, A, b, active):
     finite = np.all(np.isfinite(solution), axis=1)
     solved = finite & ~violated & ~np.any(negative, axis=1)
     corrected = np.where(finite[:, None], active & ~negative, active)
-    corrected[np.arange(P)[violated], worst[violated]] = True
+    for p in np.flatnonzero(violated & finite):
+        # Join only if independent of the rows that stay (the dual method handles the rest).
+        rows = A[p][corrected[p]]
+        new = A[p, worst[p]]
+        if len(rows):
+            coefficients = np.linalg.lstsq(rows.T, new, rcond=None)[0]
+            if np.linalg.norm(new - rows.T @ coefficients) <= DEPENDENCE_TOL**0.5 * np.linalg.norm(new):
+                continue
+        corrected[p, worst[p]] = True
     return x, np.maximum(u, 0.0), solved, corrected

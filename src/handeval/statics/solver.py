@@ -53,12 +53,16 @@ STEP_FRACTION = 0.05
 STEP_TOLERANCE = 1e-12
 # A step below this (rad) that no longer shrinks quadratically is at the round-off floor: converged.
 NOISE_STEP = 1e-9
+# A converged pose must balance to this relative joint-torque residual (the result reports the actual one).
+ACCEPT_RESIDUAL = 1e-8
 # Below this step (rad) the full Newton step is taken without the merit test (local quadratic convergence).
 NEWTON_ZONE = 1e-7
 # Iteration cap per level.
 MAX_ITERATIONS = 400
 # Halvings of the step in the merit line search.
 LINE_SEARCH_HALVINGS = 30
+# A guessed active row is penalised in the Lagrangian Hessian only if the pose is within this of it, rad.
+AUGMENT_WITHIN_RAD = 1e-4
 # Multiples of max|W| / |a|^2 tried for the augmentation of the Lagrangian Hessian.
 AUGMENTATION_FACTORS = (100.0, 1e4, 1e6)
 
@@ -208,7 +212,11 @@ class FingerStatics:
 
     # -- one level -------------------------------------------------------
     def _newton_step(self, ev: _Evaluation, tension: float, multipliers: np.ndarray, active: np.ndarray):
-        """The SQP step of each point: (step (P, n), multipliers (P, m), active (P, m), feasible (P,))."""
+        """The SQP step of each point.
+
+        Returns (step (P, n), multipliers (P, m), active (P, m), feasible (P,),
+        relative stationarity residual of the current pose (P,)).
+        """
         g = self.geometry
         n = g.n
         P = len(ev.q)
@@ -218,12 +226,22 @@ class FingerStatics:
         W[:, np.arange(n), np.arange(n)] += g.stiffness
         A = np.concatenate([ev.grad, np.broadcast_to(self._bound_rows, (P, 2 * n, n))], axis=1)
         b = np.concatenate([-ev.gap, g.lower - ev.q, ev.q - g.upper], axis=1)
-        W, sigma = _convexify(W, A, active, 1e-6 * float(g.stiffness.min()))
-        step, qp_multipliers, qp_active, feasible = solve_qp_batch(W, grad_u, A, b, active)
-        # Undo the augmentation's shift of the multipliers: W_aug = W + sum sigma_i a_i a_i^T.
-        shift = sigma * np.einsum("pmn,pn->pm", A, step)
+        # Penalise only the guessed rows that hold at the current pose already (a wrong guess then
+        # costs one step that keeps such a contact, never a pull towards a distant one).
+        reach = np.abs(b) / np.maximum(np.linalg.norm(A, axis=2), 1e-300)
+        W, sigma = _convexify(W, A, active & (reach <= AUGMENT_WITHIN_RAD), 1e-6 * float(g.stiffness.min()))
+        # The augmentation is the penalty sum 1/2 sigma_i (a_i . step - b_i)^2 of the guessed active
+        # rows: zero, with zero gradient, wherever those rows hold with equality.
+        grad_aug = grad_u - np.einsum("pm,pm,pmn->pn", sigma, b, A)
+        step, qp_multipliers, qp_active, feasible = solve_qp_batch(W, grad_aug, A, b, active)
+        # The multipliers of the unaugmented model: undo the penalty's share.
+        shift = sigma * (np.einsum("pmn,pn->pm", A, step) - b)
         corrected = np.where(qp_active, np.maximum(qp_multipliers - shift, 0.0), 0.0)
-        return step, corrected, qp_active, feasible
+        # Stationarity of the current pose with these multipliers, relative to the largest torque.
+        residual = grad_u - np.einsum("pmn,pm->pn", A, corrected)
+        scale = np.maximum(np.max(np.abs(tension * g.pulley_radii)), np.max(np.abs(grad_u + tension * g.pulley_radii), axis=1))
+        relative = np.max(np.abs(residual), axis=1) / np.maximum(scale, 1e-300)
+        return step, corrected, qp_active, feasible, relative
 
     def _solve_level(self, ev: _Evaluation, centers: np.ndarray, tension: float, multipliers, active):
         """Iterate the points of ``ev`` to equilibrium at ``tension``; updates the arrays in place.
@@ -244,12 +262,18 @@ class FingerStatics:
                 break
             iterations[idx] += 1
             sub = ev.take(idx)
-            step, lam, act, feasible = self._newton_step(sub, tension, multipliers[idx], active[idx])
+            step, lam, act, feasible, residual = self._newton_step(sub, tension, multipliers[idx], active[idx])
+            size = np.max(np.abs(step), axis=1)
+            # Converged: a negligible step, or a small one that no longer shrinks (round-off floor),
+            # at a pose that balances.
+            small = (size <= STEP_TOLERANCE) | ((size <= NOISE_STEP) & (size > 0.1 * previous[idx]))
+            done = feasible & small & (residual <= ACCEPT_RESIDUAL)
+            # A tiny step that does not balance means a spoiled Hessian: restart it from the springs alone.
+            spoiled = feasible & small & ~done
+            lam[spoiled] = 0.0
+            act[spoiled] = False
             multipliers[idx] = lam
             active[idx] = act
-            size = np.max(np.abs(step), axis=1)
-            # Converged: a negligible step, or a small one that no longer shrinks (round-off floor).
-            done = feasible & ((size <= STEP_TOLERANCE) | ((size <= NOISE_STEP) & (size > 0.1 * previous[idx])))
             previous[idx] = size
             converged[idx[done]] = True
             running[idx[~feasible | done]] = False
@@ -380,8 +404,9 @@ def _convexify(W: np.ndarray, A: np.ndarray, active: np.ndarray, floor: float) -
     """
     W = 0.5 * (W + np.swapaxes(W, 1, 2))
     scale = np.max(np.abs(W), axis=(1, 2))
-    norms = np.maximum(np.sum(A * A, axis=2), 1e-30)
-    base = np.where(active, scale[:, None] / norms, 0.0)
+    norms = np.sum(A * A, axis=2)
+    # rows with (nearly) no gradient cannot be penalised: they are left out
+    base = np.where(active & (norms > 1e-18), scale[:, None] / np.maximum(norms, 1e-18), 0.0)
     sigma = AUGMENTATION_FACTORS[0] * base
     out = W + np.einsum("pm,pmk,pml->pkl", sigma, A, A)
     values = np.linalg.eigvalsh(out)
