@@ -18,7 +18,17 @@ order, each from the previous level's equilibrium (the first from the rest
 pose), and every step is capped so that no point of the finger moves further
 than a fraction of the sphere-plus-phalanx size, or than the current gap to
 the sphere when that is larger; the finger therefore cannot jump through the
-object to a lower-energy pose on its far side.
+object to a lower-energy pose on its far side, and it follows the branch of
+equilibria that the ramp traces (as the overdamped MuJoCo settle does).
+
+All points are solved together, in lock-step: the geometry is evaluated for
+every unconverged point at once and the QPs are solved in one batched linear
+solve on each point's guessed active set, with the dual active-set method of
+:func:`handeval.statics.qp.solve_qp` for the few whose guess is wrong.
+
+Not modelled: contact between the finger's own phalanges (MuJoCo collides
+non-adjacent phalanges; the paper finger's solved poses keep them >= 25 mm
+apart), friction, and gravity.
 """
 
 from __future__ import annotations
