@@ -21,15 +21,19 @@ A model for this engine carries three sensors, added by
 
 Statuses (:data:`STATUS_NAMES`): 0 converged, 1 step-capped, 2 no-contact,
 3 infeasible-start, 4 penetrated. A simulation whose level hits the step cap
-(:attr:`SettleSettings.max_steps`) or penetrates is rerun from the start at a
+(:attr:`SettleSettings.max_steps`), penetrates, or lets go of the object as
+the tension rises (:attr:`SettleSettings.rerun_released`) is rerun from the start at a
 smaller time step (:attr:`SettleSettings.retry_timestep_factor`, up to
-:attr:`SettleSettings.retries` times) before its levels are flagged. A penetrated simulation stops: that level and every later
+:attr:`SettleSettings.retries` times) before its levels are flagged; the rerun
+starts from the settled pose of the last level before the trouble (the
+continuation state), so the levels before it are kept. A penetrated simulation stops: that level and every later
 one are flagged, with zero force. Forces are never NaN.
 
 Penetration ("tunnelling") is detected in two ways. (1) Depth: the deepest
 contact between the object (or the palm) and the finger is recorded at every
-step; deeper than :attr:`SettleSettings.penetration_limit` in the settled
-window means the stiff contact did not hold. (2) Pass-through: at every step,
+step; a level is not settled while its window holds a contact deeper than
+:attr:`SettleSettings.penetration_limit`, and one still that deep at the step
+cap is flagged: the stiff contact did not hold. (2) Pass-through: at every step,
 each finger link (the segment between its joint and the next, in the finger's
 plane) is checked for having swept across the object's centre, which a link
 outside the sphere never does; that catches a finger that jumped through the
@@ -116,6 +120,10 @@ class SettleSettings:
     velocity_tolerance : float
         A level is settled when every joint speed stays below this for a
         whole window, rad/s.
+    force_tolerance : float
+        ... and the net contact force changes by at most this fraction of itself
+        across the window (a deep contact that creeps back out has slow joints
+        but a changing force).
     window : int
         Steps over which the settled contact force is averaged (and the speeds checked).
     steps_per_call : int
@@ -126,6 +134,12 @@ class SettleSettings:
         Points that hit the cap or penetrate are rerun from the start with the time step times this.
     retries : int
         How many reruns, each at a further reduced step, before a level is flagged.
+    rerun_released : bool
+        Also rerun (at the smaller step) points that lose contact with the
+        object as the tension rises: such a snap-through is where the
+        dynamic settle's momentum can carry the finger past an equilibrium
+        that the quasi-static path (and the exact statics) holds; the smaller
+        step's answer is kept.
     penetration_limit : float or None
         Deepest allowed contact between the finger and the object or palm, m;
         deeper is "penetrated". None: half the thinnest phalanx half-thickness
@@ -143,11 +157,13 @@ class SettleSettings:
     """
 
     velocity_tolerance: float = 1e-3
+    force_tolerance: float = 1e-5
     window: int = 5
     steps_per_call: int = 10
     max_steps: int = 500
     retry_timestep_factor: float = 0.25
     retries: int = 2
+    rerun_released: bool = True
     penetration_limit: float | None = None
     joint_damping: float | None = 0.01
     batch_size: int = 512
@@ -156,6 +172,8 @@ class SettleSettings:
     def __post_init__(self) -> None:
         if not self.velocity_tolerance > 0:
             raise DesignError("settle.velocity_tolerance", self.velocity_tolerance, "a positive speed in rad/s")
+        if not self.force_tolerance > 0:
+            raise DesignError("settle.force_tolerance", self.force_tolerance, "a positive relative change")
         if self.window < 1:
             raise DesignError("settle.window", self.window, "at least one step")
         if self.steps_per_call < self.window:
@@ -457,9 +475,13 @@ def _run(
                 speed = np.abs(out["qvel"][:, -w:, joint_dofs]).max(axis=(1, 2))
                 settled_depth = np.maximum(obj_depth[:, -w:].max(axis=1), palm_depth[:, -w:].max(axis=1))
                 crossed = chains.crossed(positions[start + ids], before, out["qpos"])
-                penetrated = (settled_depth > limit) | crossed
-                settled = (speed < settings.velocity_tolerance) & ~penetrated
-                capped = (steps[ids] >= max_steps) & ~settled & ~penetrated
+                window_force = sens[:, -w:, sensors.force]
+                drift = np.linalg.norm(window_force[:, -1] - window_force[:, 0], axis=1)
+                steady = drift <= settings.force_tolerance * np.linalg.norm(window_force[:, -1], axis=1) + 1e-9
+                settled = (speed < settings.velocity_tolerance) & steady & (settled_depth <= limit) & ~crossed
+                at_cap = (steps[ids] >= max_steps) & ~settled
+                penetrated = crossed | (at_cap & (settled_depth > limit))
+                capped = at_cap & ~penetrated
                 done = settled | capped | penetrated
                 if done.any():
                     rows = ids[done]
@@ -562,16 +584,42 @@ def settle_levels(
     run_model = model
     factor = 1.0
     for _ in range(settings.retries):
-        failed = (result.status[todo] == STEP_CAPPED) | (result.status[todo] == PENETRATED)
-        capped = todo[failed.any(axis=1)]
-        if len(capped) == 0:
+        status = result.status[todo]
+        bad = (status == STEP_CAPPED) | (status == PENETRATED)
+        if settings.rerun_released:
+            count = result.contact_count[todo]
+            released = np.zeros_like(bad)
+            released[:, 1:] = (count[:, :-1] > 0) & (count[:, 1:] == 0)
+            bad |= released
+        rows = bad.any(axis=1)
+        if not rows.any():
             break
         factor *= settings.retry_timestep_factor
         run_model = copy.copy(run_model)
         run_model.opt.timestep = model.opt.timestep * factor
         max_steps = int(np.ceil(settings.max_steps / factor))
-        rerun = _run(run_model, positions[capped], tensions[capped], qpos0[capped], settings, max_steps, limit, None)
-        result.assign(capped, rerun)
+        # Rerun from the last good level's settled pose (continuation), not from rest.
+        first_bad = np.argmax(bad[rows], axis=1)
+        points = todo[rows]
+        for level in np.unique(first_bad):
+            group = points[first_bad == level]
+            start_pose = qpos0[group] if level == 0 else result.qpos[group, level - 1]
+            rerun = _run(
+                run_model, positions[group], tensions[group, level:], start_pose, settings, max_steps, limit, None
+            )
+            partial = SettleResult.empty(len(group), n_levels, model.nq)
+            partial.force[:, level:] = rerun.force
+            partial.moment[:, level:] = rerun.moment
+            partial.contact_count[:, level:] = rerun.contact_count
+            partial.status[:, level:] = rerun.status
+            partial.qpos[:, level:] = rerun.qpos
+            partial.steps[:, level:] = rerun.steps
+            partial.max_depth[:, level:] = rerun.max_depth
+            partial.timestep[:] = rerun.timestep
+            keep = slice(0, level)
+            for name in ("force", "moment", "contact_count", "status", "qpos", "max_depth"):
+                getattr(partial, name)[:, keep] = getattr(result, name)[group, keep]
+            result.assign(group, partial)
     return result
 
 

@@ -1,0 +1,90 @@
+"""Benchmark of method 3: the paper finger, a 40 mm sphere, 8 levels, 2,205 grid points.
+
+Prints points/s, mean steps/point, the raw steps/s of the same compiled model
+(mujoco.batch stepping every simulation, no settling logic), the ratio
+points/s x steps/point / raw steps/s (1 = no overhead beyond stepping), the
+statuses, and the peak memory before and after (it must stay flat: points are
+processed in chunks of SettleSettings.batch_size).
+
+    python bench/force_field.py [--threads N] [--grid SPEC]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import resource
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from handeval import load_design
+from handeval.field import FIELD_ENGINE, STATUS_NAMES, SettleSettings, build_field_model, grid_points, settle_levels
+from handeval.field.api import tension_levels
+
+ROOT = Path(__file__).resolve().parents[1]
+GRID = "x=0:140:10mm,y=-30:30:10mm,z=0:150:7.5mm"
+
+
+def peak_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def raw_steps_per_second(model: mujoco.MjModel, positions: np.ndarray, tension: float, nthread: int) -> float:
+    """Steps/s of plain batch stepping of the same model (object placed, tendon pulled)."""
+    n = min(len(positions), 512)
+    batch = mjbatch.Batch(model, nsim=n, nthread=nthread)
+    mocap = int(model.body_mocapid[model.body("object").id])
+    batch.bind("mocap_pos")[:, mocap] = positions[:n]
+    batch.bind("ctrl")[:] = tension
+    batch.forward()
+    batch.step(nstep=20)  # warm up
+    nstep = 200
+    start = time.perf_counter()
+    batch.step(nstep=nstep)
+    return n * nstep / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, default=0, help="batch threads (0: every CPU)")
+    parser.add_argument("--grid", default=GRID)
+    args = parser.parse_args()
+    design = load_design(ROOT / "examples" / "paper_hand.toml")
+    points = grid_points(args.grid)
+    tensions = tension_levels(design, 8)[:, None]
+    settle = SettleSettings(nthread=args.threads)
+    model = build_field_model(design, object_radius=0.04, finger=0, engine=FIELD_ENGINE)
+    threads = args.threads or len(os.sched_getaffinity(0))
+    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {threads} threads, mujoco {mujoco.__version__}")
+    print(f"load average before: {os.getloadavg()[0]:.2f}")
+    print(f"engine: {FIELD_ENGINE.integrator} dt={FIELD_ENGINE.timestep * 1e3:g} ms; settle: {settle}")
+    settle_levels(model, points[:16], tensions, settle)  # warm up
+    rss_before = peak_rss_mib()
+    start = time.perf_counter()
+    result = settle_levels(model, points, tensions, settle)
+    elapsed = time.perf_counter() - start
+    rss_after = peak_rss_mib()
+    raw = raw_steps_per_second(model, points, float(tensions[-1, 0]), args.threads)
+    steps_per_point = result.steps.sum(axis=1).mean()
+    feasible = (result.status != 3).all(axis=1)
+    points_per_s = len(points) / elapsed
+    print(f"points: {len(points)} ({feasible.sum()} feasible) x 8 levels in {elapsed:.2f} s")
+    print(f"points/s: {points_per_s:.0f}")
+    print(f"mean steps/point: {steps_per_point:.0f} (feasible points: {result.steps.sum(axis=1)[feasible].mean():.0f})")
+    print(f"raw steps/s (same model, batch.step): {raw:.0f}")
+    print(f"ratio points/s x steps/point / raw steps/s: {points_per_s * steps_per_point / raw:.2f}")
+    counts = {name: int((result.status == code).sum()) for code, name in STATUS_NAMES.items()}
+    print(f"statuses (point-levels): {counts}")
+    reruns = (result.timestep < model.opt.timestep).sum()
+    print(f"points rerun at a smaller step: {reruns}")
+    print(f"peak RSS: {rss_before:.0f} MiB before, {rss_after:.0f} MiB after")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
