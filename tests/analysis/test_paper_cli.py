@@ -16,9 +16,9 @@ FIGURES = ("fig7_force_fields.png", "fig7_force_fields.html", "fig8_regions.png"
 
 
 @pytest.fixture(scope="module")
-def paper_run(tmp_path_factory):
+def paper_run(tmp_path_factory, shared_store):
     out = tmp_path_factory.mktemp("paper")
-    code = run_app(["paper", "--resolution", "test", "-o", str(out), "--no-store", "--workers", "1", "--quiet"])
+    code = run_app(["paper", "--resolution", "test", "-o", str(out), "--store-dir", str(shared_store), "--workers", "1", "--quiet"])
     assert code == 0
     return out
 
@@ -41,10 +41,38 @@ def test_the_table_holds_every_layout_with_its_counts(paper_run):
     for row in rows:
         assert 0 <= row["infeasible"] <= row["positions"]
         assert (row["count"] == 0) == (row["volume_cm3"] == 0.0)
-        # all three bases at the palm centre intersect; 30 mm apart or more, 10 mm fingers do not
-        assert ("finger-contact" in row["flags"]) == (row["s_mm"] == 0.0)
+        touching = footprints_overlap(row["theta_deg"], row["s_mm"], row["series"])
+        assert ("finger-contact" in row["flags"]) == touching, row
         if row["s_mm"] == 0.0:
             assert row["infeasible"] > 0  # the object cannot sit where the fingers stand
+
+
+def _rectangle(angle_deg, s_mm, depth, width):
+    """Corners of a straight finger's footprint on the palm (mm): depth along the radius, width across."""
+    a = math.radians(angle_deg)
+    radial, tangent = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
+    centre = s_mm * radial
+    return np.array([centre + i * depth / 2 * radial + j * width / 2 * tangent for i in (-1, 1) for j in (-1, 1)])
+
+
+def _separated(a, b):
+    for poly in (a, b):
+        for edge in (poly[1] - poly[0], poly[2] - poly[0]):
+            normal = np.array([-edge[1], edge[0]])
+            pa, pb = a @ normal, b @ normal
+            if pa.max() < pb.min() - 1e-9 or pb.max() < pa.min() - 1e-9:
+                return True
+    return False
+
+
+def footprints_overlap(theta_deg, s_mm, series):
+    """Independent check of finger contact at rest: the straight fingers' footprints (10 mm round or 60 x 10 mm boxes)."""
+    angles = (0.0, theta_deg, -theta_deg)
+    if series == "cylinder":  # circles of 5 mm radius
+        centres = [s_mm * np.array([math.cos(math.radians(a)), math.sin(math.radians(a))]) for a in angles]
+        return any(np.linalg.norm(centres[i] - centres[j]) < 10.0 for i in range(3) for j in range(i + 1, 3))
+    rects = [_rectangle(a, s_mm, 10.0, 60.0) for a in angles]
+    return any(not _separated(rects[i], rects[j]) for i in range(3) for j in range(i + 1, 3))
 
 
 def _best_spacing_from_csv(rows, radius):

@@ -7,8 +7,9 @@ Writes ``results.csv`` (one row per layout and radius), ``findings.json``,
 Besides the sweep, the report's checks use the same fields:
 
 * grid artefact: for theta = 120 deg, r = 40 mm and the best spacing, the
-  region's volume in the three 120-degree sectors centred on the fingers,
-  on the hand grid and on as many scattered (scrambled Sobol) points;
+  region's volume in the three 120-degree sectors centred on the fingers, on
+  a hand grid of half the run's spacing and on as many scattered (scrambled
+  Sobol) points;
 * convergence: the same layout's volume when the hand point spacing halves
   (same field), and from twice the spacing (finger field subsampled to every
   other node, hand grid at twice the spacing) to the run's spacing.
@@ -117,16 +118,21 @@ def run_checks(result: StudyResult, findings: dict[str, Any]) -> dict[str, Any]:
     checks: dict[str, Any] = {"layout": {"theta_deg": theta, "s_mm": s_mm, "radius_mm": radius_mm}}
 
     _, grid_region = result.layout(index, radius)
-    checks["grid"] = sector_spread(grid_region)
-    scattered = hand_point_set(dataclasses.replace(study, grid=grid.replace(hand_points="scattered", seed=ARTEFACT_SEED)))
+    base = grid_region.volume
+    # The artefact is measured on the finer hand points (half the spacing), where a sector holds
+    # enough elements: the grid there and as many scattered points, on the same field.
+    fine_grid = grid.replace(hand_spacing=grid.hand_spacing / 2)
+    half = hand_point_set(dataclasses.replace(study, grid=fine_grid))
+    _, half_region = region_on_points(result, index, radius, half)
+    checks["grid"] = sector_spread(half_region)
+    checks["grid"]["points"] = int(len(half))
+    checks["grid"]["hand_spacing_mm"] = fine_grid.hand_spacing * 1e3
+    scattered = hand_point_set(dataclasses.replace(study, grid=fine_grid.replace(hand_points="scattered", seed=ARTEFACT_SEED)))
     _, scattered_region = region_on_points(result, index, radius, scattered)
     checks["scattered"] = sector_spread(scattered_region)
     checks["scattered"]["points"] = int(len(scattered))
     checks["scattered"]["seed"] = ARTEFACT_SEED
 
-    base = grid_region.volume
-    half = hand_point_set(dataclasses.replace(study, grid=grid.replace(hand_spacing=grid.hand_spacing / 2)))
-    _, half_region = region_on_points(result, index, radius, half)
     double = hand_point_set(dataclasses.replace(study, grid=grid.replace(hand_spacing=grid.hand_spacing * 2)))
     key = result.field_keys[(index, radius)]
     coarse_field = subsample_field(result.fields[key], result.cases[index].design, radius, grid.finger_spacing,
@@ -252,6 +258,7 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
             "layouts": len(result.rows),
         },
         "mirror": {field_label(k): v for k, v in result.mirror_checked.items()},
+        "field_stages": result.stage_summaries,
         "fig8_s_mm": panels["fig8_s_mm"],
         "fig8_radius_mm": panels["fig8_radius_mm"],
         "fig7_radius_mm": panels["fig7_radius_mm"],

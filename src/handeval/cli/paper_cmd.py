@@ -11,8 +11,8 @@ from handeval.cli.app import app, output_path
 
 
 def study_execution(workers: Optional[int], scheduler: Optional[str], cluster: Optional[Path], store: bool,
-                    out_dir: Path, quiet: bool):
-    """The executor, result store and progress display that the CLI options ask for."""
+                    out_dir: Path, quiet: bool, store_dir: Optional[Path] = None):
+    """The executor, result store (``store_dir``, default OUT_DIR/store) and progress display the CLI options ask for."""
     from handeval.study.executors import make_executor
     from handeval.study.progress import Progress
 
@@ -21,7 +21,7 @@ def study_execution(workers: Optional[int], scheduler: Optional[str], cluster: O
     if store:
         from handeval.study.store import ResultStore
 
-        result_store = ResultStore.open(out_dir / "store")
+        result_store = ResultStore.open(store_dir if store_dir is not None else out_dir / "store")
     return executor, result_store, Progress.from_env(quiet=quiet)
 
 
@@ -41,7 +41,8 @@ def paper_command(
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per CPU; 1: serial)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786."),
     cluster: Optional[Path] = typer.Option(None, "--cluster", help="Dask cluster file (dask-jobqueue)."),
-    store: bool = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in OUTPUT/store (reuse, resume)."),
+    store: bool = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in a store (reuse, resume)."),
+    store_dir: Optional[Path] = typer.Option(None, "--store-dir", help="The store's folder (default: OUTPUT/store)."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress output."),
 ) -> None:
     """Analysis II of Aukes & Cutkosky: volume against finger orientation and spacing, 4 spheres, box variant.
@@ -55,7 +56,7 @@ def paper_command(
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     folder = output_path(output, folder=True)
-    executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet)
+    executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):
         run = run_paper(folder, resolution=resolution, executor=executor, store=result_store, progress=progress)
     stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in run.timings.items())

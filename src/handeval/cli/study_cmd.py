@@ -45,7 +45,8 @@ def study_command(
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per CPU; 1: serial)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786."),
     cluster: Optional[Path] = typer.Option(None, "--cluster", help="Dask cluster file (dask-jobqueue)."),
-    store: bool = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in OUTPUT/store (reuse, resume)."),
+    store: bool = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in a store (reuse, resume)."),
+    store_dir: Optional[Path] = typer.Option(None, "--store-dir", help="The store's folder (default: OUTPUT/store)."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress output."),
 ) -> None:
     """Run STUDY_FILE: one finger field per finger design and radius, superposed for every layout.
@@ -61,7 +62,7 @@ def study_command(
         raise DesignError("--tendon-levels", tendon_levels, "at least one level")
     study = with_overrides(load_study(study_file), finger_spacing, hand_spacing, radii)
     folder = output_path(output, folder=True)
-    executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet)
+    executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):
         result = run_study(study, executor=executor, store=result_store, progress=progress, tendon_levels=tendon_levels)
     files = write_study_outputs(folder, result)

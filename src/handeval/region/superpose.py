@@ -331,7 +331,8 @@ def field_arrays(finger_field: Any, level: int = -1) -> dict[str, Any]:
         "points": ds["points"].transpose("point", "axis").values.astype(float),
         "force": ds["force"].isel(level=level).transpose("point", "axis").values.astype(float),
         "infeasible": status == STATUS_INFEASIBLE_START,
-        "failed": status == STATUS_PENETRATED,
+        # penetrated, and any code beyond the schema's (a study's engine-error): no usable data
+        "failed": status >= STATUS_PENETRATED,
         "object_radius": float(ds.attrs["object_radius"]),
     }
 

@@ -113,7 +113,7 @@ def write_paper_report(
     add("")
     add("| points | volume [cm^3] | sector volumes [cm^3] | spread (max - min) / mean |")
     add("| --- | --- | --- | --- |")
-    add(f"| grid | {_f(grid['volume_cm3'])} | {', '.join(_f(v) for v in grid['volumes_cm3'])} | {_pct(grid['spread'])} |")
+    add(f"| grid ({_f(grid['hand_spacing_mm'], 1)} mm, {grid['points']} points) | {_f(grid['volume_cm3'])} | {', '.join(_f(v) for v in grid['volumes_cm3'])} | {_pct(grid['spread'])} |")
     add(f"| scattered (Sobol, seed {scat['seed']}, {scat['points']} points) | {_f(scat['volume_cm3'])} | "
         f"{', '.join(_f(v) for v in scat['volumes_cm3'])} | {_pct(scat['spread'])} |")
     add("")
@@ -157,11 +157,16 @@ def write_paper_report(
     for stage, seconds in timings.items():
         add(f"| {stage} | {_f(seconds, 2)} |")
     add("")
+    for stage in meta.get("field_stages", []):
+        flags = ", ".join(f"{k} {v}" for k, v in sorted(stage["flagged"].items())) or "none"
+        add(f"Stage `{stage['name']}` ({stage['executor']}): {stage['points_computed']} points simulated, "
+            f"{stage['points_cached']} taken from the store, {stage['chunks_failed']} failed chunks; flagged points: {flags}.")
+        add("")
     mirror = meta.get("mirror", {})
     if mirror:
         ok = all(mirror.values())
         add(f"Mirror symmetry (y -> -y): {'used for every field' if ok else 'not used for some fields'}; each field "
-            "simulated y >= 0 and a sample of mirrored points, which matched bit for bit"
+            "simulated y >= 0 and a sample of mirrored points, whose statuses matched and forces agreed within 1e-3 N"
             f"{'' if ok else ' except where the full grid was then simulated'}.")
         add("")
     path.write_text("\n".join(lines) + "\n")

@@ -51,12 +51,22 @@ FIELD_CHUNK_POINTS = 256
 
 # Points mirrored and simulated as a check that the field is symmetric under y -> -y.
 MIRROR_CHECK_POINTS = 24
+# Mirrored forces must agree to this, N: the field layer's own mirror test bound
+# (tests/field/test_physics.py, FIELD_MIRROR_ATOL_N: MuJoCo's collision of mirrored
+# geometry is not bit-symmetric; the settling tolerance bounds the difference).
+MIRROR_CHECK_ATOL_N = 1e-3
 
 # Coordinates are compared after rounding to this, m (grids built from the same anchors agree to round-off).
 COORDINATE_QUANTUM_M = 1e-9
 
 # Tendon levels of the ramp up to the actuator force (the field layer's default is 8).
 DEFAULT_TENDON_LEVELS = 8
+
+# The variables of a field that the later stages use (a failed chunk is rebuilt with these only).
+FIELD_VARIABLES = ("points", "force", "moment", "tension", "contact_count", "status")
+
+# Status of the points of a chunk whose task failed (handeval.study.stage.ENGINE_ERROR).
+TASK_FAILED_STATUS = 5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,6 +128,9 @@ class StudyResult:
     mirror_checked : dict of str to bool
         Per field key: True when the field was mirrored after a symmetry check
         that passed, False when the check failed and the full grid was simulated.
+    stage_summaries : list of dict
+        With a store: the field stage's summaries (points computed and cached,
+        flagged points by reason), :meth:`handeval.study.stage.StageSummary.to_dict`.
     """
 
     study: Study
@@ -129,6 +142,7 @@ class StudyResult:
     triangulation: Any
     timings: dict[str, float]
     mirror_checked: dict[str, bool]
+    stage_summaries: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
     def layout(self, case_index: int, radius: float) -> tuple[SuperposedField, Any]:
         """Superposed field and region of one (case, radius), recomputed from the stored field."""
@@ -195,14 +209,21 @@ def hand_point_set(study: Study) -> np.ndarray:
 
 
 def compute_field_chunk(chunk: FieldChunk) -> Any:
-    """The single-finger field (xarray Dataset) at one chunk of points. A pure function of ``chunk``."""
+    """The single-finger field at one chunk of points: the :data:`FIELD_VARIABLES` of its Dataset.
+
+    A pure function of ``chunk``. Only what the later stages read is kept (and
+    stored): that also keeps the chunk within what netCDF files can hold.
+    """
     from handeval.field import force_field
 
     design = design_from_toml(chunk.design_toml)
     field = force_field(
         design, object_radius=chunk.radius, points=chunk.points, finger=0, tendon_levels=chunk.tendon_levels
     )
-    return field_dataset(field)
+    dataset = field_dataset(field)[list(FIELD_VARIABLES)]
+    # netCDF holds no booleans: store flags as 0/1 (as the field layer does for its engine settings)
+    dataset.attrs = {k: int(v) if isinstance(v, (bool, np.bool_)) else v for k, v in dataset.attrs.items()}
+    return dataset
 
 
 def mirror_field(dataset: Any) -> Any:
@@ -237,16 +258,24 @@ def _mirror_check_points(points: np.ndarray, count: int) -> np.ndarray:
     return upper[::step][:count]
 
 
-def mirror_symmetric(chunk_fn: Callable[[FieldChunk], Any], spec: FieldSpec, computed: Any) -> bool:
-    """Simulate a few mirrored points and check that the field is bitwise symmetric there."""
+def mirror_check_chunk(spec: FieldSpec) -> FieldChunk | None:
+    """The chunk that checks a half field's symmetry: a sample of its y > 0 points, mirrored to -y."""
     sample = _mirror_check_points(spec.points, MIRROR_CHECK_POINTS)
     if len(sample) == 0:
+        return None
+    return FieldChunk(spec.design_toml, spec.radius, sample * [1.0, -1.0, 1.0], spec.tendon_levels)
+
+
+def mirror_symmetric(half: Any, mirrored: Any) -> bool:
+    """Whether the simulated mirrored sample matches the half field: same statuses, forces within :data:`MIRROR_CHECK_ATOL_N`."""
+    if mirrored is None:
         return True
-    mirrored = chunk_fn(FieldChunk(spec.design_toml, spec.radius, sample * [1.0, -1.0, 1.0], spec.tendon_levels))
-    index = _point_index(field_dataset(computed)["points"].values, sample)
-    base = field_dataset(computed).isel(point=index)
+    sample = mirrored["points"].values * [1.0, -1.0, 1.0]
+    base = field_dataset(half).isel(point=_point_index(field_dataset(half)["points"].values, sample))
+    if np.any(mirrored["status"].values >= TASK_FAILED_STATUS):
+        return False
     same_status = np.array_equal(base["status"].values, mirrored["status"].values)
-    same_force = np.array_equal(base["force"].values * [1.0, -1.0, 1.0], mirrored["force"].values)
+    same_force = np.abs(base["force"].values * [1.0, -1.0, 1.0] - mirrored["force"].values).max() <= MIRROR_CHECK_ATOL_N
     return bool(same_status and same_force)
 
 
@@ -286,8 +315,11 @@ def run_fields(
     chunk_points: int = FIELD_CHUNK_POINTS,
     store: Any = None,
     progress: Any = None,
+    summaries: list[dict[str, Any]] | None = None,
 ) -> tuple[dict[str, Any], dict[str, bool]]:
     """Compute every field (chunked, through ``executor``); mirror the half fields back.
+
+    With a ``store``, each stage's summary (a dict) is appended to ``summaries``.
 
     Returns
     -------
@@ -298,14 +330,22 @@ def run_fields(
 
     chunks: list[FieldChunk] = []
     owner: list[int] = []
+    check_index: dict[int, int] = {}
     for k, spec in enumerate(specs):
         for start in range(0, len(spec.points), chunk_points):
             chunks.append(FieldChunk(spec.design_toml, spec.radius, spec.points[start : start + chunk_points], spec.tendon_levels))
             owner.append(k)
-    results = _map_with_store(executor, chunks, store, progress)
+        check = mirror_check_chunk(spec) if spec.mirrored else None
+        if check is not None:  # computed (and stored) with the rest, so a rerun simulates nothing
+            check_index[k] = len(chunks)
+            chunks.append(check)
+            owner.append(-1)
+    summaries = [] if summaries is None else summaries
+    results = _map_with_store(executor, chunks, store, progress, summaries)
     parts: dict[int, list[Any]] = {}
     for k, result in zip(owner, results):
-        parts.setdefault(k, []).append(result)
+        if k >= 0:
+            parts.setdefault(k, []).append(result)
     fields: dict[str, Any] = {}
     checked: dict[str, bool] = {}
     for k, spec in enumerate(specs):
@@ -314,7 +354,7 @@ def run_fields(
         if not spec.mirrored:
             fields[spec.key] = half
             continue
-        symmetric = mirror_symmetric(compute_field_chunk, spec, half)
+        symmetric = mirror_symmetric(half, results[check_index[k]] if k in check_index else None)
         checked[spec.key] = symmetric
         if symmetric:
             fields[spec.key] = mirror_field(half)
@@ -322,36 +362,58 @@ def run_fields(
             lower = spec.points[spec.points[:, 1] > COORDINATE_QUANTUM_M] * [1.0, -1.0, 1.0]
             extra = [FieldChunk(spec.design_toml, spec.radius, lower[s : s + chunk_points], spec.tendon_levels)
                      for s in range(0, len(lower), chunk_points)]
-            rest = list(_map_with_store(executor, extra, store, progress))
+            rest = list(_map_with_store(executor, extra, store, progress, summaries))
             fields[spec.key] = xr.concat([half, *rest], dim="point", data_vars="minimal", coords="minimal",
                                          compat="override", combine_attrs="override")
     return fields, checked
 
 
-def _map_with_store(executor: Any, chunks: list[FieldChunk], store: Any, progress: Any) -> list[Any]:
-    """Field chunks from the store where present, the rest computed through the executor (in order)."""
-    keys = [chunk_key(c) for c in chunks] if store is not None else [None] * len(chunks)
-    out: list[Any] = [None] * len(chunks)
-    todo = []
-    for i, key in enumerate(keys):
-        found = store.lookup(key) if store is not None else None
-        if found is not None and found[1] is not None:
-            out[i] = found[1]
-        else:
-            todo.append(i)
-    cached = sum(len(chunks[i].points) for i in range(len(chunks)) if i not in set(todo))
-    total = sum(len(c.points) for c in chunks)
-    with progress.stage("finger fields", total) if progress is not None else contextlib.nullcontext() as bar:
-        if bar is not None:
-            bar.advance(cached, cached=True)
-        for i, result in zip(todo, executor.map(compute_field_chunk, [chunks[i] for i in todo])):
-            out[i] = result
-            if store is not None:
-                store.commit(keys[i], result, stage="finger-field", label=f"r={chunks[i].radius * 1e3:g} mm",
-                             points=len(chunks[i].points))
-            if bar is not None:
-                bar.advance(len(chunks[i].points))
-    return out
+def failed_chunk(chunk: FieldChunk, template: Any) -> Any:
+    """A stand-in for a chunk whose task failed: zero forces, status :data:`TASK_FAILED_STATUS` (not usable)."""
+    import xarray as xr
+
+    n, levels = len(chunk.points), template.sizes["level"]
+    return xr.Dataset(
+        {
+            "points": (("point", "axis"), np.asarray(chunk.points, dtype=float)),
+            "force": (("point", "level", "axis"), np.zeros((n, levels, 3))),
+            "moment": (("point", "level", "axis"), np.zeros((n, levels, 3))),
+            "tension": template["tension"],
+            "contact_count": (("point", "level"), np.zeros((n, levels), dtype=np.int32)),
+            "status": (("point", "level"), np.full((n, levels), TASK_FAILED_STATUS, dtype=np.int8)),
+        },
+        coords={"axis": template["axis"].values},
+        attrs=dict(template.attrs),
+    )
+
+
+def _map_with_store(executor: Any, chunks: list[FieldChunk], store: Any, progress: Any, summaries: list[Any]) -> list[Any]:
+    """Field chunks in order: through :func:`handeval.study.stage.run_stage` with a store, else the executor.
+
+    With a store, stored chunks are taken from it, the others computed and
+    committed as they complete (so a killed study resumes), and the stage's
+    summary (computed, cached, flagged points) is appended to ``summaries``. A chunk whose task failed becomes a
+    :func:`failed_chunk`.
+    """
+    if store is not None:
+        from handeval.study.stage import Task, run_stage
+
+        tasks = [Task(chunk_key(c), compute_field_chunk, c, points=len(c.points), label=f"r={c.radius * 1e3:g} mm")
+                 for c in chunks]
+        results, summary = run_stage("finger fields", tasks, store=store, executor=executor, progress=progress)
+        summaries.append(summary.to_dict())
+    else:
+        results = []
+        with progress.stage("finger fields", sum(len(c.points) for c in chunks)) if progress is not None \
+                else contextlib.nullcontext() as bar:
+            for chunk, result in zip(chunks, executor.map(compute_field_chunk, chunks)):
+                results.append(result)
+                if bar is not None:
+                    bar.advance(len(chunk.points))
+    template = next((r for r in results if r is not None), None)
+    if template is None:
+        raise DesignError("finger fields", f"{len(chunks)} failed tasks", "at least one field chunk that computes")
+    return [r[list(FIELD_VARIABLES)] if r is not None else failed_chunk(c, template) for c, r in zip(chunks, results)]
 
 
 def chunk_key(chunk: FieldChunk) -> str:
@@ -512,7 +574,8 @@ def run_study(
 
     start = time.perf_counter()
     specs, keys, cases = field_specs(study, tendon_levels)
-    fields, checked = run_fields(specs, executor, store=store, progress=progress)
+    field_summaries: list[dict[str, Any]] = []
+    fields, checked = run_fields(specs, executor, store=store, progress=progress, summaries=field_summaries)
     timings["fields"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -530,7 +593,7 @@ def run_study(
     touching = {i: fingers_touch(case.design) for i, case in enumerate(cases)}
     rows = [layout_row(study, cases[j.case_index], j.radius, s, touching[j.case_index]) for j, s in zip(jobs, summaries)]
     timings["layouts"] = time.perf_counter() - start
-    return StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked)
+    return StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, field_summaries)
 
 
 def _run_layouts(executor: Any, context: LayoutContext, jobs: list[LayoutJob], progress: Any) -> list[dict[str, Any]]:
@@ -556,6 +619,7 @@ __all__ = [
     "hand_point_set",
     "finger_grid_axes",
     "mirror_field",
+    "mirror_check_chunk",
     "compute_field_chunk",
     "evaluate_layout",
     "superpose_and_region",
