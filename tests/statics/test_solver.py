@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -389,3 +390,15 @@ def test_bad_input_names_the_field(paper_finger, kwargs, field):
     with pytest.raises(DesignError) as error:
         solve_finger(paper_finger, **kwargs)
     assert error.value.field == field
+
+
+def test_designs_outside_the_model_are_refused(paper_finger):
+    """The reference is frictionless and weightless: a design with friction or gravity gets an error, not a wrong answer."""
+    call = dict(object_center=np.array([0.05, 0.0, 0.05]), object_radius=0.04, tensions=RAMP)
+    with pytest.raises(DesignError) as error:
+        solve_finger(paper_finger.replace(gravity=True), **call)
+    assert error.value.field == "gravity"
+    frictional = paper_finger.replace(contact=dataclasses.replace(paper_finger.contact, friction=0.5))
+    with pytest.raises(DesignError) as error:
+        solve_finger(frictional, **call)
+    assert error.value.field == "contact.friction"

@@ -177,6 +177,10 @@ class FingerStatics:
             raise DesignError("object_radius", object_radius, "a positive radius in m")
         if not (np.isfinite(step_fraction) and 0 < step_fraction <= 1):
             raise DesignError("step_fraction", step_fraction, "a fraction in (0, 1]")
+        if design.gravity:
+            raise DesignError("gravity", True, "gravity off: the exact statics has no gravity term")
+        if design.contact.friction != 0:
+            raise DesignError("contact.friction", design.contact.friction, "0: the exact statics is frictionless")
         self.geometry = FingerGeometry.from_design(design)
         self.palm_points = PalmPoints.from_geometry(self.geometry)
         self.radius = float(object_radius)
