@@ -32,14 +32,14 @@ def one_layout(repeats: int = 5) -> None:
     from handeval.study.executors import SerialExecutor
     from handeval.study.sweep import set_value
 
-    study, res = paper_study("quick")
-    cylinder = dataclasses.replace(study.series[0], object_radii=(0.04,))
-    study = dataclasses.replace(study, series=(cylinder,))
+    full, res = paper_study("quick")
+    cylinder = dataclasses.replace(full.series[0], object_radii=(0.04,))
+    study = dataclasses.replace(full, series=(cylinder,))
     specs, keys, cases = field_specs(study, res.tendon_levels)
     start = time.perf_counter()
     fields, _ = run_fields(specs, SerialExecutor())
     field_s = time.perf_counter() - start
-    points = hand_point_set(study)
+    points = hand_point_set(full)  # the quick run's hand points (all radii)
     start = time.perf_counter()
     tri = Triangulation(points)
     tri_s = time.perf_counter() - start

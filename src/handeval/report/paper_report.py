@@ -54,6 +54,13 @@ def write_paper_report(
         "measure, the element count, is in `results.csv`.")
     add("")
 
+    conv = checks["convergence"]
+    if not _within(conv, 0.05):
+        add(f"**Resolution caveat.** The convergence check below is not met at this resolution: the reference "
+            f"layout's volume changes by {_pct(conv['double_to_run_change'])} from twice the spacing to this run's "
+            f"and by {_pct(conv['hand_half_change'])} when the hand points halve. Read the findings as preliminary; "
+            "`--resolution fine` halves the spacings.")
+        add("")
     sp = findings["spacing"]
     add("## Finding 1: finger spacing")
     add("")
@@ -122,7 +129,6 @@ def write_paper_report(
         f"{'met' if scat['spread'] < target else '**not met**'}.")
     add("")
 
-    conv = checks["convergence"]
     add("## Convergence")
     add("")
     add(f"Same layout. Hand points at half the spacing ({_f(conv['hand_spacing_mm'] / 2, 2)} mm, same field): "
