@@ -151,9 +151,10 @@ def write_paper_report(
         add(f"| {row['series']} | {row['theta_deg']:g} | {row['s_mm']:g} | {row['radius_mm']:g} | {row['positions']} | "
             f"{row['infeasible']} | {row['failed']} | {_f(row['volume_cm3'])} | {row['flags'] or '-'} |")
     add("")
-    flagged = select(rows, series="cylinder")
-    touching = sorted({(r["theta_deg"], r["s_mm"]) for r in flagged if "finger-contact" in r["flags"]})
-    add(f"Layouts whose fingers touch at rest: {', '.join(f'({t:g} deg, {s:g} mm)' for t, s in touching) or 'none'}.")
+    for series in sorted({r["series"] for r in rows}):
+        touching = sorted({(r["theta_deg"], r["s_mm"]) for r in select(rows, series=series) if "finger-contact" in r["flags"]})
+        add(f"Layouts of `{series}` whose fingers touch at rest: "
+            f"{', '.join(f'({t:g} deg, {s:g} mm)' for t, s in touching) or 'none'}.")
     add("")
 
     add("## Wall time per stage")
