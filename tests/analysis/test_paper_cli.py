@@ -120,3 +120,14 @@ def test_the_report_states_stage_times_and_checks(paper_run):
     assert len(checks["grid"]["volumes_cm3"]) == 3
     sectors = np.array(checks["grid"]["volumes_cm3"])
     assert sum(sectors) == pytest.approx(checks["grid"]["volume_cm3"], rel=1e-9, abs=1e-12)
+
+
+def test_store_gc_keeps_every_chunk_the_paper_run_uses(paper_run, shared_store):
+    from handeval.study.store import ResultStore
+
+    before = sorted(p.name for p in shared_store.rglob("*.nc"))
+    assert before, "the paper run stored its finger-field chunks"
+    assert run_app(["store", "gc", str(shared_store)]) == 0
+    after = sorted(p.name for p in shared_store.rglob("*.nc"))
+    assert after == before
+    ResultStore(shared_store)  # still opens

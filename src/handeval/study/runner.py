@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import math
 import time
 from typing import Any, Callable, Sequence
@@ -217,8 +218,17 @@ def compute_field_chunk(chunk: FieldChunk) -> Any:
     from handeval.field import force_field
 
     design = design_from_toml(chunk.design_toml)
+    from handeval.field import SettleSettings
+    from handeval.study.worker import task_threads
+
+    # The executor decides how many threads MuJoCo's batch may use in this process (never changes a result).
     field = force_field(
-        design, object_radius=chunk.radius, points=chunk.points, finger=0, tendon_levels=chunk.tendon_levels
+        design,
+        object_radius=chunk.radius,
+        points=chunk.points,
+        finger=0,
+        tendon_levels=chunk.tendon_levels,
+        settle=SettleSettings(nthread=task_threads()),
     )
     dataset = field_dataset(field)[list(FIELD_VARIABLES)]
     # netCDF holds no booleans: store flags as 0/1 (as the field layer does for its engine settings)
@@ -400,6 +410,10 @@ def _map_with_store(executor: Any, chunks: list[FieldChunk], store: Any, progres
 
         tasks = [Task(chunk_key(c), compute_field_chunk, c, points=len(c.points), label=f"r={c.radius * 1e3:g} mm")
                  for c in chunks]
+        # Record the keys before computing them, so `handeval store gc` keeps what this study uses.
+        keys = sorted(task.key for task in tasks)
+        record = hashlib.sha256("\n".join(keys).encode()).hexdigest()[:16]
+        store.set_study_keys(f"finger-fields-{record}", keys)
         results, summary = run_stage("finger fields", tasks, store=store, executor=executor, progress=progress)
         summaries.append(summary.to_dict())
     else:
