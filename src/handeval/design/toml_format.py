@@ -270,6 +270,26 @@ def design_from_dict(data: dict[str, Any], default_name: str = "hand") -> HandDe
     )
 
 
+def read_toml_file(path: str | Path, what: str) -> dict[str, Any]:
+    """Read and parse a TOML file; an unreadable file or bad TOML is a :class:`DesignError`.
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str
+        What the file is ("design file", "study file", ...), used as the error's field.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise DesignError(what, str(path), f"a readable file ({error.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise DesignError(what, str(path), f"valid TOML ({error})") from None
+
+
 def load_design(path: str | Path) -> HandDesign:
     """Load and validate a hand design from a TOML file.
 
@@ -279,15 +299,7 @@ def load_design(path: str | Path) -> HandDesign:
         The design file; see ``docs/design-format.md``.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise DesignError("design file", str(path), f"a readable file ({error.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise DesignError("design file", str(path), f"valid TOML ({error})") from None
-    return design_from_dict(data, default_name=path.stem)
+    return design_from_dict(read_toml_file(path, "design file"), default_name=path.stem)
 
 
 def design_from_toml(text: str, default_name: str = "hand") -> HandDesign:

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import inspect
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -116,14 +115,10 @@ def parse_cluster_config(data: dict[str, Any], where: str = "cluster") -> Cluste
 
 def read_cluster_config(path: str | os.PathLike[str]) -> ClusterConfig:
     """Read and check a cluster TOML file."""
+    from handeval.design.toml_format import read_toml_file
+
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise
-    except tomllib.TOMLDecodeError as error:
-        raise DesignError("cluster", str(path), f"valid TOML ({error})") from None
-    return parse_cluster_config(data, where=path.name)
+    return parse_cluster_config(read_toml_file(path, "cluster"), where=path.name)
 
 
 def load_cluster(path: str | os.PathLike[str], *, scale: bool = True) -> Any:

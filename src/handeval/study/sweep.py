@@ -37,7 +37,6 @@ import dataclasses
 import itertools
 import math
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -420,16 +419,10 @@ def study_from_dict(data: dict[str, Any], base_dir: Path, default_name: str = "s
 
 def load_study(path: str | Path) -> Study:
     """Read a study TOML file (see the module docstring)."""
+    from handeval.design.toml_format import read_toml_file
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise DesignError("study file", str(path), f"a readable file ({error.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise DesignError("study file", str(path), f"valid TOML ({error})") from None
-    return study_from_dict(data, path.parent, default_name=path.stem)
+    return study_from_dict(read_toml_file(path, "study file"), path.parent, default_name=path.stem)
 
 
 def finger_key(design: HandDesign) -> str:
