@@ -80,8 +80,11 @@ def main() -> None:
     print(f"ratio points/s x steps/point / raw steps/s: {points_per_s * steps_per_point / raw:.2f}")
     counts = {name: int((result.status == code).sum()) for code, name in STATUS_NAMES.items()}
     print(f"statuses (point-levels): {counts}")
+    per_level = result.steps[feasible].mean(axis=0)
+    print(f"mean steps per level (feasible points, all runs): {' '.join(f'{x:.0f}' for x in per_level)}")
     reruns = (result.timestep < model.opt.timestep).sum()
-    print(f"points rerun at a smaller step: {reruns}")
+    print(f"points rerun at a smaller step (after the release checks): {reruns}")
+    print(f"targets: points/s >= 1000, steps/point <= 300, ratio >= 0.7")
     print(f"peak RSS: {rss_before:.0f} MiB before, {rss_after:.0f} MiB after")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 

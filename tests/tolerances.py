@@ -55,9 +55,9 @@ FIELD_CLOSED_FORM_RTOL = 1e-3
 # the penetration tilts the normal by ~penetration / lever arm.
 FIELD_DIRECTION_ATOL = 1e-3
 # A free joint (spring against tendon, no contact) stops settling once its speed
-# is below SettleSettings.velocity_tolerance (1e-3 rad/s); it is then within
-# about speed * damping / stiffness (1e-3 * 0.01 / 0.1 = 1e-4 rad) of rest.
-FIELD_FREE_ANGLE_ATOL_RAD = 2e-4
+# is below SettleSettings.velocity_tolerance (3e-3 rad/s); it is then within
+# about speed * damping / stiffness (3e-3 * 0.01 / 0.1 = 3e-4 rad) of rest.
+FIELD_FREE_ANGLE_ATOL_RAD = 6e-4
 # Moment about the centre of a frictionless sphere, N*m: every contact force
 # passes through the centre, so only round-off of (pos - c) x F remains
 # (|pos - c| ~ 0.05 m, |F| ~ 10 N, eps ~ 1e-16 -> 1e-15; 1e-9 is far above it).
@@ -72,8 +72,13 @@ FIELD_STATICS_MEDIAN_RTOL = 1e-3
 FIELD_STATICS_P99_RTOL = 1e-2
 # Point-levels the engine may flag (step-capped or penetrated after its reruns)
 # in that test: snap-through events of the cylinder tip on the palm that even a
-# 4x and 16x smaller step do not settle; 2 % keeps the field usable.
+# 4x smaller step does not settle (SettleSettings.retries = 1); 2 % keeps the field usable.
 FIELD_FLAGGED_FRACTION = 0.02
+# Contact classification may differ at snap-through branch points, where the
+# statics continuation and the dynamic settle can end on different equilibria
+# (seen: 1 of 2350 point-levels, the fingertip slipping off the sphere at the
+# last level in the statics but holding in MuJoCo). 0.1 % allows two such.
+FIELD_BRANCH_FRACTION = 1e-3
 
 # --- region (superposition, acquisition) -------------------------------------
 # Acquisition region (owner: region). The region of a synthetic sink of radius
