@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 from handeval import load_design
-from handeval.analysis.planar_model import build_planar_model, check_planar_design
-from handeval.analysis.planar_settle import CoupledSettings, settle_coupled
+from handeval.analysis.planar_model import PLANAR_ENGINE, build_planar_model, check_planar_design
+from handeval.analysis.planar_settle import CoupledSettings, PlanarChains, penetration_limit, settle_coupled
 from handeval.design import DesignError, FingerPlacement, finger_transform
-from handeval.field.engine import CONVERGED, NO_CONTACT
+from handeval.design.layout import finger_transforms
+from handeval.field.engine import CONVERGED, NO_CONTACT, PENETRATED
 from handeval.statics import solve_finger
 from tolerances import (
     PLANAR_FREE_FINGER_RAD,
@@ -130,3 +131,56 @@ def test_planar_design_checks(design):
         check_planar_design(design.replace(fingers=(design.fingers[0], FingerPlacement(math.radians(170), 0.06))))
     with pytest.raises(DesignError, match=r"fingers\[1\].spacing"):
         check_planar_design(design.replace(fingers=(design.fingers[0], FingerPlacement(math.pi, 0.05))))
+
+
+def test_chains_follow_mujoco(design, model):
+    """The pass-through checks' planar kinematics are MuJoCo's: joints and tips at random poses."""
+    m = model.model
+    data = mujoco.MjData(m)
+    rng = np.random.default_rng(5)
+    q = rng.uniform(design.finger.lower_limits, design.finger.upper_limits, (4, 2, design.finger.n_joints))
+    chains = PlanarChains(design, np.zeros((4, 3)))
+    direction, start, _ = chains.links(q)
+    frames = finger_transforms(design)
+    for k in range(4):
+        data.qpos[model.joint_qpos.ravel()] = q[k].ravel()
+        mujoco.mj_kinematics(m, data)
+        for i, frame in enumerate(frames):
+            ends = np.vstack([start[k, i], start[k, i, -1] + direction[k, i, -1] * chains.lengths[-1]])
+            hand = frame.apply(np.column_stack([ends[:, 0], np.zeros(len(ends)), ends[:, 1]]))
+            names = [f"f{i}_p{j}" for j in range(design.finger.n_joints)]
+            expected = np.vstack([data.body(n).xpos for n in names] + [data.site(f"f{i}_tip").xpos])
+            np.testing.assert_allclose(hand, expected, atol=1e-12)
+
+
+def test_chains_detect_a_link_sweeping_through_the_centre(design, model):
+    """A link of finger 1 moving across the object's centre in one step is a pass-through; beside it, not."""
+    m = model.model
+    data = mujoco.MjData(m)
+    q = np.array([[0.3, 0.4, 0.2], [0.3, 0.4, 0.2]])
+    data.qpos[model.joint_qpos.ravel()] = q.ravel()
+    mujoco.mj_kinematics(m, data)
+    on_link = 0.5 * (data.body("f1_p1").xpos + data.body("f1_p2").xpos)  # middle of link 1's axis
+    beside = on_link + np.array([0.0, 0.0, 0.03])  # 30 mm above it: out of reach of a 0.02 rad step
+    before, after = q.copy(), q.copy()
+    before[1, 1] -= 0.01
+    after[1, 1] += 0.01
+    chains = PlanarChains(design, np.vstack([on_link, beside]))
+    rows = np.array([0, 1])
+    crossed = chains.crossed(np.stack([before, before]), np.stack([after, after]), rows)
+    assert list(crossed) == [True, False]
+    assert not chains.crossed(np.stack([before, before]), np.stack([before, before]), rows).any()
+
+
+def test_tunnelling_into_the_palm_is_flagged(design):
+    """At a 10 ms step the free finger curls into the palm plate (past its mid-plane) with no deep
+    contact recorded: only the geometric check can flag it. At the planar engine's 2 ms it converges."""
+    points = np.array([[-0.04, 0.0, 0.11], [0.04, 0.0, 0.11]])
+    coarse = build_planar_model(design, object_radius=RADIUS, engine=PLANAR_ENGINE.replace(timestep=0.01))
+    result = settle_coupled(coarse, points, CoupledSettings(levels=2))
+    assert np.all(result.status[:, 1] == PENETRATED)
+    assert np.all(result.max_depth[:, 1] <= penetration_limit(design))  # the depth sensors saw nothing deep
+    q = result.qpos[:, 1, coarse.joint_qpos]  # (2, 2, n_joints)
+    assert PlanarChains(design, points).through_palm(q).all()
+    fine = settle_coupled(build_planar_model(design, object_radius=RADIUS), points, CoupledSettings(levels=2))
+    assert np.all(fine.status == CONVERGED)

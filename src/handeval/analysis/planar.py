@@ -26,7 +26,7 @@ import xarray as xr
 
 from handeval._version import __version__
 from handeval.analysis.planar_model import PlanarModel, build_planar_model
-from handeval.analysis.planar_settle import CoupledResult, CoupledSettings, settle_coupled
+from handeval.analysis.planar_settle import CoupledResult, CoupledSettings, penetration_limit, settle_coupled
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.field.dataset import AXES, NETCDF_ENGINE
@@ -95,10 +95,26 @@ def _attrs(design: HandDesign, pm: PlanarModel, object_radius: float, settings: 
     option = pm.model.opt
     attrs["engine_timestep"] = float(option.timestep)
     attrs["engine_integrator"] = mujoco.mjtIntegrator(option.integrator).name
-    for f in dataclasses.fields(settings.settle):
-        value = getattr(settings.settle, f.name)
-        attrs[f"settle_{f.name}"] = "default" if value is None else value
-    return attrs
+    attrs["engine_refsafe"] = not option.disableflags & int(mujoco.mjtDisableBit.mjDSBL_REFSAFE)
+    for f in dataclasses.fields(settings):
+        if f.name in ("levels", "max_tension_factor"):
+            continue
+        value = getattr(settings, f.name)
+        if f.name == "penetration_limit" and value is None:
+            value = penetration_limit(design)
+        attrs[f"settle_{f.name}"] = value
+    return {name: netcdf_attr(value) for name, value in attrs.items()}
+
+
+def netcdf_attr(value: object) -> object:
+    """``value`` as a netCDF attribute: booleans (Python or NumPy) as int8 0/1.
+
+    netCDF has no boolean type (h5netcdf refuses one); every flag of the planar
+    file, variable or attribute, is int8 0/1.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return np.int8(bool(value))
+    return value
 
 
 def field_dataset(result: CoupledResult, positions: np.ndarray, attrs: dict, joints: list[str]) -> xr.Dataset:

@@ -19,19 +19,39 @@ limit holds the fingers; the reported tension is then the tendon's actual
 tension (clipped control minus the limit's constraint force, read by a
 ``tendonlimitfrc`` sensor) and the point is flagged ``travel_limit``.
 
-This loop uses the field engine's pieces (its sensors, statuses, start-overlap
-test, penetration limit and :class:`~handeval.field.engine.SettleSettings`) but
-steps the batch itself, because the engine holds the tensions constant within
-a level. (A fixed-point iteration on T through
+The loop steps ``mujoco.batch`` itself, because the field engine holds the
+tensions constant within a level. (A fixed-point iteration on T through
 :func:`~handeval.field.engine.settle_levels` with ``initial_qpos`` does not
 work for points in contact: its start-overlap test flags a settled pose in
-soft contact as an infeasible start.)
+soft contact as an infeasible start.) From the field engine it takes only its
+documented public API: the status codes (docs/field-format.md). Its settle
+criteria, penetration checks and engine options are tuned for method 3 (a
+constant tension, larger steps, reruns) and may change with it; the coupled
+hand's criteria are its own, here, each with its reason:
+
+- settled: every joint speed below :attr:`CoupledSettings.velocity_tolerance`
+  for :attr:`CoupledSettings.window` consecutive steps, no contact deeper than
+  the penetration limit (the control is exact at every step, so no force
+  window is needed);
+- penetrated: the deepest contact of the object or the palm with a finger
+  (the model's own ``planar_object_depth`` / ``planar_palm_depth`` sensors)
+  deeper than :func:`penetration_limit` at ANY step (a transient impact
+  included: it is also what catches most tunnelling), or a link whose axis
+  swept across the object's centre, or reached the palm plate's mid-plane,
+  within one step (:class:`PlanarChains`: a pass-through that leaves no deep
+  contact). The
+  two fingers touching, pressing on or sliding over each other is NOT checked:
+  at the midline they meet in one plane, and that contact is the mechanism's
+  (docs/planar.md, "Known behaviour"), not a penetration of the object or palm;
+- infeasible start: the object overlaps a finger or the palm at rest
+  (:func:`rest_overlaps`);
+- joint damping: the design's (the engine's settle replaces it).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -39,24 +59,27 @@ from mujoco import batch as mjbatch
 
 from handeval.analysis.planar_model import PlanarModel
 from handeval.design.errors import DesignError
-from handeval.field.engine import (
-    CONVERGED,
-    INFEASIBLE_START,
-    NO_CONTACT,
-    OBJECT_DEPTH_SENSOR,
-    PALM_DEPTH_SENSOR,
-    PENETRATED,
-    STEP_CAPPED,
-    SettleSettings,
-    default_penetration_limit,
-    start_overlaps,
-)
+from handeval.design.layout import finger_transforms
+from handeval.design.types import HandDesign
+from handeval.field.engine import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED
 
-# Engine settings for the coupled hand: speeds a tenth of the engine's default,
-# so that the settled poses are close enough to the statics for the exact
-# statics comparison; the step cap covers the slow, spring-damper closing of a
-# free finger (time constant damping / stiffness = 0.2 s for the Table III joint).
-COUPLED_SETTLE = SettleSettings(velocity_tolerance=1e-4, window=5, steps_per_call=10, max_steps=6000, nthread=1)
+# Settled: joint speeds below this, rad/s. A tenth of the field engine's 1e-3, so
+# that the settled poses are close enough to the statics for the exact statics
+# comparison (tests/planar/test_coupled.py: 4e-5 rad measured).
+COUPLED_VELOCITY_TOLERANCE = 1e-4
+# ... for this many consecutive steps.
+COUPLED_WINDOW = 5
+# Step cap per level: covers the slow, spring-damper closing of a free finger
+# (time constant damping / stiffness = 0.2 s for the Table III joint, 100 steps
+# of 2 ms; a free closing to the travel limit measured ~2000 steps).
+COUPLED_MAX_STEPS = 6000
+# The penetration limit is this fraction of the thinnest phalanx half-thickness:
+# a contact that deep has gone half-way into the finger. (The field engine's
+# default happens to be the same; Analysis I does not follow it if it changes.)
+PENETRATION_FRACTION = 0.5
+# Depth of the object's contacts with the hand at rest above which a point is an
+# infeasible start, m (round-off of touching geometry is not an overlap).
+REST_OVERLAP_DEPTH = 1e-6
 
 
 @dataclass(frozen=True)
@@ -70,21 +93,47 @@ class CoupledSettings:
     max_tension_factor : float
         The motor's tension is clipped at this times the level's actuator force
         (so ``cos(theta) >= 1 / (2 factor)``), near and at the travel limit.
-    settle : SettleSettings
-        Speed tolerance, window (consecutive quiet steps), step cap per level,
-        penetration limit, batch size and threads. ``steps_per_call`` and the
-        retry fields are not used: the controller acts at every step.
+    velocity_tolerance : float, rad/s
+        A level is settled when every joint speed stays below this ...
+    window : int
+        ... for this many consecutive steps.
+    max_steps : int
+        Step cap per level; a level that has not settled by then is step-capped.
+    penetration_limit : float or None, m
+        Deepest allowed contact of the object or the palm with a finger; None:
+        :func:`penetration_limit` of the design.
+    batch_size : int
+        Simulations per ``mujoco.batch.Batch`` (bounds the memory).
+    nthread : int
+        Threads of the batch; 0 uses every CPU. Results do not depend on it.
     """
 
     levels: int = 4
     max_tension_factor: float = 20.0
-    settle: SettleSettings = field(default_factory=lambda: COUPLED_SETTLE)
+    velocity_tolerance: float = COUPLED_VELOCITY_TOLERANCE
+    window: int = COUPLED_WINDOW
+    max_steps: int = COUPLED_MAX_STEPS
+    penetration_limit: float | None = None
+    batch_size: int = 512
+    nthread: int = 1
 
     def __post_init__(self) -> None:
         if self.levels < 1:
             raise DesignError("planar.levels", self.levels, "at least one actuator-force level")
         if not self.max_tension_factor > 1:
             raise DesignError("planar.max_tension_factor", self.max_tension_factor, "a factor above 1")
+        if not self.velocity_tolerance > 0:
+            raise DesignError("planar.velocity_tolerance", self.velocity_tolerance, "a positive speed in rad/s")
+        if self.window < 1:
+            raise DesignError("planar.window", self.window, "at least one step")
+        if self.max_steps < self.window:
+            raise DesignError("planar.max_steps", self.max_steps, f"at least the window ({self.window})")
+        if self.penetration_limit is not None and not self.penetration_limit > 0:
+            raise DesignError("planar.penetration_limit", self.penetration_limit, "a positive depth in m, or None")
+        if self.batch_size < 1:
+            raise DesignError("planar.batch_size", self.batch_size, "a positive number of simulations")
+        if self.nthread < 0:
+            raise DesignError("planar.nthread", self.nthread, "0 (every CPU) or a positive thread count")
 
     def replace(self, **changes: object) -> "CoupledSettings":
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
@@ -157,15 +206,10 @@ class CoupledResult:
 
 
 class _Columns:
-    """sensordata columns of the planar model's sensors."""
+    """sensordata columns of the planar model's own sensors."""
 
     def __init__(self, pm: PlanarModel):
-        model = pm.model
-
-        def start(name: str) -> int:
-            return int(model.sensor_adr[model.sensor(name).id])
-
-        obj, palm = start(OBJECT_DEPTH_SENSOR), start(PALM_DEPTH_SENSOR)
+        obj, palm = (int(a) for a in pm.depth_adr)
         self.obj_found, self.obj_dist = obj, obj + 1
         self.palm_found, self.palm_dist = palm, palm + 1
         adr = [int(a) for a in pm.sensor_adr]
@@ -174,6 +218,111 @@ class _Columns:
         self.finger_torque = [slice(a + 4, a + 7) for a in adr]
         self.finger_pos = [slice(a + 7, a + 10) for a in adr]
         self.limit = pm.limit_adr
+
+
+def _thinnest_half_thickness(design: HandDesign) -> float:
+    return min(min(p.half_depth, p.half_width) for p in design.finger.phalanges)
+
+
+def penetration_limit(design: HandDesign) -> float:
+    """Deepest allowed contact of the object or palm with a finger, m.
+
+    :data:`PENETRATION_FRACTION` of the thinnest phalanx half-thickness (a
+    capsule's or cylinder's radius, a box's smaller half-size).
+    """
+    return PENETRATION_FRACTION * _thinnest_half_thickness(design)
+
+
+class PlanarChains:
+    """The two fingers as planar link chains, for the coupled settle's pass-through checks.
+
+    The object's centre and both fingers lie in the plane y = 0. Link j of a
+    finger is the segment of its phalanx's axis, from joint j to joint j + 1
+    (or the tip), in the finger frame ``(x, z)`` (direction
+    ``(sin theta_j, cos theta_j)``, ``theta_j`` the sum of the joint angles up
+    to j, as :meth:`handeval.design.types.FingerDesign.lowest_z`). These checks
+    need no contact, so they catch what a depth sensor cannot: a link that
+    jumped through the object (its axis swept across the centre, where the
+    contact normal flips) or into the palm plate past its mid-plane, within
+    one step, and came to rest with no deep contact.
+
+    Parameters
+    ----------
+    design : HandDesign
+        The planar hand (two fingers).
+    centres : (m, 3) float, m
+        Object centres in the hand frame.
+    """
+
+    def __init__(self, design: HandDesign, centres: np.ndarray):
+        frames = finger_transforms(design)
+        self.lengths = np.array([p.length for p in design.finger.phalanges])
+        # object centres in each finger's frame, (x, z): (m, 2, 2)
+        self.centres = np.stack([f.inverse().apply(centres)[:, [0, 2]] for f in frames], axis=1)
+        # finger (x, z) -> hand (x, z); the fingers' planes are the hand's y = 0
+        self._rotation = np.stack([f.rotation[np.ix_([0, 2], [0, 2])] for f in frames])
+        self._origin = np.stack([f.translation[[0, 2]] for f in frames])
+        # the plate's mid-plane in a finger frame (its top is z = -base_height)
+        self._palm_mid = -design.palm.base_height - 0.5 * design.palm.thickness
+        self._palm_radius = design.palm.radius
+
+    def links(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Link directions and starts, (k, 2, nj, 2) finger (x, z), and angles (k, 2, nj) rad, at poses q (k, 2, nj)."""
+        theta = np.cumsum(q, axis=2)
+        direction = np.stack([np.sin(theta), np.cos(theta)], axis=-1)
+        steps = direction * self.lengths[:, None]
+        return direction, np.cumsum(steps, axis=2) - steps, theta
+
+    def _side(self, q: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance of the object centre from each link's line, and whether it projects onto the link."""
+        direction, start, _ = self.links(q)
+        rel = self.centres[rows][:, :, None, :] - start
+        side = direction[..., 0] * rel[..., 1] - direction[..., 1] * rel[..., 0]
+        along = (direction * rel).sum(axis=-1) / self.lengths
+        return side, (along >= 0.0) & (along <= 1.0)
+
+    def crossed(self, before: np.ndarray, after: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """(k,) bool: some link swept across the object's centre between poses ``before`` and ``after`` (k, 2, nj).
+
+        ``rows`` (k,) selects the simulations' centres.
+        """
+        s0, in0 = self._side(before, rows)
+        s1, in1 = self._side(after, rows)
+        return ((np.sign(s0) * np.sign(s1) < 0) & in0 & in1).any(axis=(1, 2))
+
+    def through_palm(self, q: np.ndarray) -> np.ndarray:
+        """(k,) bool: some phalanx's axis reaches below the palm plate's mid-plane, over the plate.
+
+        ``q`` (k, 2, nj). Past the mid-plane the plate's contact pushes the
+        phalanx out through its underside: the finger has tunnelled into the
+        palm, whether or not a contact is still deep.
+        """
+        direction, start, _ = self.links(q)
+        end = start + direction * self.lengths[:, None]
+        low_end = np.where((start[..., 1] <= end[..., 1])[..., None], start, end)
+        hand_x = np.einsum("fab,kfjb->kfja", self._rotation, low_end)[..., 0] + self._origin[:, 0][None, :, None]
+        over_plate = np.abs(hand_x) <= self._palm_radius
+        return ((low_end[..., 1] < self._palm_mid) & over_plate).any(axis=(1, 2))
+
+
+def rest_overlaps(pm: PlanarModel, positions: np.ndarray) -> np.ndarray:
+    """(n,) bool: the object at ``positions`` (n, 3) m overlaps a finger or the palm at rest.
+
+    Deeper than :data:`REST_OVERLAP_DEPTH` (``mj_geomDistance``, every geom
+    not of the object's body). Such a point is an infeasible start.
+    """
+    model = pm.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = model.key("rest").qpos
+    obj = model.geom("object_geom").id
+    others = [g for g in range(model.ngeom) if model.geom_bodyid[g] != model.geom_bodyid[obj]]
+    mocap = int(model.body_mocapid[model.body("object").id])
+    out = np.zeros(len(positions), dtype=bool)
+    for i, position in enumerate(positions):
+        data.mocap_pos[mocap] = position
+        mujoco.mj_kinematics(model, data)
+        out[i] = any(mujoco.mj_geomDistance(model, data, g, obj, 0.0, None) < -REST_OVERLAP_DEPTH for g in others)
+    return out
 
 
 def object_wrench(sens: np.ndarray, centers: np.ndarray, cols: "_Columns") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -225,10 +374,12 @@ def _settle_chunk(
     rows: np.ndarray,
 ) -> None:
     """Run the controlled simulations of ``rows`` (indices into ``out``) through every level."""
-    model, tendon, cfg = pm.model, pm.tendon, settings.settle
+    model, tendon, cfg = pm.model, pm.tendon, settings
     cols = _Columns(pm)
     qcols = pm.joint_qpos.ravel()
     dofs = pm.joint_dof.ravel()
+    chains = PlanarChains(pm.design, positions[rows])
+    nj = pm.design.finger.n_joints
     mocap = int(model.body_mocapid[model.body("object").id])
     m = len(rows)
     batch = mjbatch.Batch(model, nsim=m, nthread=cfg.nthread)
@@ -255,13 +406,16 @@ def _settle_chunk(
         while active.any():
             ids = np.flatnonzero(active).astype(np.int32)
             control(ids)
+            before = qpos[ids][:, qcols]
             batch.step(ids)
             steps[ids] += 1
             deepest = _depth(sens[ids], cols)
             depth[ids] = np.maximum(depth[ids], deepest)
             speed = np.abs(qvel[ids][:, dofs]).max(axis=1)
             quiet[ids] = np.where(speed < cfg.velocity_tolerance, quiet[ids] + 1, 0)
-            penetrated = deepest > limit
+            after = qpos[ids][:, qcols].reshape(-1, 2, nj)
+            through = chains.crossed(before.reshape(-1, 2, nj), after, ids) | chains.through_palm(after)
+            penetrated = (deepest > limit) | through
             settled = (quiet[ids] >= cfg.window) & ~penetrated
             capped = (steps[ids] >= cfg.max_steps) & ~settled & ~penetrated
             status[ids[capped]] = STEP_CAPPED
@@ -336,12 +490,12 @@ def settle_coupled(
     forces = f_max * np.arange(1, settings.levels + 1) / settings.levels
     out = CoupledResult.empty(forces, n, model.nq)
     rest = np.broadcast_to(model.key("rest").qpos, (n, model.nq))
-    infeasible = start_overlaps(model, positions, rest) if n else np.zeros(0, bool)
+    infeasible = rest_overlaps(pm, positions)
     out.status[infeasible] = INFEASIBLE_START
     out.qpos[infeasible] = rest[infeasible][:, None, :]
-    limit = settings.settle.penetration_limit or default_penetration_limit(model)
+    limit = settings.penetration_limit or penetration_limit(pm.design)
     todo = np.flatnonzero(~infeasible)
-    size = settings.settle.batch_size
+    size = settings.batch_size
     for start in range(0, len(todo), size):
         _settle_chunk(pm, positions, forces, settings, limit, out, todo[start : start + size])
     return out

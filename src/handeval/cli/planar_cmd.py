@@ -27,7 +27,7 @@ def planar_command(
     """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view and the data (netCDF, CSV)."""
     from handeval.analysis.planar import RESOLUTIONS, planar_analysis, save_planar
     from handeval.analysis.planar_plot import fig5_html, fig5_png
-    from handeval.analysis.planar_settle import COUPLED_SETTLE, CoupledSettings
+    from handeval.analysis.planar_settle import CoupledSettings
 
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
@@ -44,7 +44,7 @@ def planar_command(
     if object_radius is not None and not object_radius > 0:
         raise DesignError("--radius", radius, "a positive length")
     design = load_design(design_file)
-    settings = CoupledSettings(levels=levels or default_levels, settle=COUPLED_SETTLE.replace(nthread=threads))
+    settings = CoupledSettings(levels=levels or default_levels, nthread=threads)
     analysis = planar_analysis(design, object_radius=object_radius, spacing=grid, settings=settings)
     folder = output_path(output, folder=True)
     paths = save_planar(analysis, folder)
