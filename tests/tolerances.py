@@ -102,6 +102,13 @@ REGION_ROTATION_GRID_RTOL = 0.02
 # Rotating scattered points leaves the Delaunay mesh the same (no ties); only
 # round-off in the volumes and the ray tests remains.
 REGION_ROTATION_SCATTERED_RTOL = 1e-9
+# Lean of the region of a uniform, slightly tilted force (slope 0.2) against the
+# straight streamline's x = -0.2 (z - r), on the upper part of the column: the
+# region is a staircase of elements around the exact oblique column, and the
+# restart after every LOOKAHEAD crossings adds a lateral error of about half an
+# element. Measured 0.98 (5 mm grid) and 0.97 (12,700 Sobol points); bound 15%. The
+# paper's one-crossing rule gives no lean at all on the grid (-> 0).
+REGION_DRIFT_RTOL = 0.15
 # Superposition of a linear synthetic field (trilinear interpolation is exact
 # for it) and of rotated copies (the same arithmetic on rotated inputs): only
 # round-off of forces of order 1 N, N.

@@ -10,7 +10,7 @@ import numpy as np
 from handeval.design.errors import DesignError
 from handeval.region.goal import PalmGoal, goal_elements_from_points
 from handeval.region.reach import reaches_goal
-from handeval.region.successor import element_forces, successors
+from handeval.region.successor import LOOKAHEAD, element_forces, successors
 from handeval.region.triangulation import Triangulation, _validated_points
 
 #: Default sink threshold: an element whose mean force is at most this fraction
@@ -44,7 +44,13 @@ class Region:
     sink : (m,) bool
         Non-excluded elements with negligible force (``|F| <= force_threshold``).
     exits : (m,) bool
-        Elements whose ray leaves the mesh through a hull face.
+        Elements whose ray leaves the mesh through a hull face that is no wall
+        (the object leaves the sampled space).
+    held : (m,) bool
+        Moving elements pressed onto walls (the palm, a finger at rest) with a
+        negligible tangential force: the object rests against the wall.
+    wall : (m, d+1) bool
+        ``wall[e, k]``: the face opposite vertex k of element e is a wall.
     force_threshold : float, N
         The sink threshold used.
     palm_center, palm_normal : (d,) float
@@ -61,6 +67,8 @@ class Region:
     excluded: np.ndarray
     sink: np.ndarray
     exits: np.ndarray
+    held: np.ndarray
+    wall: np.ndarray
     force_threshold: float
     palm_center: np.ndarray
     palm_normal: np.ndarray
@@ -124,6 +132,8 @@ class Region:
             "n_invalid_points": self.n_invalid_points,
             "n_sinks": self.n_sinks,
             "n_exits": int(self.exits.sum()),
+            "n_held": int(self.held.sum()),
+            "n_wall_faces": int(self.wall.sum()),
             "n_flat": int(self.triangulation.flat.sum()),
             "n_unused_points": len(self.triangulation.unused_points),
             "force_threshold": self.force_threshold,
@@ -155,6 +165,9 @@ def acquisition_region(
     triangulation: Triangulation | None = None,
     sink_rtol: float = SINK_RTOL,
     sink_atol: float | None = None,
+    slide: bool = True,
+    palm_height: float | None = None,
+    lookahead: int = LOOKAHEAD,
 ) -> Region:
     """The region from which a quasi-static object is drawn into the goal.
 
@@ -184,6 +197,27 @@ def acquisition_region(
         magnitude); default :data:`SINK_RTOL`.
     sink_atol : float, N, optional
         Absolute sink threshold; overrides ``sink_rtol``.
+    slide : bool
+        Let the object slide along walls (default) instead of stopping there.
+        Walls are the faces between an element and an excluded one (positions
+        the object cannot occupy: it would cut the palm or overlap a finger at
+        rest) and the hull faces that lie on the palm (every vertex at most
+        ``palm_height`` above it). A ray that meets a wall continues with the
+        force projected onto the wall (the quasi-static motion of a
+        frictionless object pressed against the palm or a finger, see
+        :func:`handeval.region.successor.successors`); without sliding it
+        leads nowhere.
+    palm_height : float, m, optional
+        Height above the palm of the lowest object centre (the object resting
+        on the palm). Default: the goal's ``object_radius`` when ``goal`` is a
+        :class:`PalmGoal`, otherwise no hull face is a palm wall.
+    lookahead : int
+        Element crossings per successor (default
+        :data:`~handeval.region.successor.LOOKAHEAD`): an element's successor
+        is where the exact streamline of the element-wise constant force from
+        its centroid is after that many crossings (or the first goal, sink or
+        excluded element it enters). ``lookahead=1, slide=False`` is the
+        paper's rule as written: the neighbour the centroid's force points into.
 
     Returns
     -------
@@ -243,8 +277,6 @@ def acquisition_region(
     magnitude = np.linalg.norm(ef, axis=1)
     sink = (magnitude <= threshold) & ~excluded
     moving = ~sink & ~excluded
-    succ, exits = successors(tri, ef, moving)
-
     if isinstance(goal, PalmGoal):
         goal_el = goal.elements(tri, center, normal)
     else:
@@ -253,6 +285,13 @@ def acquisition_region(
             raise DesignError("goal", f"{gmask.dtype} array of shape {gmask.shape}", f"a ({n},) bool point mask or a PalmGoal")
         goal_el = goal_elements_from_points(tri, gmask)
     goal_el = goal_el & ~excluded
+
+    if palm_height is None and isinstance(goal, PalmGoal):
+        palm_height = goal.object_radius
+    wall = wall_faces(tri, excluded, center, normal, palm_height) if slide else np.zeros(tri.neighbors.shape, dtype=bool)
+    succ, exits, held = successors(
+        tri, ef, moving, wall, threshold, stop=~moving | goal_el, lookahead=lookahead
+    )
 
     reach = reaches_goal(succ, goal_el)
     return Region(
@@ -264,8 +303,40 @@ def acquisition_region(
         excluded=excluded,
         sink=sink,
         exits=exits,
+        held=held,
+        wall=wall,
         force_threshold=threshold,
         palm_center=center,
         palm_normal=normal,
         n_invalid_points=int((~valid_mask).sum()),
     )
+
+
+#: Round-off allowance when a hull face is tested against the palm height, m.
+PALM_HEIGHT_TOLERANCE_M = 1e-9
+
+
+def wall_faces(
+    tri: Triangulation, excluded: np.ndarray, palm_center: np.ndarray, palm_normal: np.ndarray,
+    palm_height: float | None,
+) -> np.ndarray:
+    """Faces the object cannot cross but slides along, (m, d+1) bool.
+
+    ``out[e, k]`` is true for a face opposite vertex k of a non-excluded
+    element e when the element across it is excluded, or, with ``palm_height``
+    (m), when it is a hull face whose vertices all lie at most ``palm_height``
+    (plus :data:`PALM_HEIGHT_TOLERANCE_M`) above the palm.
+    """
+    nb = tri.neighbors
+    out = (nb >= 0) & excluded[np.maximum(nb, 0)]
+    if palm_height is not None:
+        if not (math.isfinite(palm_height)):
+            raise DesignError("palm_height", palm_height, "a finite height above the palm, m")
+        low = (tri.points - palm_center) @ palm_normal <= palm_height + PALM_HEIGHT_TOLERANCE_M
+        low_el = low[tri.simplices]  # (m, d+1)
+        # The face opposite vertex k is low when every vertex but k is low.
+        n_low = low_el.sum(axis=1, keepdims=True)
+        face_low = (n_low - low_el) == tri.ndim
+        out |= (nb < 0) & face_low
+    out &= ~excluded[:, None]
+    return out
