@@ -185,7 +185,12 @@ def hand_point_set(study: Study) -> np.ndarray:
     A grid: x and y multiples of ``hand_spacing`` within ``hand_radius``; z
     from the smallest radius (the smallest object resting on the palm) up to
     ``hand_top`` in steps of ``hand_spacing``. Scattered: as many points,
-    seeded, in the same box (with its corners).
+    seeded, in the same box (with its corners), of which one layer per object
+    radius lies on the plane ``z = radius`` (the object resting on the palm,
+    as many points as a grid layer, 2-D Sobol): the grid has these planes
+    among its layers, and without them the lowest feasible elements of a
+    radius stop short of the palm at a random height (a thin, uneven goal and
+    palm layer; see :func:`handeval.region.acquisition_region` on walls).
     """
     grid = study.grid
     designs = [s.design for s in study.series]
@@ -203,7 +208,14 @@ def hand_point_set(study: Study) -> np.ndarray:
 
     n = int(np.prod([len(a) for a in axes]))
     bounds = np.array([[a[0], a[-1]] for a in axes])
-    return scattered_points(bounds, n - 8, seed=grid.seed, corners=True)
+    palms = sorted({float(quantized(r)) for r in study.radii if bounds[2, 0] < r < bounds[2, 1]})
+    per_layer = len(axes[0]) * len(axes[1])
+    layers = [
+        np.column_stack([scattered_points(bounds[:2], per_layer, seed=grid.seed + 1 + k), np.full(per_layer, z)])
+        for k, z in enumerate(palms)
+    ]
+    bulk = scattered_points(bounds, n - 8 - per_layer * len(palms), seed=grid.seed, corners=True)
+    return np.concatenate([bulk, *layers]) if layers else bulk
 
 
 # -- the field stage -------------------------------------------------------------
