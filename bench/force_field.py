@@ -6,7 +6,7 @@ points/s x steps/point / raw steps/s (1 = no overhead beyond stepping), the
 statuses, and the peak memory before and after (it must stay flat: points are
 processed in chunks of SettleSettings.batch_size).
 
-    python bench/force_field.py [--threads N] [--grid SPEC]
+    python bench/force_field.py [--threads N] [--grid SPEC] [--no-extrapolate]
 """
 
 from __future__ import annotations
@@ -53,11 +53,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=0, help="batch threads (0: every CPU)")
     parser.add_argument("--grid", default=GRID)
+    parser.add_argument(
+        "--no-extrapolate", action="store_true", help="turn SettleSettings.extrapolate off (the baseline)"
+    )
     args = parser.parse_args()
     design = load_design(ROOT / "examples" / "paper_hand.toml")
     points = grid_points(args.grid)
     tensions = tension_levels(design, 8)[:, None]
-    settle = SettleSettings(nthread=args.threads)
+    settle = SettleSettings(nthread=args.threads, extrapolate=not args.no_extrapolate)
     model = build_field_model(design, object_radius=0.04, finger=0, engine=FIELD_ENGINE)
     threads = args.threads or len(os.sched_getaffinity(0))
     print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {threads} threads, mujoco {mujoco.__version__}")

@@ -160,6 +160,12 @@ class SettleSettings:
         change a frictionless equilibrium, only how fast (and how smoothly)
         the mechanism gets there. The default, 0.01, was tuned on the paper
         finger with the discrete integrator at 10 ms (docs/field-format.md).
+    extrapolate : bool
+        Accelerate the damped creep toward each level's equilibrium: a
+        simulation whose pose increments decay geometrically jumps to the
+        extrapolated rest pose (guarded, see :func:`_extrapolate`); the level
+        still settles by the criterion above on the steps after the last jump.
+        Cut the steps by ~30 % at unchanged accuracy (docs/field-format.md).
     batch_size : int
         Simulations per ``mujoco.batch.Batch``; bounds the memory.
     nthread : int
@@ -177,6 +183,7 @@ class SettleSettings:
     check_released: bool = True
     penetration_limit: float | None = None
     joint_damping: float | None = 0.01
+    extrapolate: bool = True
     batch_size: int = 512
     nthread: int = 0
 
@@ -427,6 +434,97 @@ class _Chains:
         return out
 
 
+# Extrapolation (SettleSettings.extrapolate): measured on the benchmark and accuracy grids
+# (docs/field-format.md, Speed). A jump is tried only when the last three increments of a
+# simulation's pose decay geometrically with one consistent ratio along one direction.
+_RHO_RANGE = (0.5, 0.995)  # accepted decay ratio per step (0.995 lets the reruns at 1/4 of the step jump too)
+_RHO_SPREAD = 0.02  # largest difference between the two ratio estimates
+_DIRECTION_COS = 0.999  # smallest cosine between the last two increments
+_MAX_JUMP = 0.05  # largest jump of any joint, rad (0.3 let 1 % of the levels slide off the statics branch)
+_DEPTH_RTOL, _DEPTH_ATOL = 0.2, 1e-7  # the deepest contact may change by this much at a jump (-, m)
+_BACKTRACK = (1.0, 0.5, 0.25)  # fractions of the extrapolated jump tried in turn
+
+
+def _extrapolate(
+    batch: mjbatch.Batch,
+    sensors: "_Sensors",
+    chains: "_Chains",
+    ids: np.ndarray,
+    poses: np.ndarray,
+    sens: np.ndarray,
+    centres: np.ndarray,
+) -> None:
+    """Jump geometric relaxations toward their extrapolated rest pose (Aitken's delta-squared).
+
+    With the settle damping the mechanism creeps toward its equilibrium, the
+    pose increments shrinking by a nearly constant ratio rho per step; the rest
+    of the way is the last increment times rho / (1 - rho). Each simulation
+    whose last three increments show one consistent ratio and direction has its
+    pose moved by that amount (capped at :data:`_MAX_JUMP` per joint) and its
+    speeds zeroed, provided the jump keeps the same object and palm contacts,
+    changes the deepest contact by at most :data:`_DEPTH_RTOL` of itself (plus
+    :data:`_DEPTH_ATOL`), and sweeps no link across the object's centre;
+    otherwise half, then a quarter of the jump is tried, or none. The settle
+    criterion is then checked on the steps that follow, so a settled level is
+    still a MuJoCo equilibrium. Each simulation's jumps depend on its own
+    trajectory only (determinism).
+
+    ``ids`` (m,) the unsettled simulations; ``poses`` (m, k, nq) their poses
+    after each step of the call; ``sens`` (m, k, nsensordata) their sensors;
+    ``centres`` (m, 3) the object centres, m.
+    """
+    if len(ids) == 0 or poses.shape[1] < 4:
+        return
+    d0, d1, d2 = np.moveaxis(np.diff(poses[:, -4:], axis=1), 1, 0)  # (m, nq) each
+    low, high = _RHO_RANGE
+    tiny = 1e-30
+    n0, n1, n2 = (d0 * d0).sum(axis=1), (d1 * d1).sum(axis=1), (d2 * d2).sum(axis=1)
+    rho1 = (d1 * d0).sum(axis=1) / np.maximum(n0, tiny)
+    rho2 = (d2 * d1).sum(axis=1) / np.maximum(n1, tiny)
+    cos = (d2 * d1).sum(axis=1) / np.sqrt(np.maximum(n1 * n2, tiny))
+    ok = (
+        (n1 > tiny) & (rho1 > low) & (rho1 < high) & (rho2 > low) & (rho2 < high)
+        & (np.abs(rho1 - rho2) < _RHO_SPREAD) & (cos > _DIRECTION_COS)
+    )
+    if not ok.any():
+        return
+    rho = rho2[ok]
+    jump = d2[ok] * (rho / (1.0 - rho))[:, None]
+    final = sens[ok, -1]
+    count = final[:, sensors.count]
+    palm = final[:, sensors.palm_found] > 0
+    jump *= np.minimum(1.0, _MAX_JUMP / np.maximum(np.abs(jump).max(axis=1), tiny))[:, None]
+    rows, last, centres = ids[ok], poses[ok, -1], centres[ok]
+    depth = _deepest(final, sensors)
+    qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
+    for fraction in _BACKTRACK:
+        target = last + fraction * jump
+        crossed = chains.crossed(centres, last, target[:, None, :])
+        qpos[rows] = target
+        batch.forward(ids=rows)
+        after = batch.bind("sensordata")[rows]
+        good = (
+            (after[:, sensors.count] == count)
+            & ((after[:, sensors.palm_found] > 0) == palm)
+            & (np.abs(_deepest(after, sensors) - depth) <= _DEPTH_RTOL * np.abs(depth) + _DEPTH_ATOL)
+            & ~crossed
+        )
+        qvel[rows[good]] = 0.0
+        bad = ~good
+        qpos[rows[bad]] = last[bad]
+        if not bad.any():
+            return
+        rows, last, jump, centres = rows[bad], last[bad], jump[bad], centres[bad]
+        count, palm, depth = count[bad], palm[bad], depth[bad]
+
+
+def _deepest(sens: np.ndarray, sensors: "_Sensors") -> np.ndarray:
+    """(...,) deepest object or palm contact (positive = penetration), m, from sensor rows (..., nsensordata)."""
+    obj = np.where(sens[..., sensors.obj_found] > 0, -sens[..., sensors.obj_dist], 0.0)
+    palm = np.where(sens[..., sensors.palm_found] > 0, -sens[..., sensors.palm_dist], 0.0)
+    return np.maximum(obj, palm)
+
+
 def _run(
     model: mujoco.MjModel,
     positions: np.ndarray,
@@ -520,6 +618,10 @@ def _run(
                     result.qpos[out_rows, level] = qpos[rows]
                     active[rows] = False
                     alive[rows[pen]] = False
+                if settings.extrapolate:
+                    rest = ~done
+                    centres = positions[start + ids[rest]]
+                    _extrapolate(batch, sensors, chains, ids[rest], out["qpos"][rest], sens[rest], centres)
             result.steps[start:stop, level] = steps
             result.max_depth[start:stop, level] = depth
             dead = ~alive
