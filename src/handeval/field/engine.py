@@ -387,6 +387,7 @@ class _Chains:
     def __init__(self, model: mujoco.MjModel):
         self.fingers = []
         radius = float(model.geom_size[model.geom(OBJECT_GEOM).id][0])
+        self.radius = radius
         i = 0
         while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"f{i}_base") >= 0:
             base = model.body(f"f{i}_base")
@@ -405,6 +406,18 @@ class _Chains:
             # the sphere meets the finger plane only within this distance of it
             self.fingers.append((rotation.reshape(3, 3), np.array(base.pos), np.array(adr), np.array(lengths), radius + reach))
             i += 1
+
+    def may_cross(self, jumps: np.ndarray) -> np.ndarray:
+        """(n,) bool: a jump of the joints by ``jumps`` (n, nq) rad could move a link point by the object's radius.
+
+        No point of a finger moves farther than the sum over its joints of the
+        joint's turn times the finger's length; a link outside the sphere whose
+        points all move less than the radius cannot sweep across its centre.
+        """
+        out = np.zeros(len(jumps), dtype=bool)
+        for _, _, adr, lengths, _ in self.fingers:
+            out |= np.abs(jumps[:, adr]).sum(axis=1) * lengths.sum() >= self.radius
+        return out
 
     def crossed(self, centres: np.ndarray, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """(n,) bool: some link swept across the object's centre during these steps.
@@ -463,7 +476,8 @@ def _extrapolate(
     pose moved by that amount (capped at :data:`_MAX_JUMP` per joint) and its
     speeds zeroed, provided the jump keeps the same object and palm contacts,
     changes the deepest contact by at most :data:`_DEPTH_RTOL` of itself (plus
-    :data:`_DEPTH_ATOL`), and sweeps no link across the object's centre;
+    :data:`_DEPTH_ATOL`), and sweeps no link across the object's centre
+    (checked where a jump could move a link point by the object's radius);
     otherwise half, then a quarter of the jump is tried, or none. The settle
     criterion is then checked on the steps that follow, so a settled level is
     still a MuJoCo equilibrium. Each simulation's jumps depend on its own
@@ -499,7 +513,10 @@ def _extrapolate(
     qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
     for fraction in _BACKTRACK:
         target = last + fraction * jump
-        crossed = chains.crossed(centres, last, target[:, None, :])
+        crossed = np.zeros(len(rows), dtype=bool)
+        check = chains.may_cross(target - last)
+        if check.any():
+            crossed[check] = chains.crossed(centres[check], last[check], target[check][:, None, :])
         qpos[rows] = target
         batch.forward(ids=rows)
         after = batch.bind("sensordata")[rows]
