@@ -165,7 +165,8 @@ class SettleSettings:
         simulation whose pose increments decay geometrically jumps to the
         extrapolated rest pose (guarded, see :func:`_extrapolate`); the level
         still settles by the criterion above on the steps after the last jump.
-        Cut the steps by ~30 % at unchanged accuracy (docs/field-format.md).
+        Cut the benchmark's steps by 38 % (855 -> 531 per feasible point) at unchanged
+        accuracy (docs/field-format.md, Speed).
     batch_size : int
         Simulations per ``mujoco.batch.Batch``; bounds the memory.
     nthread : int
