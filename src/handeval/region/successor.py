@@ -95,6 +95,9 @@ def exit_faces(tri: Triangulation, force: np.ndarray, elements: np.ndarray | Non
 #: (1.0 % also with the exact streamline), at about 0.5 s for 450,000 elements.
 LOOKAHEAD = 32
 
+#: Streamlines followed together (a block's arrays stay in the CPU cache; results do not depend on it).
+PATH_BLOCK = 1 << 15
+
 
 def successors(
     tri: Triangulation,
@@ -177,71 +180,136 @@ def successors(
     succ = np.full(m, -1, dtype=np.int64)
     exits = np.zeros(m, dtype=bool)
     held = np.zeros(m, dtype=bool)
+    geo = _path_geometry(tri)
+    record = np.concatenate([geo["vertex0"], force], axis=1)
     own = np.flatnonzero(moving)
+    # Streamlines are independent: follow them in blocks that keep the loop's arrays in cache.
+    for start in range(0, len(own), PATH_BLOCK):
+        _follow(
+            tri, geo, record, own[start:start + PATH_BLOCK], force, wall, threshold, stop, lookahead, succ, exits, held
+        )
+    return succ, exits, held
+
+
+def _follow(
+    tri: Triangulation, geo: dict, record: np.ndarray, own: np.ndarray, force: np.ndarray, wall: np.ndarray,
+    threshold: float, stop: np.ndarray, lookahead: int, succ: np.ndarray, exits: np.ndarray, held: np.ndarray,
+) -> None:
+    """Follow the streamlines of elements ``own`` (k,), writing ``succ``, ``exits``, ``held`` in place.
+
+    ``record`` (m, 2 d): per element its first vertex and its force, so that
+    one gather per crossing fetches both.
+    """
+    d = tri.ndim
+    dp1 = d + 1
+    grad_all = tri.bary_grad
+    mirror, nb_flat = geo["mirror"], geo["neighbors_flat"]
+    flat_el = tri.flat
+    # A flat element slides along no wall. Streamlines end on entering a flat element, so
+    # only a starting element can be flat, and its entry face is -1.
+    wall_flat = (wall & ~flat_el[:, None]).ravel()
+    halt = stop | flat_el
+    # One row per streamline; rows that end are dropped (all arrays together) once enough have.
     el = own.copy()
     x = tri.centroids[own].copy()
     f = force[own].copy()
     blocked = np.zeros((len(own), dp1), dtype=bool)
     crossings = np.zeros(len(own), dtype=np.int64)
     entry = np.full(len(own), -1, dtype=np.int64)  # local index of the face the streamline came in through
+    active = np.ones(len(own), dtype=bool)
+    fresh = np.zeros(len(own), dtype=bool)  # entered a new element: f is that element's force
     first = True
     while len(own):
         if first:
             face = exit_faces(tri, force[own], own)
             step = np.full(len(own), np.nan)
-            first = False
+            live = active
         else:
-            face, step = _leaving_face(tri, el, x, f, blocked)
-            stalled = ~np.isfinite(step)
-            held[own[stalled]] = True
-            keep = ~stalled
-            own, el, x, f, blocked, crossings, entry, face, step = (
-                a[keep] for a in (own, el, x, f, blocked, crossings, entry, face, step)
-            )
+            rec = record[el]
+            if fresh.any():
+                f = np.where(fresh[:, None], rec[:, d:], f)
+            face, step = _leaving_face(grad_all[el], rec[:, :d], x, f, blocked)
+            finite = np.isfinite(step)
+            held[own[active & ~finite]] = True  # stalled: no direction left that leaves the element
+            live = active & finite
+        at = el * dp1 + face
         # Back out through the face it came in: both elements push onto their common face,
         # and the object slides along it (treated as a wall for this visit).
-        hit_wall = (wall[el, face] | (face == entry)) & ~tri.flat[el]
+        hit_wall = (wall_flat[at] | (face == entry)) & live
         # Walls: slide within the element, with the force projected onto every wall met.
         rows = np.flatnonzero(hit_wall)
         if len(rows):
-            if np.isnan(step[rows]).any():
-                fresh = rows[np.isnan(step[rows])]
-                step[fresh] = _distance_to_face(tri, el[fresh], x[fresh], f[fresh], face[fresh])
+            if first:
+                step[rows] = _distance_to_face(tri, el[rows], x[rows], f[rows], face[rows])
             x[rows] += step[rows, None] * f[rows]
             blocked[rows, face[rows]] = True
-            normal = _outward_normals(tri, el[rows])
-            f[rows] = _project_out(force[el[rows]], normal, blocked[rows])
+            f[rows] = _project_out(force[el[rows]], geo["normals"][el[rows]], blocked[rows])
             weak = np.linalg.norm(f[rows], axis=1) <= threshold
-            weak |= blocked[rows].sum(axis=1) >= tri.ndim
+            weak |= blocked[rows].sum(axis=1) >= d
             held[own[rows[weak]]] = True
         # Crossings into the neighbour.
-        cross = np.flatnonzero(~hit_wall)
-        nxt = tri.neighbors[el[cross], face[cross]]
-        outside = nxt < 0
-        exits[own[cross[outside]]] = True
-        inside = cross[~outside]
-        nxt = nxt[~outside]
-        crossings[inside] += 1
-        ends = stop[nxt] | tri.flat[nxt] | (crossings[inside] >= lookahead)
-        succ[own[inside[ends]]] = nxt[ends]
-        go = inside[~ends]
-        if len(go):
-            gstep = step[go]
-            fresh = np.isnan(gstep)
-            if fresh.any():
-                gstep[fresh] = _distance_to_face(tri, el[go[fresh]], x[go[fresh]], f[go[fresh]], face[go[fresh]])
-            x[go] += gstep[:, None] * f[go]
-            came_from = el[go]
-            el[go] = nxt[~ends]
-            entry[go] = np.argmax(tri.neighbors[el[go]] == came_from[:, None], axis=1)
-            f[go] = force[el[go]]
-            blocked[go] = False
-        alive = np.zeros(len(own), dtype=bool)
-        alive[go] = True
+        cross = live & ~hit_wall
+        nxt = nb_flat[at]
+        exits[own[cross & (nxt < 0)]] = True
+        inside = cross & (nxt >= 0)
+        crossings += inside
+        nxt_el = np.where(inside, nxt, 0)
+        ends = inside & (halt[nxt_el] | (crossings >= lookahead))
+        succ[own[ends]] = nxt[ends]
+        go = inside & ~ends
+        alive = go.copy()
         if len(rows):
             alive[rows[~weak]] = True
-        own, el, x, f, blocked, crossings, entry = (a[alive] for a in (own, el, x, f, blocked, crossings, entry))
-    return succ, exits, held
+        fresh = go
+        if go.any():
+            if first:
+                g_rows = np.flatnonzero(go)
+                step[g_rows] = _distance_to_face(tri, el[g_rows], x[g_rows], f[g_rows], face[g_rows])
+            go_col = go[:, None]
+            with np.errstate(invalid="ignore"):  # rows that do not go may hold step = inf
+                x = np.where(go_col, x + step[:, None] * f, x)
+            entry = np.where(go, mirror[at], entry)
+            el = np.where(go, nxt_el, el)
+            blocked &= ~go_col
+        first = False
+        n_alive = int(alive.sum())
+        if n_alive < 0.875 * len(own):
+            own, el, x, f, blocked, crossings, entry, fresh = (
+                a[alive] for a in (own, el, x, f, blocked, crossings, entry, fresh)
+            )
+            active = np.ones(n_alive, dtype=bool)
+        else:
+            active = alive
+
+
+def _path_geometry(tri: Triangulation) -> dict:
+    """Per-triangulation arrays of the streamline loop, computed once and cached in ``tri.cache``.
+
+    ``vertex0`` (m, d): each element's first vertex; ``normals`` (m, d+1, d):
+    outward unit face normals; ``neighbors_flat`` (m*(d+1),): ``neighbors``
+    raveled; ``mirror`` (m*(d+1),): for face k of e, the local index of the same
+    face in the neighbour across it (-1 on the hull).
+    """
+    geo = tri.cache.get("successor/path_geometry")
+    if geo is not None:
+        return geo
+    m, dp1 = tri.simplices.shape
+    nb = tri.neighbors
+    mirror = np.full((m, dp1), -1, dtype=np.int64)
+    has = nb >= 0
+    other = nb[has]
+    owner = np.nonzero(has)[0]
+    mirror[has] = np.argmax(nb[other] == owner[:, None], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # flat elements: NaN, never used
+        normals = _outward_normals(tri, np.arange(m))
+    geo = {
+        "vertex0": tri.points[tri.simplices[:, 0]],
+        "normals": normals,
+        "neighbors_flat": np.ascontiguousarray(nb).ravel(),
+        "mirror": mirror.ravel(),
+    }
+    tri.cache["successor/path_geometry"] = geo
+    return geo
 
 
 def _barycentric(tri: Triangulation, el: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -253,18 +321,27 @@ def _barycentric(tri: Triangulation, el: np.ndarray, x: np.ndarray) -> np.ndarra
 
 
 def _leaving_face(
-    tri: Triangulation, el: np.ndarray, x: np.ndarray, f: np.ndarray, blocked: np.ndarray
+    grad: np.ndarray, v0: np.ndarray, x: np.ndarray, f: np.ndarray, blocked: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Face through which the ray ``x + t f`` leaves element ``el``, and its length t (inf: it does not)."""
-    lam = np.maximum(_barycentric(tri, el, x), 0.0)
-    rate = np.einsum("ekj,ej->ek", tri.bary_grad[el], f)
+    """Face through which the ray ``x + t f`` leaves each element, and its length t (inf: it does not).
+
+    ``grad`` (k, d+1, d) and ``v0`` (k, d) are the elements' barycentric
+    gradients and first vertices; ``x``, ``f`` (k, d); ``blocked`` (k, d+1).
+    """
+    lam = np.einsum("ekj,ej->ek", grad, x - v0)
+    lam[:, 0] += 1.0
+    np.maximum(lam, 0.0, out=lam)
+    rate = np.einsum("ekj,ej->ek", grad, f)
     # A coordinate that falls at a rate below round-off of the others does not count.
-    scale = np.abs(rate).max(axis=1, keepdims=True)
-    falling = (rate < -1e-12 * scale) & ~blocked
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(falling, lam / np.where(falling, -rate, 1.0), np.inf)
+    size = np.abs(rate)
+    scale = size[:, 0]
+    for k in range(1, size.shape[1]):
+        scale = np.maximum(scale, size[:, k])  # the row's largest |rate| (exact, any order)
+    falling = (rate < -1e-12 * scale[:, None]) & ~blocked
+    t = np.full(rate.shape, np.inf)
+    np.divide(lam, -rate, out=t, where=falling)
     face = np.argmin(t, axis=1)
-    return face, t[np.arange(len(el)), face]
+    return face, np.take_along_axis(t, face[:, None], axis=1)[:, 0]
 
 
 def _distance_to_face(tri: Triangulation, el: np.ndarray, x: np.ndarray, f: np.ndarray, face: np.ndarray) -> np.ndarray:
