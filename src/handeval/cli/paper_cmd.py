@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from handeval.study import cli_options as opt
 from handeval.cli.app import app, output_path
 
 
@@ -38,12 +39,12 @@ def paper_command(
     resolution: str = typer.Option(
         "quick", "--resolution", help="test (tiny, for CI), quick (default, minutes) or fine (5 mm grids, the paper's fidelity)."
     ),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per CPU; 1: serial)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786."),
-    cluster: Optional[Path] = typer.Option(None, "--cluster", help="Dask cluster file (dask-jobqueue)."),
-    store: bool = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in a store (reuse, resume)."),
-    store_dir: Optional[Path] = typer.Option(None, "--store-dir", help="The store's folder (default: OUTPUT/store)."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress output."),
+    workers: Optional[int] = opt.WORKERS,
+    scheduler: Optional[str] = opt.SCHEDULER,
+    cluster: Optional[Path] = opt.CLUSTER,
+    store: bool = opt.STORE,
+    store_dir: Optional[Path] = opt.STORE_DIR,
+    quiet: bool = opt.QUIET,
 ) -> None:
     """Analysis II of Aukes & Cutkosky: volume against finger orientation and spacing, 4 spheres, box variant.
 

@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from handeval.study import cli_options as opt
 from handeval.cli.app import app, output_path
 from handeval.cli.paper_cmd import store_session, study_execution
 
@@ -42,12 +43,12 @@ def study_command(
     finger_spacing: Optional[str] = typer.Option(None, "--finger-spacing", help="Override [grid] finger_spacing, e.g. 10mm."),
     hand_spacing: Optional[str] = typer.Option(None, "--hand-spacing", help="Override [grid] hand_spacing, e.g. 10mm."),
     radii: Optional[str] = typer.Option(None, "--radii", help="Override every series' object radii, e.g. '30, 40 mm'."),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per CPU; 1: serial)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786."),
-    cluster: Optional[Path] = typer.Option(None, "--cluster", help="Dask cluster file (dask-jobqueue)."),
-    store: bool = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in a store (reuse, resume)."),
-    store_dir: Optional[Path] = typer.Option(None, "--store-dir", help="The store's folder (default: OUTPUT/store)."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress output."),
+    workers: Optional[int] = opt.WORKERS,
+    scheduler: Optional[str] = opt.SCHEDULER,
+    cluster: Optional[Path] = opt.CLUSTER,
+    store: bool = opt.STORE,
+    store_dir: Optional[Path] = opt.STORE_DIR,
+    quiet: bool = opt.QUIET,
 ) -> None:
     """Run STUDY_FILE: one finger field per finger design and radius, superposed for every layout.
 

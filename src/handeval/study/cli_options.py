@@ -25,6 +25,8 @@ CLUSTER = typer.Option(
     None, "--cluster", help="Start a Dask cluster on SLURM or PBS from this TOML file (docs/studies.md)."
 )
 QUIET = typer.Option(False, "--quiet", "-q", help="No progress output (plain log lines are used under CI=true).")
+STORE = typer.Option(True, "--store/--no-store", help="Keep finger-field chunks in a store (reuse, resume).")
+STORE_DIR = typer.Option(None, "--store-dir", help="The store's folder (default: OUTPUT/store).")
 
 
 def session_options(workers: int | None, scheduler: str | None, cluster: Path | None, quiet: bool) -> dict[str, Any]:
