@@ -46,9 +46,12 @@ def million(quick: bool) -> None:
     pts = lattice_points(ax, ax, ax + 0.07)
     tri, t_tri = timed(lambda: Triangulation(pts))
     force = sink_field(pts, radius=np.inf)  # every element moves: the full successor cost
+    # The first region on a triangulation also builds its cached path geometry (successor.py).
+    _, t_first = timed(lambda: acquisition_region(None, force, GOAL, triangulation=tri))
     reg, t_reg = timed(lambda: acquisition_region(None, force, GOAL, triangulation=tri), repeat=3)
     print(f"[1M grid]      {tri.n_elements:>9,d} elements ({len(pts):,d} points, Kuhn): "
-          f"triangulation {t_tri:6.2f} s, region {t_reg:6.3f} s, total {t_tri + t_reg:6.2f} s  (target <= 10 s)")
+          f"triangulation {t_tri:6.2f} s, region {t_reg:6.3f} s (first call {t_first:6.3f} s), "
+          f"total {t_tri + t_first:6.2f} s from scratch  (target <= 10 s)")
     n = 20_000 if quick else 170_000
     pts = scatter_box(3, n, seed=1, margin=0.02)
     tri, t_tri = timed(lambda: Triangulation(pts))

@@ -96,7 +96,7 @@ def exit_faces(tri: Triangulation, force: np.ndarray, elements: np.ndarray | Non
 LOOKAHEAD = 32
 
 #: Streamlines followed together (a block's arrays stay in the CPU cache; results do not depend on it).
-PATH_BLOCK = 1 << 15
+PATH_BLOCK = 1 << 16
 
 
 def successors(
@@ -182,33 +182,34 @@ def successors(
     held = np.zeros(m, dtype=bool)
     geo = _path_geometry(tri)
     record = np.concatenate([geo["vertex0"], force], axis=1)
+    # A flat element slides along no wall. Streamlines end on entering a flat element, so
+    # only a starting element can be flat, and its entry face is -1.
+    face_code = geo["face_code"] | (wall & ~tri.flat[:, None]).ravel()
+    halt = stop | tri.flat
     own = np.flatnonzero(moving)
     # Streamlines are independent: follow them in blocks that keep the loop's arrays in cache.
     for start in range(0, len(own), PATH_BLOCK):
         _follow(
-            tri, geo, record, own[start:start + PATH_BLOCK], force, wall, threshold, stop, lookahead, succ, exits, held
+            tri, record, face_code, own[start:start + PATH_BLOCK], force, threshold, halt, lookahead, succ, exits, held
         )
     return succ, exits, held
 
 
 def _follow(
-    tri: Triangulation, geo: dict, record: np.ndarray, own: np.ndarray, force: np.ndarray, wall: np.ndarray,
-    threshold: float, stop: np.ndarray, lookahead: int, succ: np.ndarray, exits: np.ndarray, held: np.ndarray,
+    tri: Triangulation, record: np.ndarray, face_code: np.ndarray, own: np.ndarray, force: np.ndarray,
+    threshold: float, halt: np.ndarray, lookahead: int, succ: np.ndarray, exits: np.ndarray, held: np.ndarray,
 ) -> None:
     """Follow the streamlines of elements ``own`` (k,), writing ``succ``, ``exits``, ``held`` in place.
 
     ``record`` (m, 2 d): per element its first vertex and its force, so that
-    one gather per crossing fetches both.
+    one gather per crossing fetches both. ``face_code`` (m*(d+1),) int: per face
+    ``(neighbour + 1) << 4 | (mirror + 1) << 1 | wall`` (see :func:`_path_geometry`),
+    so that one gather fetches all three; walls are never flat elements' faces.
+    ``halt`` (m,) bool: streamlines end on entering these elements.
     """
     d = tri.ndim
     dp1 = d + 1
     grad_all = tri.bary_grad
-    mirror, nb_flat = geo["mirror"], geo["neighbors_flat"]
-    flat_el = tri.flat
-    # A flat element slides along no wall. Streamlines end on entering a flat element, so
-    # only a starting element can be flat, and its entry face is -1.
-    wall_flat = (wall & ~flat_el[:, None]).ravel()
-    halt = stop | flat_el
     # One row per streamline; rows that end are dropped (all arrays together) once enough have.
     el = own.copy()
     x = tri.centroids[own].copy()
@@ -218,6 +219,7 @@ def _follow(
     entry = np.full(len(own), -1, dtype=np.int64)  # local index of the face the streamline came in through
     active = np.ones(len(own), dtype=bool)
     fresh = np.zeros(len(own), dtype=bool)  # entered a new element: f is that element's force
+    fresh_all = False
     first = True
     while len(own):
         if first:
@@ -225,17 +227,28 @@ def _follow(
             step = np.full(len(own), np.nan)
             live = active
         else:
-            rec = record[el]
-            if fresh.any():
-                f = np.where(fresh[:, None], rec[:, d:], f)
-            face, step = _leaving_face(grad_all[el], rec[:, :d], x, f, blocked)
-            finite = np.isfinite(step)
-            held[own[active & ~finite]] = True  # stalled: no direction left that leaves the element
-            live = active & finite
+            # np.take gathers whole rows about twice as fast as fancy indexing (same values).
+            rec = np.take(record, el, axis=0)
+            if fresh_all:
+                f = rec[:, d:]
+            elif fresh.any():
+                # np.where(fresh, new, f) without the (k, d) select: copy back the few rows that keep f.
+                keep = np.flatnonzero(~fresh)
+                f_new = rec[:, d:]
+                f_new[keep] = f[keep]
+                f = f_new
+            face, step = _leaving_face(np.take(grad_all, el, axis=0), rec[:, :d], x, f, blocked)
+            stalled = ~np.isfinite(step)  # no direction left that leaves the element
+            if stalled.any():
+                held[own[active & stalled]] = True
+                live = active & ~stalled
+            else:
+                live = active
         at = el * dp1 + face
         # Back out through the face it came in: both elements push onto their common face,
         # and the object slides along it (treated as a wall for this visit).
-        hit_wall = (wall_flat[at] | (face == entry)) & live
+        code = face_code[at]
+        hit_wall = ((code & 1).astype(bool) | (face == entry)) & live
         # Walls: slide within the element, with the force projected onto every wall met.
         rows = np.flatnonzero(hit_wall)
         if len(rows):
@@ -243,40 +256,68 @@ def _follow(
                 step[rows] = _distance_to_face(tri, el[rows], x[rows], f[rows], face[rows])
             x[rows] += step[rows, None] * f[rows]
             blocked[rows, face[rows]] = True
-            f[rows] = _project_out(force[el[rows]], geo["normals"][el[rows]], blocked[rows])
+            # Normals only of the elements met at a wall (row-wise, the same values as for all elements).
+            with np.errstate(divide="ignore", invalid="ignore"):
+                normals = _outward_normals(tri, el[rows])
+            f[rows] = _project_out(force[el[rows]], normals, blocked[rows])
             weak = np.linalg.norm(f[rows], axis=1) <= threshold
             weak |= blocked[rows].sum(axis=1) >= d
             held[own[rows[weak]]] = True
         # Crossings into the neighbour.
         cross = live & ~hit_wall
-        nxt = nb_flat[at]
-        exits[own[cross & (nxt < 0)]] = True
-        inside = cross & (nxt >= 0)
+        nxt = (code >> 4) - 1
+        outside = nxt < 0
+        if outside.any():
+            exits[own[cross & outside]] = True
+            inside = cross & ~outside
+        else:
+            inside = cross
         crossings += inside
         nxt_el = np.where(inside, nxt, 0)
         ends = inside & (halt[nxt_el] | (crossings >= lookahead))
-        succ[own[ends]] = nxt[ends]
-        go = inside & ~ends
+        if ends.any():
+            succ[own[ends]] = nxt[ends]
+            go = inside & ~ends
+        else:
+            go = inside
+        n_go = np.count_nonzero(go)
         alive = go.copy()
         if len(rows):
             alive[rows[~weak]] = True
         fresh = go
-        if go.any():
+        fresh_all = n_go == len(go)
+        if fresh_all and not first:
+            # Every streamline crosses (the common case): update in place, same arithmetic.
+            x += step[:, None] * f
+            entry = ((code >> 1) & 7) - 1
+            el = nxt_el
+            blocked[:] = False
+        elif n_go:
             if first:
                 g_rows = np.flatnonzero(go)
                 step[g_rows] = _distance_to_face(tri, el[g_rows], x[g_rows], f[g_rows], face[g_rows])
-            go_col = go[:, None]
+            # np.where(go, moved, unchanged) for each array, as a copy back of the rows that do not go.
+            keep = np.flatnonzero(~go)
             with np.errstate(invalid="ignore"):  # rows that do not go may hold step = inf
-                x = np.where(go_col, x + step[:, None] * f, x)
-            entry = np.where(go, mirror[at], entry)
-            el = np.where(go, nxt_el, el)
-            blocked &= ~go_col
+                x_new = x + step[:, None] * f
+            x_new[keep] = x[keep]
+            x = x_new
+            entry_new = ((code >> 1) & 7) - 1
+            entry_new[keep] = entry[keep]
+            entry = entry_new
+            el_new = nxt_el.copy()
+            el_new[keep] = el[keep]
+            el = el_new
+            blocked_new = np.zeros_like(blocked)
+            blocked_new[keep] = blocked[keep]
+            blocked = blocked_new
         first = False
         n_alive = int(alive.sum())
         if n_alive < 0.875 * len(own):
             own, el, x, f, blocked, crossings, entry, fresh = (
                 a[alive] for a in (own, el, x, f, blocked, crossings, entry, fresh)
             )
+            fresh_all = bool(fresh.all())
             active = np.ones(n_alive, dtype=bool)
         else:
             active = alive
@@ -285,10 +326,10 @@ def _follow(
 def _path_geometry(tri: Triangulation) -> dict:
     """Per-triangulation arrays of the streamline loop, computed once and cached in ``tri.cache``.
 
-    ``vertex0`` (m, d): each element's first vertex; ``normals`` (m, d+1, d):
-    outward unit face normals; ``neighbors_flat`` (m*(d+1),): ``neighbors``
-    raveled; ``mirror`` (m*(d+1),): for face k of e, the local index of the same
-    face in the neighbour across it (-1 on the hull).
+    ``vertex0`` (m, d): each element's first vertex; ``face_code`` (m*(d+1),) int:
+    for face k of e (raveled ``neighbors`` order) ``(neighbour + 1) << 4 | (mirror + 1) << 1``,
+    where mirror is the local index of the same face in the neighbour across it (-1 on
+    the hull); bit 0 is left for the call's wall flag.
     """
     geo = tri.cache.get("successor/path_geometry")
     if geo is not None:
@@ -300,13 +341,9 @@ def _path_geometry(tri: Triangulation) -> dict:
     other = nb[has]
     owner = np.nonzero(has)[0]
     mirror[has] = np.argmax(nb[other] == owner[:, None], axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):  # flat elements: NaN, never used
-        normals = _outward_normals(tri, np.arange(m))
     geo = {
         "vertex0": tri.points[tri.simplices[:, 0]],
-        "normals": normals,
-        "neighbors_flat": np.ascontiguousarray(nb).ravel(),
-        "mirror": mirror.ravel(),
+        "face_code": ((np.ascontiguousarray(nb).ravel().astype(np.int64) + 1) << 4) | ((mirror.ravel() + 1) << 1),
     }
     tri.cache["successor/path_geometry"] = geo
     return geo
@@ -338,10 +375,19 @@ def _leaving_face(
     for k in range(1, size.shape[1]):
         scale = np.maximum(scale, size[:, k])  # the row's largest |rate| (exact, any order)
     falling = (rate < -1e-12 * scale[:, None]) & ~blocked
-    t = np.full(rate.shape, np.inf)
-    np.divide(lam, -rate, out=t, where=falling)
-    face = np.argmin(t, axis=1)
-    return face, np.take_along_axis(t, face[:, None], axis=1)[:, 0]
+    # Divide everywhere, then keep the falling entries: 4x faster than a masked divide, same values.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(falling, lam / -rate, np.inf)
+    # np.argmin(t, axis=1) and its value, column by column (faster on d+1 columns): the first
+    # minimum, a NaN counting as the minimum like argmin's.
+    face = np.zeros(len(t), dtype=np.intp)
+    best = t[:, 0].copy()
+    for k in range(1, t.shape[1]):
+        tk = t[:, k]
+        better = ~(tk >= best) & (best == best)
+        face[better] = k
+        best = np.where(better, tk, best)
+    return face, best
 
 
 def _distance_to_face(tri: Triangulation, el: np.ndarray, x: np.ndarray, f: np.ndarray, face: np.ndarray) -> np.ndarray:
