@@ -17,7 +17,7 @@ import numpy as np
 
 from handeval.design.types import HandDesign
 from handeval.methods.medium import Medium
-from handeval.model.build import ObjectSpec, build_spec, check_rest_pose
+from handeval.model.build import STANDARD_GRAVITY, ObjectSpec, build_spec, check_rest_pose
 from handeval.model.settings import EngineSettings
 
 # Contact-sensor intprm: (data bits, reduce, num). found = 1, dist = 8; reduce mindist = 1.
@@ -145,7 +145,7 @@ def build_free_object_model(
     spec = build_spec(design, obj=obj, engine=engine)
     spec.option.density = medium.fluid_density
     spec.option.viscosity = medium.fluid_viscosity
-    spec.option.gravity = [0.0, 0.0, -9.81] if medium.gravity else [0.0, 0.0, 0.0]
+    spec.option.gravity = [0.0, 0.0, -STANDARD_GRAVITY] if medium.gravity else [0.0, 0.0, 0.0]
     for body in spec.bodies:
         if body.name == "object":
             body.gravcomp = medium.gravcomp(medium.object_density)

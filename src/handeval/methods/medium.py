@@ -16,8 +16,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from handeval.design.errors import DesignError
-
-STANDARD_GRAVITY = 9.81  # m/s^2, the value build.py uses
+from handeval.model.build import STANDARD_GRAVITY  # m/s^2, one value for every model
 
 
 @dataclass(frozen=True)

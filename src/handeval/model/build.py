@@ -38,6 +38,9 @@ OBJECT_BIT = 4
 # A single-finger model's palm plate extends this far from the base, m: beyond any finger's reach.
 SINGLE_FINGER_PALM_HALF_SIZE = 1.0
 
+# Gravity when a design (or a medium) turns it on, m/s^2, along -z of the hand frame.
+STANDARD_GRAVITY = 9.81
+
 # Contacts deeper than this at the rest pose count as an intersection, m.
 REST_INTERSECTION_DEPTH = 1e-6
 
@@ -114,7 +117,7 @@ def _set_options(spec: mujoco.MjSpec, design: HandDesign, engine: EngineSettings
     option.noslip_iterations = engine.noslip_iterations
     option.impratio = engine.impratio
     option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if engine.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
-    option.gravity = [0.0, 0.0, -9.81] if design.gravity else [0.0, 0.0, 0.0]
+    option.gravity = [0.0, 0.0, -STANDARD_GRAVITY] if design.gravity else [0.0, 0.0, 0.0]
     if not engine.refsafe:
         option.disableflags |= mujoco.mjtDisableBit.mjDSBL_REFSAFE
 
