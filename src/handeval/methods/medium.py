@@ -16,7 +16,6 @@ import dataclasses
 from dataclasses import dataclass
 
 from handeval.design.errors import DesignError
-from handeval.model.build import STANDARD_GRAVITY  # m/s^2, one value for every model
 
 
 @dataclass(frozen=True)
