@@ -73,12 +73,17 @@ def main() -> None:
     elapsed = time.perf_counter() - start
     rss_after = peak_rss_mib()
     raw = raw_steps_per_second(model, points, float(tensions[-1, 0]), args.threads)
-    steps_per_point = result.steps.sum(axis=1).mean()
+    # the cost: steps simulated, the shared free closing once (result.steps counts
+    # each point's whole trajectory, the shared part included)
+    steps_per_point = result.simulated_steps / len(points)
     feasible = (result.status != 3).all(axis=1)
     points_per_s = len(points) / elapsed
     print(f"points: {len(points)} ({feasible.sum()} feasible) x 8 levels in {elapsed:.2f} s")
     print(f"points/s: {points_per_s:.0f}")
-    print(f"mean steps/point: {steps_per_point:.0f} (feasible points: {result.steps.sum(axis=1)[feasible].mean():.0f})")
+    print(f"mean steps/point simulated: {steps_per_point:.0f} (feasible points: {result.simulated_steps / feasible.sum():.0f})")
+    print(
+        f"mean trajectory steps/point (shared free closing counted per point): {result.steps.sum(axis=1).mean():.0f}"
+    )
     print(f"raw steps/s (same model, batch.step): {raw:.0f}")
     print(f"ratio points/s x steps/point / raw steps/s: {points_per_s * steps_per_point / raw:.2f}")
     counts = {name: int((result.status == code).sum()) for code, name in STATUS_NAMES.items()}

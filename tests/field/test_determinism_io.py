@@ -21,7 +21,10 @@ def test_batch_threaded_and_single_are_bit_identical(paper_design, sample_points
     threaded = settle_levels(model, sample_points, tensions, SettleSettings(nthread=2, batch_size=64))
     serial = settle_levels(model, sample_points, tensions, SettleSettings(nthread=1, batch_size=7))
     singles = [settle_levels(model, p[None], tensions, SettleSettings(nthread=1, batch_size=1)) for p in sample_points[:6]]
+    assert 0 < threaded.simulated_steps == serial.simulated_steps <= threaded.steps.sum()
     for field in dataclasses.fields(threaded):
+        if field.name == "simulated_steps":  # a cost, not a result: a single point shares no free closing
+            continue
         a, b = getattr(threaded, field.name), getattr(serial, field.name)
         np.testing.assert_array_equal(a, b, err_msg=field.name)
         for i, single in enumerate(singles):

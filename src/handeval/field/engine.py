@@ -63,6 +63,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from handeval.design.errors import DesignError
+from handeval.field.free_closing import FAR_AWAY, TracedCall, first_divergent_call
 
 CONVERGED = 0
 STEP_CAPPED = 1
@@ -150,6 +151,17 @@ class SettleSettings:
         the first run's levels are kept; only a release the smaller step does not
         reproduce reruns every later level. False reruns every release from its
         level on.
+    release_check_calls : int or None
+        A release check ends as soon as the object contact has been gone for
+        this many whole calls (the finger let go; settling the free finger
+        would not change the verdict). None settles the check's level fully.
+        Measured on the benchmark grid: forces identical to None, 2 of 17,640
+        point-levels no-contact instead of step-capped.
+    release_check_timestep_factor : float or None
+        The release check's time step, as a factor of the model's; None uses
+        the rerun's (``retry_timestep_factor``). 0.5 gives the same verdicts as
+        0.25 on the benchmark and accuracy grids, at half the steps; 1.0 (no
+        smaller step) misjudged 9 of 1,271 point-levels of the accuracy grid.
     penetration_limit : float or None
         Deepest allowed contact between the finger and the object or palm, m;
         deeper is "penetrated". None: half the thinnest phalanx half-thickness
@@ -167,8 +179,14 @@ class SettleSettings:
         still settles by the criterion above on the steps after the last jump.
         Cut the benchmark's steps by 38 % (855 -> 531 per feasible point) at unchanged
         accuracy (docs/field-format.md, Speed).
+    share_free_closing : bool
+        Simulate the finger's free closing once and start each point's
+        simulation where the finger first comes near its object
+        (:mod:`handeval.field.free_closing`); the results are bit-identical
+        to False, which simulates every point from rest.
     batch_size : int
-        Simulations per ``mujoco.batch.Batch``; bounds the memory.
+        Slots of the ``mujoco.batch.Batch`` every simulation runs in (a slot
+        whose simulation ends takes the next one); bounds the memory.
     nthread : int
         Threads of the batch; 0 uses every CPU.
     """
@@ -182,9 +200,12 @@ class SettleSettings:
     retries: int = 1
     rerun_released: bool = True
     check_released: bool = True
+    release_check_calls: int | None = 2
+    release_check_timestep_factor: float | None = 0.5
     penetration_limit: float | None = None
     joint_damping: float | None = 0.01
     extrapolate: bool = True
+    share_free_closing: bool = True
     batch_size: int = 512
     nthread: int = 0
 
@@ -201,6 +222,12 @@ class SettleSettings:
             raise DesignError("settle.max_steps", self.max_steps, f"at least steps_per_call ({self.steps_per_call})")
         if not 0 < self.retry_timestep_factor < 1:
             raise DesignError("settle.retry_timestep_factor", self.retry_timestep_factor, "a factor in (0, 1)")
+        if self.release_check_calls is not None and self.release_check_calls < 1:
+            raise DesignError("settle.release_check_calls", self.release_check_calls, "a positive number of calls, or None")
+        if self.release_check_timestep_factor is not None and not 0 < self.release_check_timestep_factor <= 1:
+            raise DesignError(
+                "settle.release_check_timestep_factor", self.release_check_timestep_factor, "a factor in (0, 1], or None"
+            )
         if self.retries < 0:
             raise DesignError("settle.retries", self.retries, "zero or more")
         if self.penetration_limit is not None and not self.penetration_limit > 0:
@@ -238,6 +265,11 @@ class SettleResult:
         Deepest object or palm contact seen during the level (positive = penetration), m.
     timestep : (n,) float64
         The time step of the run that produced the point's values, s.
+    simulated_steps : int
+        Steps the engine actually simulated, all points, runs and reruns
+        together. ``steps`` counts each point's whole trajectory, including the
+        free closing it shares with other points (:mod:`handeval.field.free_closing`),
+        which is simulated once.
     """
 
     force: np.ndarray
@@ -248,6 +280,7 @@ class SettleResult:
     steps: np.ndarray
     max_depth: np.ndarray
     timestep: np.ndarray
+    simulated_steps: int = 0
 
     @classmethod
     def empty(cls, n: int, n_levels: int, nq: int) -> "SettleResult":
@@ -265,7 +298,7 @@ class SettleResult:
     def assign(self, rows: np.ndarray, other: "SettleResult", other_rows: np.ndarray | slice = slice(None)) -> None:
         """Copy ``other``'s rows into rows ``rows`` of this result (steps are added)."""
         for field in dataclasses.fields(self):
-            if field.name == "steps":
+            if field.name in ("steps", "simulated_steps"):
                 continue
             getattr(self, field.name)[rows] = getattr(other, field.name)[other_rows]
         self.steps[rows] += other.steps[other_rows]
@@ -420,6 +453,19 @@ class _Chains:
             out |= np.abs(jumps[:, adr]).sum(axis=1) * lengths.sum() >= self.radius
         return out
 
+    def may_sweep(self, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """(n,) bool: the steps from ``before`` (n, nq) through ``poses`` (n, k, nq) could move a link point by half the radius.
+
+        The path's total joint travel bounds how far any link point moved; a
+        link that moved less than half the object's radius cannot have swept
+        across the centre of an object it does not already half enclose.
+        """
+        travel = np.abs(np.diff(np.concatenate([before[:, None, :], poses], axis=1), axis=1)).sum(axis=1)  # (n, nq)
+        out = np.zeros(len(before), dtype=bool)
+        for _, _, adr, lengths, _ in self.fingers:
+            out |= travel[:, adr].sum(axis=1) * lengths.sum() >= 0.5 * self.radius
+        return out
+
     def crossed(self, centres: np.ndarray, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """(n,) bool: some link swept across the object's centre during these steps.
 
@@ -467,6 +513,7 @@ def _extrapolate(
     poses: np.ndarray,
     sens: np.ndarray,
     centres: np.ndarray,
+    tried: list | None = None,
 ) -> None:
     """Jump geometric relaxations toward their extrapolated rest pose (Aitken's delta-squared).
 
@@ -486,7 +533,8 @@ def _extrapolate(
 
     ``ids`` (m,) the unsettled simulations; ``poses`` (m, k, nq) their poses
     after each step of the call; ``sens`` (m, k, nsensordata) their sensors;
-    ``centres`` (m, 3) the object centres, m.
+    ``centres`` (m, 3) the object centres, m. ``tried``: if a list, each
+    pose tried for the first simulation is appended to it (the free closing's trace).
     """
     if len(ids) == 0 or poses.shape[1] < 4:
         return
@@ -514,6 +562,8 @@ def _extrapolate(
     qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
     for fraction in _BACKTRACK:
         target = last + fraction * jump
+        if tried is not None and len(rows) and rows[0] == 0:
+            tried.append(target[0].copy())
         crossed = np.zeros(len(rows), dtype=bool)
         check = chains.may_cross(target - last)
         if check.any():
@@ -543,113 +593,316 @@ def _deepest(sens: np.ndarray, sensors: "_Sensors") -> np.ndarray:
     return np.maximum(obj, palm)
 
 
-def _run(
+@dataclass
+class _Entry:
+    """Where each simulation of a batch starts: at ``level`` after ``steps`` steps, from ``state``.
+
+    ``level`` (m,) int (n_levels: never simulated); ``steps`` (m,) int32;
+    ``depth`` (m,) float, m; ``state`` (m, nstate) mjSTATE_INTEGRATION rows,
+    or None: a reset state at the point's start pose.
+    """
+
+    level: np.ndarray
+    steps: np.ndarray
+    depth: np.ndarray
+    state: np.ndarray | None
+
+
+_MAIN, _CHECK, _RERUN = 0, 1, 2  # what a slot's simulation is for (its results go to a different place)
+
+
+@dataclass
+class _Task:
+    """One simulation the scheduler runs: ``point`` from ``level`` up to (not including) ``stop``."""
+
+    kind: int
+    point: int
+    level: int
+    stop: int
+    timestep: float
+    max_steps: int
+    iteration: int = 0  # the retry this simulation is part of (reruns and checks)
+    qpos: np.ndarray | None = None  # start pose (a reset state), or the entry's state is used
+
+
+class _Scheduler:
+    """Runs every simulation of :func:`settle_levels` in one batch of slots.
+
+    A point's first run (kind MAIN) settles every level; when it is finished,
+    its troubles decide what follows (:meth:`_plan`): a release is checked by
+    rerunning that level alone at a smaller step (CHECK), and a trouble the
+    check does not explain reruns the point from that level at a smaller step
+    (RERUN), up to :attr:`SettleSettings.retries` times. Every slot whose
+    simulation is finished takes the next waiting one (follow-ups first), so
+    each batch call steps every slot in use, whatever its kind and time step
+    (the time step is a per-simulation model field). Each simulation goes
+    through its levels at its own pace (the next level starts on the call
+    after it settles). A simulation's trajectory depends on its own inputs
+    only, so the results do not depend on the slot count, the order, or the
+    thread count.
+    """
+
+    def __init__(self, model, positions, tensions, qpos0, settings, limit, result, progress, trace=None):
+        self.model, self.positions, self.tensions, self.qpos0 = model, positions, tensions, qpos0
+        self.settings, self.limit, self.result, self.progress, self.trace = settings, limit, result, progress, trace
+        n, n_levels = tensions.shape[:2]
+        self.n_levels = n_levels
+        self.trial = SettleResult.empty(n, n_levels, model.nq)  # release checks
+        self.redo = SettleResult.empty(n, n_levels, model.nq)  # reruns
+        # releases a rerun of that level alone at the smaller step confirmed (the exact
+        # statics lets go there too in ~95 % of the cases measured): kept, not rerun again
+        self.confirmed = np.zeros((n, n_levels), dtype=bool)
+        self.follow_ups: list[_Task] = []
+        self.simulated = 0
+
+    # -- what follows a finished simulation -------------------------------------------------
+    def _plan(self, p: int, iteration: int) -> None:
+        settings, result = self.settings, self.result
+        if self.trace is not None or iteration >= settings.retries:  # the free closing has no follow-ups
+            return
+        status = result.status[p]
+        hard = (status == STEP_CAPPED) | (status == PENETRATED)
+        bad = hard.copy()
+        if settings.rerun_released:
+            count = result.contact_count[p]
+            released = np.zeros_like(bad)
+            released[1:] = (count[:-1] > 0) & (count[1:] == 0)
+            bad |= released & ~self.confirmed[p]
+        if not bad.any():
+            return
+        level = int(np.argmax(bad))
+        dt = self.model.opt.timestep
+        if not hard[level] and settings.check_released:  # a release (level >= 1: it follows a contact)
+            check_dt = dt * (settings.release_check_timestep_factor or settings.retry_timestep_factor ** (iteration + 1))
+            steps = int(np.ceil(settings.max_steps * dt / check_dt))
+            self.follow_ups.append(_Task(_CHECK, p, level, level + 1, check_dt, steps, iteration, result.qpos[p, level - 1]))
+        else:
+            self._rerun(p, level, iteration)
+
+    def _rerun(self, p: int, level: int, iteration: int) -> None:
+        factor = self.settings.retry_timestep_factor ** (iteration + 1)
+        start = self.qpos0[p] if level == 0 else self.result.qpos[p, level - 1]
+        dt = self.model.opt.timestep * factor
+        steps = int(np.ceil(self.settings.max_steps / factor))
+        self.follow_ups.append(_Task(_RERUN, p, level, self.n_levels, dt, steps, iteration, start))
+
+    def _finished(self, task: _Task) -> None:
+        p, result = task.point, self.result
+        if task.kind == _MAIN:
+            if self.progress is not None:
+                self.progress(1)
+            self._plan(p, 0)
+        elif task.kind == _CHECK:
+            lv = task.level
+            result.steps[p, lv] += self.trial.steps[p, lv]
+            if self.trial.status[p, lv] == NO_CONTACT:
+                self.confirmed[p, lv] = True
+                self._plan(p, task.iteration + 1)
+            else:
+                self._rerun(p, lv, task.iteration)
+        else:
+            lv, redo = task.level, self.redo
+            for name in ("force", "moment", "contact_count", "status", "qpos", "max_depth"):
+                getattr(result, name)[p, lv:] = getattr(redo, name)[p, lv:]
+            result.steps[p, lv:] += redo.steps[p, lv:]
+            result.timestep[p] = task.timestep
+            self._plan(p, task.iteration + 1)
+
+    # -- the batch loop ----------------------------------------------------------------------
+    def run(self, main_points: np.ndarray, entry: "_Entry | None") -> int:
+        """Run the first runs of ``main_points`` and everything that follows; return the steps simulated."""
+        model, settings = self.model, self.settings
+        sensors, chains = _Sensors(model), _Chains(model)
+        mocap = int(model.body_mocapid[model.body("object").id])
+        k, w = settings.steps_per_call, settings.window
+        nslot = max(1, min(settings.batch_size, len(main_points) + len(self.follow_ups)))
+        batch = mjbatch.Batch(model, nsim=nslot, nthread=settings.nthread)
+        batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        # bound before any call: a derived field bound later reads zero until the next call
+        # (the extrapolation guard reads sensordata after a forward)
+        batch.bind("sensordata")
+        qpos, ctrl, mocap_pos = batch.bind("qpos"), batch.bind("ctrl"), batch.bind("mocap_pos")
+        timestep = batch.expand("opt.timestep")
+        fresh = batch.state[0].copy()  # a reset simulation's state row
+        tasks: list[_Task | None] = [None] * nslot
+        point = np.full(nslot, -1)
+        kind = np.zeros(nslot, dtype=int)
+        level = np.zeros(nslot, dtype=int)
+        stop = np.zeros(nslot, dtype=int)
+        cap = np.zeros(nslot, dtype=int)
+        steps = np.zeros(nslot, dtype=np.int32)
+        depth = np.zeros(nslot)
+        free_calls = np.zeros(nslot, dtype=int)
+        outputs = (self.result, self.trial, self.redo)
+        pending = list(main_points[::-1])
+        simulated = 0
+
+        def next_task() -> _Task | None:
+            if self.follow_ups:
+                return self.follow_ups.pop(0)
+            if pending:
+                p = int(pending.pop())
+                lv = 0 if entry is None else int(entry.level[p])
+                return _Task(_MAIN, p, lv, self.n_levels, model.opt.timestep, settings.max_steps)
+            return None
+
+        def fill(slots) -> None:
+            for s in slots:
+                task = next_task()
+                tasks[s] = task
+                if task is None:
+                    point[s] = -1
+                    continue
+                p = task.point
+                point[s], kind[s], level[s], stop[s], cap[s] = p, task.kind, task.level, task.stop, task.max_steps
+                if task.kind == _MAIN and entry is not None and entry.state is not None:
+                    batch.state[s] = entry.state[p]
+                    steps[s], depth[s] = entry.steps[p], entry.depth[p]
+                else:
+                    batch.state[s] = fresh
+                    qpos[s] = self.qpos0[p] if task.qpos is None else task.qpos
+                    steps[s], depth[s] = 0, 0.0
+                mocap_pos[s, mocap] = self.positions[p]
+                ctrl[s] = self.tensions[p, task.level]
+                timestep[s] = task.timestep
+                free_calls[s] = 0
+
+        fill(range(nslot))
+        trace = self.trace
+        while (point >= 0).any():
+            ids = np.flatnonzero(point >= 0).astype(np.int32)
+            p = point[ids]
+            before = qpos[ids].copy()
+            if trace is not None:
+                call = TracedCall(int(level[0]), int(steps[0]), float(depth[0]), batch.state[0].copy(), before[0], None)
+                trace.append(call)
+            out = batch.rollout(k, record=("sensordata", "qvel", "qpos"), ids=ids)
+            simulated += k * len(ids)
+            sens, poses = out["sensordata"], out["qpos"]
+            if trace is not None:
+                call.poses = poses[0].copy()
+            steps[ids] += k
+            obj_depth = np.where(sens[:, :, sensors.obj_found] > 0, -sens[:, :, sensors.obj_dist], 0.0)
+            palm_depth = np.where(sens[:, :, sensors.palm_found] > 0, -sens[:, :, sensors.palm_dist], 0.0)
+            depth[ids] = np.maximum(depth[ids], np.maximum(obj_depth.max(axis=1), palm_depth.max(axis=1)))
+            speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
+            settled_depth = np.maximum(obj_depth[:, -w:].max(axis=1), palm_depth[:, -w:].max(axis=1))
+            crossed = np.zeros(len(ids), dtype=bool)
+            sweeping = chains.may_sweep(before, poses)
+            if sweeping.any():
+                crossed[sweeping] = chains.crossed(self.positions[p[sweeping]], before[sweeping], poses[sweeping])
+            window_force = sens[:, -w:, sensors.force]
+            drift = np.linalg.norm(window_force[:, -1] - window_force[:, 0], axis=1)
+            steady = drift <= settings.force_tolerance * np.linalg.norm(window_force[:, -1], axis=1) + 1e-9
+            settled = (speed < settings.velocity_tolerance) & steady & (settled_depth <= self.limit) & ~crossed
+            at_cap = (steps[ids] >= cap[ids]) & ~settled
+            penetrated = crossed | (at_cap & (settled_depth > self.limit))
+            capped = at_cap & ~penetrated
+            done = settled | capped | penetrated
+            checking = kind[ids] == _CHECK
+            if settings.release_check_calls is not None and checking.any():
+                # a release check needs only to know that the finger lets go
+                untouched = (sens[:, :, sensors.count] == 0).all(axis=1)
+                free_calls[ids] = np.where(untouched & checking, free_calls[ids] + 1, 0)
+                let_go = (free_calls[ids] >= settings.release_check_calls) & ~done
+                settled |= let_go
+                done |= let_go
+            if done.any():
+                slots, rows, lv = ids[done], p[done], level[ids[done]]
+                win = sens[done, -w:]
+                # The sensor's wrench acts on the finger (its normal points from the
+                # object to the finger); the object gets the opposite.
+                force = -win[:, :, sensors.force].mean(axis=1)
+                arm = win[:, :, sensors.pos] - self.positions[rows][:, None, :]
+                moment = -(win[:, :, sensors.torque] + np.cross(arm, win[:, :, sensors.force])).mean(axis=1)
+                count = win[:, -1, sensors.count].astype(np.int32)
+                status = np.where(capped[done], STEP_CAPPED, CONVERGED).astype(np.int8)
+                empty = (count == 0) & settled[done]
+                status[empty] = NO_CONTACT
+                force[empty] = 0.0
+                moment[empty] = 0.0
+                pen = penetrated[done]
+                status[pen] = PENETRATED
+                force[pen] = 0.0
+                moment[pen] = 0.0
+                for code, target in enumerate(outputs):
+                    mine = kind[slots] == code
+                    if not mine.any():
+                        continue
+                    r, at, sl = rows[mine], lv[mine], slots[mine]
+                    target.force[r, at] = force[mine]
+                    target.moment[r, at] = moment[mine]
+                    target.contact_count[r, at] = count[mine]
+                    target.status[r, at] = status[mine]
+                    target.qpos[r, at] = qpos[sl]
+                    target.steps[r, at] = steps[sl]
+                    target.max_depth[r, at] = depth[sl]
+                    for row, a, s in zip(r[pen[mine]], at[pen[mine]], sl[pen[mine]]):
+                        # a penetrated simulation stops: its later levels are flagged
+                        target.status[row, a + 1 : stop[s]] = PENETRATED
+                        target.qpos[row, a + 1 : stop[s]] = target.qpos[row, a]
+                level[slots] += 1
+                finished = pen | (level[slots] >= stop[slots])
+                going = slots[~finished]
+                ctrl[going] = self.tensions[point[going], level[going]]
+                steps[going], depth[going], free_calls[going] = 0, 0.0, 0
+                for s in slots[finished]:
+                    self._finished(tasks[s])
+                    tasks[s] = None
+                point[slots[finished]] = -1
+            if settings.extrapolate:
+                rest = ~done
+                tried = call.jumps if trace is not None else None
+                _extrapolate(batch, sensors, chains, ids[rest], poses[rest], sens[rest], self.positions[p[rest]], tried)
+            idle = np.flatnonzero(point < 0)
+            if len(idle) and (self.follow_ups or pending):
+                fill(idle)
+        return simulated
+
+
+def _shares_free_closing(tensions: np.ndarray, qpos0: np.ndarray) -> bool:
+    """Whether every simulation has the same start pose and tension ramp (then they share one free closing)."""
+    return len(tensions) > 1 and bool((tensions == tensions[:1]).all()) and bool((qpos0 == qpos0[:1]).all())
+
+
+def _free_closing_entry(
     model: mujoco.MjModel,
     positions: np.ndarray,
     tensions: np.ndarray,
     qpos0: np.ndarray,
     settings: SettleSettings,
-    max_steps: int,
     limit: float,
-    progress: Callable[[int], None] | None,
-) -> SettleResult:
-    """One pass of the settling loop over every point (no reruns)."""
+    result: SettleResult,
+    todo: np.ndarray,
+) -> tuple[_Entry, int]:
+    """Run the free closing once; give each point of ``todo`` its levels before its own simulation starts.
+
+    Writes the free trajectory's results into the rows of ``result`` for every
+    level before each point's entry level; returns the entries (indexed by
+    point, over every row of ``positions``) and the steps simulated.
+    """
     n, n_levels, _ = tensions.shape
-    nq = model.nq
-    result = SettleResult.empty(n, n_levels, nq)
-    result.timestep[:] = model.opt.timestep
-    sensors = _Sensors(model)
-    chains = _Chains(model)
-    joint_dofs = np.arange(model.nv)
-    mocap = int(model.body_mocapid[model.body("object").id])
-    k = settings.steps_per_call
-    w = settings.window
-    for start in range(0, n, settings.batch_size):
-        stop = min(n, start + settings.batch_size)
-        m = stop - start
-        batch = mjbatch.Batch(model, nsim=m, nthread=settings.nthread)
-        batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
-        batch.bind("qpos")[:] = qpos0[start:stop]
-        batch.bind("mocap_pos")[:, mocap] = positions[start:stop]
-        batch.forward()
-        ctrl = batch.bind("ctrl")
-        qpos = batch.bind("qpos")
-        alive = np.ones(m, dtype=bool)
-        records: dict = {}
-        for level in range(n_levels):
-            ctrl[:] = tensions[start:stop, level]
-            active = alive.copy()
-            steps = np.zeros(m, dtype=np.int32)
-            depth = np.zeros(m)
-            while active.any():
-                ids = np.flatnonzero(active).astype(np.int32)
-                key = len(ids)
-                if key not in records:
-                    records.clear()
-                    records[key] = {
-                        "sensordata": np.empty((key, k, model.nsensordata)),
-                        "qvel": np.empty((key, k, model.nv)),
-                        "qpos": np.empty((key, k, model.nq)),
-                    }
-                before = qpos[ids].copy()
-                out = batch.rollout(k, record=("sensordata", "qvel", "qpos"), ids=ids, out=records[key])
-                sens = out["sensordata"]
-                steps[ids] += k
-                obj_depth = np.where(sens[:, :, sensors.obj_found] > 0, -sens[:, :, sensors.obj_dist], 0.0)
-                palm_depth = np.where(sens[:, :, sensors.palm_found] > 0, -sens[:, :, sensors.palm_dist], 0.0)
-                deepest = np.maximum(obj_depth.max(axis=1), palm_depth.max(axis=1))
-                depth[ids] = np.maximum(depth[ids], deepest)
-                speed = np.abs(out["qvel"][:, -w:, joint_dofs]).max(axis=(1, 2))
-                settled_depth = np.maximum(obj_depth[:, -w:].max(axis=1), palm_depth[:, -w:].max(axis=1))
-                crossed = chains.crossed(positions[start + ids], before, out["qpos"])
-                window_force = sens[:, -w:, sensors.force]
-                drift = np.linalg.norm(window_force[:, -1] - window_force[:, 0], axis=1)
-                steady = drift <= settings.force_tolerance * np.linalg.norm(window_force[:, -1], axis=1) + 1e-9
-                settled = (speed < settings.velocity_tolerance) & steady & (settled_depth <= limit) & ~crossed
-                at_cap = (steps[ids] >= max_steps) & ~settled
-                penetrated = crossed | (at_cap & (settled_depth > limit))
-                capped = at_cap & ~penetrated
-                done = settled | capped | penetrated
-                if done.any():
-                    rows = ids[done]
-                    win = sens[done, -w:]
-                    # The sensor's wrench acts on the finger (its normal points from the
-                    # object to the finger); the object gets the opposite.
-                    force = -win[:, :, sensors.force].mean(axis=1)
-                    arm = win[:, :, sensors.pos] - positions[start + rows][:, None, :]
-                    moment = -(win[:, :, sensors.torque] + np.cross(arm, win[:, :, sensors.force])).mean(axis=1)
-                    count = win[:, -1, sensors.count].astype(np.int32)
-                    status = np.where(capped[done], STEP_CAPPED, CONVERGED).astype(np.int8)
-                    empty = (count == 0) & settled[done]
-                    status[empty] = NO_CONTACT
-                    force[empty] = 0.0
-                    moment[empty] = 0.0
-                    pen = penetrated[done]
-                    status[pen] = PENETRATED
-                    force[pen] = 0.0
-                    moment[pen] = 0.0
-                    out_rows = start + rows
-                    result.force[out_rows, level] = force
-                    result.moment[out_rows, level] = moment
-                    result.contact_count[out_rows, level] = count
-                    result.status[out_rows, level] = status
-                    result.qpos[out_rows, level] = qpos[rows]
-                    active[rows] = False
-                    alive[rows[pen]] = False
-                if settings.extrapolate:
-                    rest = ~done
-                    centres = positions[start + ids[rest]]
-                    _extrapolate(batch, sensors, chains, ids[rest], out["qpos"][rest], sens[rest], centres)
-            result.steps[start:stop, level] = steps
-            result.max_depth[start:stop, level] = depth
-            dead = ~alive
-            if level + 1 < n_levels and dead.any():
-                later = np.flatnonzero(dead) + start
-                result.status[later, level + 1 :] = PENETRATED
-                result.qpos[later, level + 1 :] = result.qpos[later, level : level + 1]
-        if progress is not None:
-            progress(m)
-    return result
+    free = SettleResult.empty(1, n_levels, model.nq)
+    trace: list[TracedCall] = []
+    first = todo[:1]
+    runner = _Scheduler(model, FAR_AWAY[None], tensions[first], qpos0[first], settings, limit, free, None, trace)
+    simulated = runner.run(np.zeros(1, dtype=int), None)
+    obj = model.geom(OBJECT_GEOM).id
+    call = np.full(n, len(trace))
+    call[todo] = first_divergent_call(model, positions[todo], float(model.geom_size[obj][0]), trace, _Chains(model), obj)
+    calls = trace + [TracedCall(n_levels, 0, 0.0, trace[-1].state, qpos0[first[0]], qpos0[first])]
+    level = np.array([c.level for c in calls])[call]
+    entry = _Entry(
+        level=level,
+        steps=np.array([c.steps for c in calls], dtype=np.int32)[call],
+        depth=np.array([c.depth for c in calls])[call],
+        state=np.stack([c.state for c in calls])[call],
+    )
+    for lv in range(n_levels):
+        before = todo[level[todo] > lv]
+        for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+            getattr(result, name)[before, lv] = getattr(free, name)[0, lv]
+    return entry, simulated
 
 
 def settle_levels(
@@ -710,66 +963,18 @@ def settle_levels(
         progress(int(infeasible.sum()))
     if len(todo) == 0:
         return result
-    first = _run(model, positions[todo], tensions[todo], qpos0[todo], settings, settings.max_steps, limit, progress)
-    result.assign(todo, first)
-    run_model = model
-    factor = 1.0
-    # releases a rerun of that level alone at the smaller step confirmed (the exact
-    # statics lets go there too in ~95 % of the cases measured): kept, not rerun again
-    confirmed = np.zeros((n, n_levels), dtype=bool)
-    for _ in range(settings.retries):
-        status = result.status[todo]
-        hard = (status == STEP_CAPPED) | (status == PENETRATED)
-        bad = hard.copy()
-        if settings.rerun_released:
-            count = result.contact_count[todo]
-            released = np.zeros_like(bad)
-            released[:, 1:] = (count[:, :-1] > 0) & (count[:, 1:] == 0)
-            bad |= released & ~confirmed[todo]
-        rows = bad.any(axis=1)
-        if not rows.any():
-            break
-        factor *= settings.retry_timestep_factor
-        run_model = copy.copy(run_model)
-        run_model.opt.timestep = model.opt.timestep * factor
-        max_steps = int(np.ceil(settings.max_steps / factor))
-        # Rerun from the last good level's settled pose (continuation), not from rest.
-        first_bad = np.argmax(bad[rows], axis=1)
-        points = todo[rows]
-        release_only = ~hard[rows][np.arange(len(points)), first_bad]
-        for level in np.unique(first_bad):
-            at_level = first_bad == level
-            group = points[at_level]
-            # a release: rerun that level alone first; if the finger lets go again, keep the first answer
-            check = group[release_only[at_level]]
-            if len(check) and settings.check_released:
-                trial = _run(
-                    run_model, positions[check], tensions[check, level : level + 1], result.qpos[check, level - 1],
-                    settings, max_steps, limit, None,
-                )
-                result.steps[check, level] += trial.steps[:, 0]
-                lets_go = trial.status[:, 0] == NO_CONTACT
-                confirmed[check[lets_go], level] = True
-                group = np.setdiff1d(group, check[lets_go])
-            if len(group) == 0:
-                continue
-            start_pose = qpos0[group] if level == 0 else result.qpos[group, level - 1]
-            rerun = _run(
-                run_model, positions[group], tensions[group, level:], start_pose, settings, max_steps, limit, None
-            )
-            partial = SettleResult.empty(len(group), n_levels, model.nq)
-            partial.force[:, level:] = rerun.force
-            partial.moment[:, level:] = rerun.moment
-            partial.contact_count[:, level:] = rerun.contact_count
-            partial.status[:, level:] = rerun.status
-            partial.qpos[:, level:] = rerun.qpos
-            partial.steps[:, level:] = rerun.steps
-            partial.max_depth[:, level:] = rerun.max_depth
-            partial.timestep[:] = rerun.timestep
-            keep = slice(0, level)
-            for name in ("force", "moment", "contact_count", "status", "qpos", "max_depth"):
-                getattr(partial, name)[:, keep] = getattr(result, name)[group, keep]
-            result.assign(group, partial)
+    runner = _Scheduler(model, positions, tensions, qpos0, settings, limit, result, progress)
+    entry, simulated, main = None, 0, todo
+    if settings.share_free_closing and _shares_free_closing(tensions[todo], qpos0[todo]):
+        entry, simulated = _free_closing_entry(model, positions, tensions, qpos0, settings, limit, result, todo)
+        never = todo[entry.level[todo] >= n_levels]
+        main = todo[entry.level[todo] < n_levels]
+        if progress is not None and len(never):
+            progress(len(never))
+        for p in never:
+            runner._plan(int(p), 0)
+    simulated += runner.run(main, entry)
+    result.simulated_steps = simulated
     return result
 
 

@@ -28,6 +28,70 @@ def _palm_as_plane(spec: mujoco.MjSpec, design: HandDesign, *, single_finger: bo
     palm.size = [SINGLE_FINGER_PALM_HALF_SIZE, SINGLE_FINGER_PALM_HALF_SIZE, 0.01]
 
 
+def _colliding_geom_pairs(model: mujoco.MjModel) -> list[tuple[int, int]]:
+    """The geom pairs MuJoCo's dynamic collision can test (contype/conaffinity, weld and parent filters)."""
+    filter_parent = not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT
+    pairs = []
+    for g1 in range(model.ngeom):
+        for g2 in range(g1 + 1, model.ngeom):
+            if not (
+                model.geom_contype[g1] & model.geom_conaffinity[g2] or model.geom_contype[g2] & model.geom_conaffinity[g1]
+            ):
+                continue
+            w1, w2 = model.body_weldid[model.geom_bodyid[g1]], model.body_weldid[model.geom_bodyid[g2]]
+            if w1 == w2:
+                continue
+            p1, p2 = model.body_weldid[model.body_parentid[w1]], model.body_weldid[model.body_parentid[w2]]
+            if filter_parent and ((w1 == p2 and p2 != 0) or (w2 == p1 and p1 != 0)):
+                continue
+            pairs.append((g1, g2))
+    return pairs
+
+
+_PAIR_PARAMETERS = ("condim", "friction", "solref", "solimp", "margin", "gap")
+
+
+def _explicit_contact_pairs(spec: mujoco.MjSpec) -> None:
+    """Replace the dynamic collision filter by explicit ``<pair>`` elements, when that changes no contact parameter.
+
+    MuJoCo then skips its broad phase (measured: +19 % steps/s on the paper
+    finger). Every pair the filters let through becomes a pair with the geoms'
+    own parameters, so this is done only when all those geoms share the same
+    contact parameters and priority (then no mixing rule applies); otherwise
+    the spec is left as it is.
+    """
+    model = spec.compile()
+    pairs = _colliding_geom_pairs(model)
+    used = sorted({g for pair in pairs for g in pair})
+    if not used:
+        return
+    first = used[0]
+    for g in used[1:]:
+        if model.geom_priority[g] != model.geom_priority[first] or model.geom_solmix[g] != model.geom_solmix[first]:
+            return
+        for name in _PAIR_PARAMETERS:
+            if not (getattr(model, f"geom_{name}")[g] == getattr(model, f"geom_{name}")[first]).all():
+                return
+    names = [model.geom(g).name for g in range(model.ngeom)]
+    slide, spin, roll = (float(x) for x in model.geom_friction[first])  # a contact's 5 = (slide, slide, spin, roll, roll)
+    if any(not names[g] for g in used):
+        return
+    for g1, g2 in pairs:
+        spec.add_pair(
+            geomname1=names[g1],
+            geomname2=names[g2],
+            condim=int(model.geom_condim[first]),
+            friction=[slide, slide, spin, roll, roll],
+            solref=list(model.geom_solref[first]),
+            solimp=list(model.geom_solimp[first]),
+            margin=float(model.geom_margin[first]),
+            gap=float(model.geom_gap[first]),
+        )
+    for geom in spec.geoms:
+        geom.contype = 0
+        geom.conaffinity = 0
+
+
 def build_field_model(
     design: HandDesign,
     *,
@@ -44,6 +108,7 @@ def build_field_model(
     spec = build_spec(design, finger=finger, obj=ObjectSpec(radius=object_radius), engine=engine)
     _palm_as_plane(spec, design, single_finger=finger is not None)
     add_field_sensors(spec)
+    _explicit_contact_pairs(spec)
     model = spec.compile()
     check_rest_pose(model, design, allow_finger_contact=True)
     return model

@@ -1,0 +1,186 @@
+"""The free closing trajectory that the simulations of a field share until the finger nears the object.
+
+Every simulation of a field starts from the same pose under the same tension
+ramp; only the object's position differs. Until a finger geom touches the
+object, the object plays no part in the dynamics (it has no contact, and the
+engine's sensors read zero for it), so each simulation's trajectory is bit for
+bit the trajectory of a finger closing with no object at all. The engine runs
+that free trajectory once, records the full MuJoCo state (mjSTATE_INTEGRATION)
+at the start of each of its batch calls, and starts each point's simulation at
+the first call in which its trajectory could differ: the first call in which
+some pose the engine evaluates (a step's pose, or a pose an extrapolation jump
+tries) brings a finger geom's bounding capsule within :data:`CLEARANCE` of the
+object, or in which a link could sweep across the object's centre. A point
+that never gets that close takes the free trajectory's results for every level
+(no contact) without being simulated. The bound is conservative, so a point
+enters its own simulation early rather than late, and the results are
+identical to simulating every point from rest (tests/field/test_free_closing.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+# Extra gap between a finger geom's bounding capsule and the object below which a
+# point runs its own simulation, m. Any positive value keeps the results exact
+# (MuJoCo makes a contact only below the geoms' margins); a larger one enters more
+# points early, which costs steps and nothing else.
+CLEARANCE = 1e-3
+
+# Where the free trajectory's object is held: far from any finger, m.
+FAR_AWAY = np.array([1e3, 1e3, 1e3])
+
+
+
+@dataclass
+class TracedCall:
+    """One batch call of the free trajectory.
+
+    Attributes
+    ----------
+    level : int
+        The level the call belongs to.
+    steps : int
+        Steps the level had taken before the call.
+    depth : float
+        Deepest palm contact of the level before the call, m.
+    state : (nstate,) float64
+        The simulation's mjSTATE_INTEGRATION row before the call.
+    before : (nq,) float64
+        The pose before the call, rad.
+    poses : (k, nq) float64
+        The pose after each step of the call, rad.
+    jumps : list of (nq,) float64
+        The poses an extrapolation jump tried after the call, rad.
+    """
+
+    level: int
+    steps: int
+    depth: float
+    state: np.ndarray
+    before: np.ndarray
+    poses: np.ndarray
+    jumps: list = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Capsules:
+    """Bounding capsules of the geoms that can touch the object.
+
+    Each capsule is the geom's local z axis segment of half-length
+    ``half_length`` (m), swollen by ``radius`` (m); a box is bounded by the
+    circle through its cross-section's corners, any other shape by its
+    bounding sphere.
+    """
+
+    geoms: np.ndarray
+    radius: np.ndarray
+    half_length: np.ndarray
+
+
+def object_capsules(model: mujoco.MjModel, object_geom: int) -> Capsules:
+    """The bounding capsules of every geom that can collide with ``object_geom``."""
+    obj_body = model.geom_bodyid[object_geom]
+    geoms, radius, half = [], [], []
+    paired = {int(g) for a, b in zip(model.pair_geom1, model.pair_geom2) for g in (a, b) if object_geom in (a, b)}
+    for g in range(model.ngeom):
+        if g == object_geom or model.geom_bodyid[g] == obj_body:
+            continue
+        filtered = (model.geom_contype[g] & model.geom_conaffinity[object_geom]) or (
+            model.geom_contype[object_geom] & model.geom_conaffinity[g]
+        )
+        if not filtered and g not in paired:
+            continue
+        size = model.geom_size[g]
+        kind = model.geom_type[g]
+        if kind in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE):
+            r, h = size[0], size[1]
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            r, h = np.hypot(size[0], size[1]), size[2]
+        elif kind == mujoco.mjtGeom.mjGEOM_PLANE:
+            raise ValueError("a plane that can touch the object: every position would touch it")
+        else:
+            r, h = model.geom_rbound[g], 0.0
+        geoms.append(g)
+        radius.append(r + model.geom_margin[g] + model.geom_margin[object_geom])
+        half.append(h)
+    return Capsules(np.array(geoms, dtype=int), np.array(radius), np.array(half))
+
+
+def _segments(model: mujoco.MjModel, capsules: Capsules, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Capsule segment ends for each pose: two (P, G, 3) arrays, m."""
+    data = mujoco.MjData(model)
+    start = np.empty((len(poses), len(capsules.geoms), 3))
+    end = np.empty_like(start)
+    for i, pose in enumerate(poses):
+        data.qpos[:] = pose
+        mujoco.mj_kinematics(model, data)
+        centre = data.geom_xpos[capsules.geoms]
+        axis = data.geom_xmat[capsules.geoms].reshape(-1, 3, 3)[:, :, 2] * capsules.half_length[:, None]
+        start[i], end[i] = centre - axis, centre + axis
+    return start, end
+
+
+def _near(centres: np.ndarray, start: np.ndarray, end: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """(n, P) bool: a centre lies within ``reach`` (G,) of a segment (P, G) of the pose."""
+    out = np.zeros((len(centres), len(start)), dtype=bool)
+    for g in range(start.shape[1]):
+        a, b = start[:, g], end[:, g]  # (P, 3)
+        ab = b - a
+        length2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+        rel = centres[:, None, :] - a[None]  # (n, P, 3)
+        t = np.clip((rel * ab[None]).sum(axis=2) / length2[None], 0.0, 1.0)
+        gap = rel - t[..., None] * ab[None]
+        out |= (gap * gap).sum(axis=2) < reach[g] ** 2
+    return out
+
+
+def first_divergent_call(
+    model: mujoco.MjModel,
+    centres: np.ndarray,
+    object_radius: float,
+    trace: list[TracedCall],
+    chains,
+    object_geom: int,
+) -> np.ndarray:
+    """(n,) int: for each object centre (n, 3) m, the first traced call its simulation must run itself.
+
+    ``len(trace)`` for a centre the free trajectory never comes near.
+    ``chains`` is the engine's link-chain model (its ``crossed`` pass-through check).
+    """
+    n = len(centres)
+    out = np.full(n, len(trace), dtype=int)
+    if not trace:
+        return out
+    capsules = object_capsules(model, object_geom)
+    reach = capsules.radius + object_radius + CLEARANCE
+    undecided = np.arange(n)
+    for i, call in enumerate(trace):  # in order: a centre is decided by its first divergent call
+        poses = np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps])
+        start, end = _segments(model, capsules, poses)
+        near = _near(centres[undecided], start, end, reach).any(axis=1)
+        rest = undecided[~near]
+        if len(rest) and chains.may_sweep(call.before[None], call.poses[None])[0]:
+            crossed = chains.crossed(
+                centres[rest], np.broadcast_to(call.before, (len(rest), len(call.before))),
+                np.broadcast_to(call.poses, (len(rest), *call.poses.shape)),
+            )
+            near[np.flatnonzero(~near)[crossed]] = True
+        last = call.poses[-1]
+        for target in call.jumps:
+            rest = undecided[~near]
+            if not len(rest) or not chains.may_cross((target - last)[None])[0]:
+                continue
+            crossed = chains.crossed(
+                centres[rest], np.broadcast_to(last, (len(rest), len(last))),
+                np.broadcast_to(target, (len(rest), 1, len(target))),
+            )
+            near[np.flatnonzero(~near)[crossed]] = True
+        out[undecided[near]] = i
+        undecided = undecided[~near]
+        if not len(undecided):
+            break
+    return out
