@@ -79,16 +79,24 @@ FIELD_FLAGGED_FRACTION = 0.02
 # (seen: 1 of 2350 point-levels, the fingertip slipping off the sphere at the
 # last level in the statics but holding in MuJoCo). 0.1 % allows two such.
 FIELD_BRANCH_FRACTION = 1e-3
+# A finger that let go of its object and settled where the shared free closing
+# settled takes the free closing's later levels (handeval.field.free_closing):
+# both poses are settled to the speed tolerance, so they agree within the
+# engine's REJOIN_TOLERANCE (1e-3 rad); the palm contact depth then differs by at
+# most that angle times the finger's length (0.125 m): 1.3e-4 m, bounded by 2e-4 m.
+FIELD_REJOIN_QPOS_ATOL_RAD = 1e-3
+FIELD_REJOIN_DEPTH_ATOL_M = 2e-4
 
 # --- region (superposition, acquisition) -------------------------------------
 # Acquisition region (owner: region). The region of a synthetic sink of radius
 # R_c is the set of elements with a vertex inside the ball, so it overshoots the
-# ball by an O(h) layer: measured +2.5% (2-D, h = R_c/40) and +8.3% (3-D,
-# h = R_c/20). The bound at fine resolution is 5%.
+# ball by an O(h) layer: measured +2.5% (2-D, h = R_c/40); 3-D +16.3% (h = R_c/10),
+# +8.24% (R_c/20), +5.61% (R_c/30), +4.18% (R_c/40, the test's fine grid).
+# The bound at fine resolution is 5%.
 REGION_BALL_RTOL = 0.05
-# 3-D at a test-sized h = R_c/20 the O(h) layer is still ~8%: bound it at 10%
-# and check that the Richardson limit 2 V(h/2) - V(h) is within REGION_BALL_RTOL.
-REGION_BALL_COARSE_RTOL = 0.10
+# The 3-D error is O(h): the Richardson limit 2 V(h/2) - V(h) removes it, measured
+# +0.16% (R_c/10, R_c/20) and +0.12% (R_c/20, R_c/40); bound 1%.
+REGION_BALL_RICHARDSON_RTOL = 0.01
 # Halving the spacing changes the volume by at most this (the criterion).
 REGION_CONVERGENCE_RTOL = 0.05
 # Sector spread (max-min)/mean of the sink region with scattered points (the

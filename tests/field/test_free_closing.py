@@ -2,14 +2,15 @@
 
 - ``SettleSettings.share_free_closing`` simulates the finger's free closing once
   and starts each point where the finger first comes near its object; the
-  results must be bit-identical to simulating every point from rest.
+  forces, moments, contacts and statuses must be bit-identical to simulating
+  every point from rest (a released finger that rejoins the free closing takes
+  its poses, which agree within the rejoin tolerance).
 - ``build_field_model`` replaces MuJoCo's dynamic collision filter by explicit
   contact pairs; the pairs must be exactly the geom pairs the filter lets through.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -20,9 +21,10 @@ from handeval import load_design
 from handeval.field import FIELD_ENGINE, SettleSettings, build_field_model, grid_points, settle_levels
 from handeval.field.api import tension_levels
 from handeval.field.engine import FAR_AWAY, SettleResult, _Chains, _Scheduler, default_penetration_limit
-from handeval.field.free_closing import first_divergent_call
+from handeval.field.free_closing import divergent_calls
 from handeval.field.model import _colliding_geom_pairs
 from handeval.model.build import ObjectSpec, build_spec
+from tolerances import FIELD_REJOIN_DEPTH_ATOL_M, FIELD_REJOIN_QPOS_ATOL_RAD
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -35,9 +37,13 @@ def test_sharing_the_free_closing_changes_no_result(example):
     tensions = tension_levels(design, 8)[:, None]
     shared = settle_levels(model, points, tensions, SettleSettings())
     alone = settle_levels(model, points, tensions, SettleSettings(share_free_closing=False))
-    for field in dataclasses.fields(shared):
-        if field.name != "simulated_steps":
-            np.testing.assert_array_equal(getattr(shared, field.name), getattr(alone, field.name), err_msg=field.name)
+    for name in ("force", "moment", "contact_count", "status", "timestep"):
+        np.testing.assert_array_equal(getattr(shared, name), getattr(alone, name), err_msg=name)
+    # levels a released finger spends free are the free closing's: the same equilibrium, settled apart
+    np.testing.assert_allclose(shared.qpos, alone.qpos, rtol=0, atol=FIELD_REJOIN_QPOS_ATOL_RAD)
+    np.testing.assert_allclose(shared.max_depth, alone.max_depth, rtol=0, atol=FIELD_REJOIN_DEPTH_ATOL_M)
+    differs = (shared.qpos != alone.qpos).any(axis=2)
+    assert (shared.contact_count[differs] == 0).all(), "only free levels may take the free closing's pose"
     # the sharing must save work, or it is not doing anything
     assert shared.simulated_steps < 0.95 * alone.simulated_steps
 
@@ -54,7 +60,7 @@ def test_points_beyond_reach_never_run_their_own_simulation():
         default_penetration_limit(model), free, None, trace,
     )
     runner.run(np.zeros(1, dtype=int), None)
-    first = first_divergent_call(model, np.vstack([far, near]), 0.03, trace, _Chains(model), model.geom("object_geom").id)
+    first, _ = divergent_calls(model, np.vstack([far, near]), 0.03, trace, _Chains(model), model.geom("object_geom").id)
     assert (first[:2] == len(trace)).all()
     assert first[2] < len(trace) and trace[first[2]].level == 0
 

@@ -63,7 +63,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from handeval.design.errors import DesignError
-from handeval.field.free_closing import FAR_AWAY, TracedCall, first_divergent_call
+from handeval.field.free_closing import FAR_AWAY, REJOIN_TOLERANCE, TracedCall, divergent_calls
 
 CONVERGED = 0
 STEP_CAPPED = 1
@@ -182,8 +182,11 @@ class SettleSettings:
     share_free_closing : bool
         Simulate the finger's free closing once and start each point's
         simulation where the finger first comes near its object
-        (:mod:`handeval.field.free_closing`); the results are bit-identical
-        to False, which simulates every point from rest.
+        (:mod:`handeval.field.free_closing`); a finger that lets go of its
+        object and settles where the free closing settled takes the free
+        closing's later levels. Forces, moments, contacts and statuses are
+        bit-identical to False, which simulates every point from rest; the
+        poses of those free levels agree within ``REJOIN_TOLERANCE``.
     batch_size : int
         Slots of the ``mujoco.batch.Batch`` every simulation runs in (a slot
         whose simulation ends takes the next one); bounds the memory.
@@ -599,13 +602,17 @@ class _Entry:
 
     ``level`` (m,) int (n_levels: never simulated); ``steps`` (m,) int32;
     ``depth`` (m,) float, m; ``state`` (m, nstate) mjSTATE_INTEGRATION rows,
-    or None: a reset state at the point's start pose.
+    or None: a reset state at the point's start pose. With the free closing,
+    ``near_level`` (m,) int is the last level in which it comes near the
+    point (-1: never) and ``free`` its results (one row).
     """
 
     level: np.ndarray
     steps: np.ndarray
     depth: np.ndarray
     state: np.ndarray | None
+    near_level: np.ndarray | None = None
+    free: "SettleResult | None" = None
 
 
 _MAIN, _CHECK, _RERUN = 0, 1, 2  # what a slot's simulation is for (its results go to a different place)
@@ -653,7 +660,7 @@ class _Scheduler:
         # statics lets go there too in ~95 % of the cases measured): kept, not rerun again
         self.confirmed = np.zeros((n, n_levels), dtype=bool)
         self.follow_ups: list[_Task] = []
-        self.simulated = 0
+        self.rejoined = 0  # first runs that rejoined the free closing
 
     # -- what follows a finished simulation -------------------------------------------------
     def _plan(self, p: int, iteration: int) -> None:
@@ -707,6 +714,26 @@ class _Scheduler:
             result.steps[p, lv:] += redo.steps[p, lv:]
             result.timestep[p] = task.timestep
             self._plan(p, task.iteration + 1)
+
+    def _rejoin(self, entry, slots, p, lv, qpos, level, stop) -> None:
+        """First runs that settled level ``lv`` without contact where the free closing did take its later levels.
+
+        The free finger's equilibrium at a tension is one pose; a simulation
+        that let go of its object and settled within :data:`REJOIN_TOLERANCE`
+        of the free closing's pose, at a level after the free closing last came
+        near the object, follows the free closing from there on (no contact,
+        zero force); its later levels are the free closing's.
+        """
+        if not len(slots):
+            return
+        free = entry.free
+        close = np.abs(qpos[slots] - free.qpos[0, lv]).max(axis=1) <= REJOIN_TOLERANCE
+        ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels)
+        for s, row, at in zip(slots[ok], p[ok], lv[ok]):
+            for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+                getattr(self.result, name)[row, at + 1 :] = getattr(free, name)[0, at + 1 :]
+            level[s] = stop[s] - 1  # finished once the level counter moves on
+            self.rejoined += 1
 
     # -- the batch loop ----------------------------------------------------------------------
     def run(self, main_points: np.ndarray, entry: "_Entry | None") -> int:
@@ -841,6 +868,9 @@ class _Scheduler:
                         # a penetrated simulation stops: its later levels are flagged
                         target.status[row, a + 1 : stop[s]] = PENETRATED
                         target.qpos[row, a + 1 : stop[s]] = target.qpos[row, a]
+                if entry is not None and entry.free is not None:
+                    back = empty & (kind[slots] == _MAIN)
+                    self._rejoin(entry, slots[back], rows[back], lv[back], qpos, level, stop)
                 level[slots] += 1
                 finished = pen | (level[slots] >= stop[slots])
                 going = slots[~finished]
@@ -888,8 +918,10 @@ def _free_closing_entry(
     runner = _Scheduler(model, FAR_AWAY[None], tensions[first], qpos0[first], settings, limit, free, None, trace)
     simulated = runner.run(np.zeros(1, dtype=int), None)
     obj = model.geom(OBJECT_GEOM).id
-    call = np.full(n, len(trace))
-    call[todo] = first_divergent_call(model, positions[todo], float(model.geom_size[obj][0]), trace, _Chains(model), obj)
+    call, last = np.full(n, len(trace)), np.full(n, -1)
+    call[todo], last[todo] = divergent_calls(
+        model, positions[todo], float(model.geom_size[obj][0]), trace, _Chains(model), obj
+    )
     calls = trace + [TracedCall(n_levels, 0, 0.0, trace[-1].state, qpos0[first[0]], qpos0[first])]
     level = np.array([c.level for c in calls])[call]
     entry = _Entry(
@@ -897,6 +929,8 @@ def _free_closing_entry(
         steps=np.array([c.steps for c in calls], dtype=np.int32)[call],
         depth=np.array([c.depth for c in calls])[call],
         state=np.stack([c.state for c in calls])[call],
+        near_level=np.where(last >= 0, np.array([c.level for c in trace])[np.maximum(last, 0)], -1),
+        free=free,
     )
     for lv in range(n_levels):
         before = todo[level[todo] > lv]

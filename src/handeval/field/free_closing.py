@@ -15,6 +15,13 @@ that never gets that close takes the free trajectory's results for every level
 (no contact) without being simulated. The bound is conservative, so a point
 enters its own simulation early rather than late, and the results are
 identical to simulating every point from rest (tests/field/test_free_closing.py).
+
+A finger that lets go of its object later closes freely too: when it settles a
+level without contact within :data:`REJOIN_TOLERANCE` of the free closing's
+settled pose (the free finger has one equilibrium per tension), at a level
+after the free closing last came near the object, it takes the free closing's
+results for its remaining levels (no contact, zero force, the free closing's
+poses, which differ from its own by less than the tolerance).
 """
 
 from __future__ import annotations
@@ -29,6 +36,13 @@ import numpy as np
 # (MuJoCo makes a contact only below the geoms' margins); a larger one enters more
 # points early, which costs steps and nothing else.
 CLEARANCE = 1e-3
+
+# A simulation that let go of its object and settled a level within this of the
+# free closing's pose there (every joint, rad) takes the free closing's later levels,
+# provided the free closing never comes near its object after that level. Both poses
+# are settled to the engine's speed tolerance (~3e-4 rad apart at most on the paper
+# finger); 1e-3 rad moves no finger point by more than ~0.13 mm, well inside CLEARANCE.
+REJOIN_TOLERANCE = 1e-3
 
 # Where the free trajectory's object is held: far from any finger, m.
 FAR_AWAY = np.array([1e3, 1e3, 1e3])
@@ -138,49 +152,58 @@ def _near(centres: np.ndarray, start: np.ndarray, end: np.ndarray, reach: np.nda
     return out
 
 
-def first_divergent_call(
+def _comes_near(model, capsules, reach, centres, call: TracedCall, chains) -> np.ndarray:
+    """(n,) bool: the call brings a finger geom near each centre (n, 3), or a link could sweep across it."""
+    poses = np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps])
+    start, end = _segments(model, capsules, poses)
+    near = _near(centres, start, end, reach).any(axis=1)
+    if (~near).any() and chains.may_sweep(call.before[None], call.poses[None])[0]:
+        rest = np.flatnonzero(~near)
+        near[rest[chains.crossed(
+            centres[rest], np.broadcast_to(call.before, (len(rest), len(call.before))),
+            np.broadcast_to(call.poses, (len(rest), *call.poses.shape)),
+        )]] = True
+    last = call.poses[-1]
+    for target in call.jumps:
+        if near.all() or not chains.may_cross((target - last)[None])[0]:
+            continue
+        rest = np.flatnonzero(~near)
+        near[rest[chains.crossed(
+            centres[rest], np.broadcast_to(last, (len(rest), len(last))),
+            np.broadcast_to(target, (len(rest), 1, len(target))),
+        )]] = True
+    return near
+
+
+def divergent_calls(
     model: mujoco.MjModel,
     centres: np.ndarray,
     object_radius: float,
     trace: list[TracedCall],
     chains,
     object_geom: int,
-) -> np.ndarray:
-    """(n,) int: for each object centre (n, 3) m, the first traced call its simulation must run itself.
+) -> tuple[np.ndarray, np.ndarray]:
+    """For each object centre (n, 3) m, the first and the last traced call that comes near it.
 
-    ``len(trace)`` for a centre the free trajectory never comes near.
-    ``chains`` is the engine's link-chain model (its ``crossed`` pass-through check).
+    Returns two (n,) int arrays; ``len(trace)`` (first) and -1 (last) for a
+    centre the free trajectory never comes near. A point's simulation must
+    run itself from its first such call; after its last, the free closing
+    never comes near it again. ``chains`` is the engine's link-chain model
+    (its ``crossed`` pass-through check).
     """
     n = len(centres)
-    out = np.full(n, len(trace), dtype=int)
+    first = np.full(n, len(trace), dtype=int)
+    last = np.full(n, -1, dtype=int)
     if not trace:
-        return out
+        return first, last
     capsules = object_capsules(model, object_geom)
     reach = capsules.radius + object_radius + CLEARANCE
-    undecided = np.arange(n)
-    for i, call in enumerate(trace):  # in order: a centre is decided by its first divergent call
-        poses = np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps])
-        start, end = _segments(model, capsules, poses)
-        near = _near(centres[undecided], start, end, reach).any(axis=1)
-        rest = undecided[~near]
-        if len(rest) and chains.may_sweep(call.before[None], call.poses[None])[0]:
-            crossed = chains.crossed(
-                centres[rest], np.broadcast_to(call.before, (len(rest), len(call.before))),
-                np.broadcast_to(call.poses, (len(rest), *call.poses.shape)),
-            )
-            near[np.flatnonzero(~near)[crossed]] = True
-        last = call.poses[-1]
-        for target in call.jumps:
-            rest = undecided[~near]
-            if not len(rest) or not chains.may_cross((target - last)[None])[0]:
-                continue
-            crossed = chains.crossed(
-                centres[rest], np.broadcast_to(last, (len(rest), len(last))),
-                np.broadcast_to(target, (len(rest), 1, len(target))),
-            )
-            near[np.flatnonzero(~near)[crossed]] = True
-        out[undecided[near]] = i
-        undecided = undecided[~near]
-        if not len(undecided):
-            break
-    return out
+    for out, order in ((first, range(len(trace))), (last, range(len(trace) - 1, -1, -1))):
+        undecided = np.arange(n)
+        for i in order:  # a centre is decided by the first call in this order that comes near it
+            near = _comes_near(model, capsules, reach, centres[undecided], trace[i], chains)
+            out[undecided[near]] = i
+            undecided = undecided[~near]
+            if not len(undecided):
+                break
+    return first, last
