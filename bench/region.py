@@ -1,14 +1,16 @@
 """Benchmark of the acquisition region (issue 4): prints its figures.
 
-    python bench/region.py            # all figures (about a minute on 2 cores)
+    python bench/region.py            # all figures (about 1.5 minutes on 2 cores)
     python bench/region.py --quick    # smaller meshes
 
 Figures:
 1. a 1,000,000-element mesh: triangulation time and region time (Kuhn grid and
-   scattered Sobol points, the latter through Qhull);
+   scattered Sobol points, the latter through Qhull); for the grid also the first
+   region on a new triangulation (it builds the cached path geometry) and the
+   total from scratch, triangulation + first region, against the issue's 10 s;
 2. one region per layout with a prebuilt triangulation on a ~50k-point 3-D grid;
 3. the sector spread of a rotationally symmetric sink: grid against scattered points;
-4. convergence of the sink region to its ball when the spacing halves.
+4. convergence of the sink region to its ball as the spacing shrinks (h = R_c/40: the test's fine grid).
 """
 
 from __future__ import annotations
@@ -98,7 +100,7 @@ def sectors(quick: bool) -> None:
 def convergence(quick: bool) -> None:
     print("[convergence]  sink of radius R_c = 30 mm, Kuhn grid, region volume / ball volume:")
     prev = None
-    for per_radius in ((5, 10, 20) if quick else (5, 10, 20, 30)):
+    for per_radius in ((5, 10, 20) if quick else (5, 10, 20, 30, 40)):
         pts = sink_grid(3, per_radius)
         v = acquisition_region(pts, sink_field(pts), GOAL).volume
         change = "" if prev is None else f", change from the previous {100 * (v / prev - 1):+5.1f} %"

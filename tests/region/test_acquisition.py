@@ -15,7 +15,7 @@ from region_fields import (
     sink_grid,
 )
 from tolerances import (
-    REGION_BALL_COARSE_RTOL,
+    REGION_BALL_RICHARDSON_RTOL,
     REGION_BALL_RTOL,
     REGION_CONVERGENCE_RTOL,
     REGION_ROTATION_GRID_RTOL,
@@ -52,12 +52,18 @@ def test_sink_converges_2d():
 
 
 def test_sink_ball_3d():
-    """3-D: the region tends to the ball (O(h) overshoot); its Richardson limit is the ball."""
+    """3-D: the region converges to the ball, within 5% at h = R_c/40.
+
+    The region overshoots the ball by about one element layer (the elements
+    with a vertex inside it), an O(h) error: measured +16.3% at h = R_c/10,
+    +8.24% at R_c/20, +5.61% at R_c/30 and +4.18% at R_c/40 (3.6 million
+    elements, about 12 s on 2 cores). Its Richardson limit is the ball.
+    """
     exact = ball_measure(3)
-    v10, v20 = sink_volume(3, 10), sink_volume(3, 20)
-    assert v20 > exact and v10 > v20  # overshoot by a shrinking boundary layer
-    assert abs(v20 / exact - 1) < REGION_BALL_COARSE_RTOL
-    assert abs((2 * v20 - v10) / exact - 1) < REGION_BALL_RTOL
+    v10, v20, v40 = sink_volume(3, 10), sink_volume(3, 20), sink_volume(3, 40)
+    assert v10 > v20 > v40 > exact  # overshoot by a shrinking boundary layer
+    assert abs(v40 / exact - 1) < REGION_BALL_RTOL
+    assert abs((2 * v40 - v20) / exact - 1) < REGION_BALL_RICHARDSON_RTOL
 
 
 def test_region_is_within_the_sink_support():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.spatial import Delaunay
@@ -145,3 +147,49 @@ def test_bad_forces_goal_and_masks_raise():
         Triangulation(pts, method="voronoi")
     with pytest.raises(DesignError, match="grid"):
         Triangulation(np.random.default_rng(0).random((20, 3)), method="grid")
+
+
+def _face_neighbors(simplices):
+    """Oracle: neighbours and mirror faces by matching sorted face tuples."""
+    owner = {}
+    nb = np.full(simplices.shape, -1)
+    mirror = np.full(simplices.shape, -1)
+    for e, s in enumerate(simplices):
+        for k in range(len(s)):
+            face = tuple(sorted(np.delete(s, k)))
+            if face in owner:
+                f, j = owner.pop(face)
+                nb[e, k], mirror[e, k], nb[f, j], mirror[f, j] = f, j, e, k
+            else:
+                owner[face] = (e, k)
+    return nb, mirror
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_kuhn_structure_equals_the_per_element_construction(d):
+    """Neighbours from the grid's structure, and geometry per element shape, are the generic results exactly."""
+    rng = np.random.default_rng(7)
+    axes = [np.cumsum(rng.uniform(0.5, 1.5, n)) * 0.01 for n in (5, 4, 6)[:d]]
+    axes[0][2:] = axes[0][1] + 0.01 * np.arange(1, len(axes[0]) - 1)  # repeated spacings share a shape
+    pts = lattice_points(*axes)
+    pts = pts[rng.permutation(len(pts))]  # any point order
+    tri = Triangulation(pts)
+    assert tri.method == "grid" and tri.shape_of is not None
+    assert len(tri.grad_table) < tri.n_elements
+    nb, mirror = _face_neighbors(tri.simplices)
+    np.testing.assert_array_equal(tri.neighbors, nb)
+    np.testing.assert_array_equal(tri.mirror, mirror)
+    verts = pts[tri.simplices]
+    edges = verts[:, 1:] - verts[:, :1]
+    np.testing.assert_array_equal(tri.centroids, verts.mean(axis=1))
+    np.testing.assert_array_equal(tri.volumes, np.abs(np.linalg.det(edges)) / math.factorial(d))
+    g = np.transpose(np.linalg.inv(edges), (0, 2, 1))
+    np.testing.assert_array_equal(tri.bary_grad, np.concatenate([-g.sum(axis=1, keepdims=True), g], axis=1))
+    np.testing.assert_array_equal(tri.bary_grad, tri.grad_table[tri.shape_of])
+    # find_simplex: the lowest-numbered element containing the point, as a search over all elements finds.
+    queries = np.vstack([pts[rng.choice(len(pts), 8)], rng.uniform(pts.min(0), pts.max(0), (8, d)), pts.max(0) + 1])
+    lam = np.einsum("ekj,eqj->eqk", tri.bary_grad, queries[None] - verts[:, :1])
+    lam[:, :, 0] += 1.0
+    inside = (lam >= -1e-12).all(axis=2)  # (m, q)
+    expected = np.where(inside.any(axis=0), np.argmax(inside, axis=0), -1)
+    np.testing.assert_array_equal(tri.find_simplex(queries), expected)

@@ -181,7 +181,10 @@ def successors(
     exits = np.zeros(m, dtype=bool)
     held = np.zeros(m, dtype=bool)
     geo = _path_geometry(tri)
-    record = np.concatenate([geo["vertex0"], force], axis=1)
+    # Per element, gathered by rows at every crossing (separate arrays: contiguous rows, numpy's
+    # fast loops). With the rates of the barycentric coordinates along the element's own force,
+    # a streamline that moves with it (the common case) looks them up instead of recomputing them.
+    record = (geo["vertex0"], np.ascontiguousarray(force), *_falling_rates(tri.bary_grad, force))
     # A flat element slides along no wall. Streamlines end on entering a flat element, so
     # only a starting element can be flat, and its entry face is -1.
     face_code = geo["face_code"] | (wall & ~tri.flat[:, None]).ravel()
@@ -196,20 +199,22 @@ def successors(
 
 
 def _follow(
-    tri: Triangulation, record: np.ndarray, face_code: np.ndarray, own: np.ndarray, force: np.ndarray,
+    tri: Triangulation, record: tuple, face_code: np.ndarray, own: np.ndarray, force: np.ndarray,
     threshold: float, halt: np.ndarray, lookahead: int, succ: np.ndarray, exits: np.ndarray, held: np.ndarray,
 ) -> None:
     """Follow the streamlines of elements ``own`` (k,), writing ``succ``, ``exits``, ``held`` in place.
 
-    ``record`` (m, 2 d): per element its first vertex and its force, so that
-    one gather per crossing fetches both. ``face_code`` (m*(d+1),) int: per face
+    ``record``: per element its first vertex (m, d), its force (m, d), and the
+    negated rates and floors (m, d+1) of its barycentric coordinates along that
+    force (see :func:`_falling_rates`). ``face_code`` (m*(d+1),) int: per face
     ``(neighbour + 1) << 4 | (mirror + 1) << 1 | wall`` (see :func:`_path_geometry`),
     so that one gather fetches all three; walls are never flat elements' faces.
     ``halt`` (m,) bool: streamlines end on entering these elements.
     """
     d = tri.ndim
     dp1 = d + 1
-    grad_all = tri.bary_grad
+    # Kuhn grids have few distinct gradients: gather them from the small table (same values).
+    grad_table, shape_of = (tri.grad_table, tri.shape_of) if tri.shape_of is not None else (tri.bary_grad, None)
     # One row per streamline; rows that end are dropped (all arrays together) once enough have.
     el = own.copy()
     x = tri.centroids[own].copy()
@@ -228,16 +233,20 @@ def _follow(
             live = active
         else:
             # np.take gathers whole rows about twice as fast as fancy indexing (same values).
-            rec = np.take(record, el, axis=0)
+            v0, f_el, neg_rate, floor = (np.take(a, el, axis=0) for a in record)
+            grad = np.take(grad_table, el if shape_of is None else np.take(shape_of, el), axis=0)
             if fresh_all:
-                f = rec[:, d:]
-            elif fresh.any():
-                # np.where(fresh, new, f) without the (k, d) select: copy back the few rows that keep f.
+                f = f_el
+            else:
+                # np.where(fresh, new, f) without the (k, d) select: copy back the few rows that keep f
+                # (a force projected onto walls), and compute their rates.
                 keep = np.flatnonzero(~fresh)
-                f_new = rec[:, d:]
-                f_new[keep] = f[keep]
-                f = f_new
-            face, step = _leaving_face(np.take(grad_all, el, axis=0), rec[:, :d], x, f, blocked)
+                f_el[keep] = f[keep]
+                f = f_el
+                neg_rate[keep], floor[keep] = _falling_rates(grad[keep], f[keep])
+            if blocked.any():
+                np.copyto(floor, np.inf, where=blocked)
+            face, step = _leaving_face(grad, v0, x, neg_rate, floor)
             stalled = ~np.isfinite(step)  # no direction left that leaves the element
             if stalled.any():
                 held[own[active & stalled]] = True
@@ -334,16 +343,10 @@ def _path_geometry(tri: Triangulation) -> dict:
     geo = tri.cache.get("successor/path_geometry")
     if geo is not None:
         return geo
-    m, dp1 = tri.simplices.shape
-    nb = tri.neighbors
-    mirror = np.full((m, dp1), -1, dtype=np.int64)
-    has = nb >= 0
-    other = nb[has]
-    owner = np.nonzero(has)[0]
-    mirror[has] = np.argmax(nb[other] == owner[:, None], axis=1)
+    nb = np.ascontiguousarray(tri.neighbors).ravel().astype(np.int64)
     geo = {
         "vertex0": tri.points[tri.simplices[:, 0]],
-        "face_code": ((np.ascontiguousarray(nb).ravel().astype(np.int64) + 1) << 4) | ((mirror.ravel() + 1) << 1),
+        "face_code": ((nb + 1) << 4) | ((tri.mirror.ravel() + 1) << 1),
     }
     tri.cache["successor/path_geometry"] = geo
     return geo
@@ -357,36 +360,52 @@ def _barycentric(tri: Triangulation, el: np.ndarray, x: np.ndarray) -> np.ndarra
     return lam
 
 
-def _leaving_face(
-    grad: np.ndarray, v0: np.ndarray, x: np.ndarray, f: np.ndarray, blocked: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Face through which the ray ``x + t f`` leaves each element, and its length t (inf: it does not).
+def _falling_rates(grad: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Negated rates ``-grad(lambda_k) . f`` (k, d+1), and floors (k, d+1): 0 where the coordinate falls, inf where not.
 
-    ``grad`` (k, d+1, d) and ``v0`` (k, d) are the elements' barycentric
-    gradients and first vertices; ``x``, ``f`` (k, d); ``blocked`` (k, d+1).
+    ``grad`` (k, d+1, d) barycentric gradients, ``f`` (k, d) directions. A
+    coordinate that falls at a rate below round-off of the others does not count.
     """
-    lam = np.einsum("ekj,ej->ek", grad, x - v0)
-    lam[:, 0] += 1.0
-    np.maximum(lam, 0.0, out=lam)
     rate = np.einsum("ekj,ej->ek", grad, f)
-    # A coordinate that falls at a rate below round-off of the others does not count.
     size = np.abs(rate)
     scale = size[:, 0]
     for k in range(1, size.shape[1]):
         scale = np.maximum(scale, size[:, k])  # the row's largest |rate| (exact, any order)
-    falling = (rate < -1e-12 * scale[:, None]) & ~blocked
-    # Divide everywhere, then keep the falling entries: 4x faster than a masked divide, same values.
+    floor = np.where(rate < -1e-12 * scale[:, None], 0.0, np.inf)
+    return np.negative(rate, out=rate), floor
+
+
+def _leaving_face(
+    grad: np.ndarray, v0: np.ndarray, x: np.ndarray, neg_rate: np.ndarray, floor: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Face through which the ray ``x + t f`` leaves each element, and its length t (inf: it does not).
+
+    ``grad`` (k, d+1, d) and ``v0`` (k, d) are the elements' barycentric
+    gradients and first vertices; ``x`` (k, d); ``neg_rate`` (k, d+1) the
+    negated rates of the coordinates along f and ``floor`` (k, d+1) inf at
+    the faces it cannot leave through (coordinates that do not fall, blocked
+    faces), 0 elsewhere, see :func:`_falling_rates`.
+    """
+    lam = np.einsum("ekj,ej->ek", grad, x - v0)
+    lam[:, 0] += 1.0
+    np.maximum(lam, 0.0, out=lam)
+    # Divide everywhere, then keep the falling entries: faster than a masked divide or a
+    # select, same values: fmax(t, inf) is inf (t NaN included), fmax(t, 0) is t as t >= 0 there
+    # (a -0 may come back as +0: the same number).
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(falling, lam / -rate, np.inf)
-    # np.argmin(t, axis=1) and its value, column by column (faster on d+1 columns): the first
-    # minimum, a NaN counting as the minimum like argmin's.
-    face = np.zeros(len(t), dtype=np.intp)
-    best = t[:, 0].copy()
+        t = np.divide(lam, neg_rate, out=lam)
+    np.fmax(t, floor, out=t)
+    # np.argmin(t, axis=1) and its value, column by column (faster on d+1 columns): the row
+    # minimum, then the first column holding it (the count of leading columns that do not).
+    # (x, the gradients and the rates are finite, so t holds no NaN.)
+    best = t[:, 0]
     for k in range(1, t.shape[1]):
-        tk = t[:, k]
-        better = ~(tk >= best) & (best == best)
-        face[better] = k
-        best = np.where(better, tk, best)
+        best = np.minimum(best, t[:, k])
+    before = t[:, 0] != best
+    face = before.astype(np.intp)
+    for k in range(1, t.shape[1] - 1):
+        before &= t[:, k] != best
+        face += before
     return face, best
 
 
