@@ -20,7 +20,10 @@ import pytest
 from handeval import load_design
 from handeval.field import FIELD_ENGINE, SettleSettings, build_field_model, grid_points, settle_levels
 from handeval.field.api import tension_levels
-from handeval.field.engine import FAR_AWAY, SettleResult, _Chains, _Scheduler, default_penetration_limit
+from handeval.field.engine import SettleResult, default_penetration_limit
+from handeval.field.free_closing import FAR_AWAY
+from handeval.field.link_chains import LinkChains
+from handeval.field.scheduler import Scheduler
 from handeval.field.free_closing import divergent_calls
 from handeval.field.model import _colliding_geom_pairs
 from handeval.model.build import ObjectSpec, build_spec
@@ -55,12 +58,12 @@ def test_points_beyond_reach_never_run_their_own_simulation():
     near = np.array([[0.045, 0.0, 0.08]])  # in the closing finger's path, 10 mm from it at rest
     trace = []
     free = SettleResult.empty(1, 8, model.nq)
-    runner = _Scheduler(
+    runner = Scheduler(
         model, FAR_AWAY[None], tension_levels(design, 8)[None, :, None], model.key_qpos[:1], SettleSettings(),
         default_penetration_limit(model), free, None, trace,
     )
     runner.run(np.zeros(1, dtype=int), None)
-    first, _ = divergent_calls(model, np.vstack([far, near]), 0.03, trace, _Chains(model), model.geom("object_geom").id)
+    first, _ = divergent_calls(model, np.vstack([far, near]), 0.03, trace, LinkChains(model), model.geom("object_geom").id)
     assert (first[:2] == len(trace)).all()
     assert first[2] < len(trace) and trace[first[2]].level == 0
 

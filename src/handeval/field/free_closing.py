@@ -44,6 +44,8 @@ CLEARANCE = 1e-3
 # finger); 1e-3 rad moves no finger point by more than ~0.13 mm, well inside CLEARANCE.
 REJOIN_TOLERANCE = 1e-3
 
+_BLOCK = 4096  # object centres per block of the distance test
+
 # Where the free trajectory's object is held: far from any finger, m.
 FAR_AWAY = np.array([1e3, 1e3, 1e3])
 
@@ -156,7 +158,9 @@ def _comes_near(model, capsules, reach, centres, call: TracedCall, chains) -> np
     """(n,) bool: the call brings a finger geom near each centre (n, 3), or a link could sweep across it."""
     poses = np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps])
     start, end = _segments(model, capsules, poses)
-    near = _near(centres, start, end, reach).any(axis=1)
+    near = np.zeros(len(centres), dtype=bool)
+    for lo in range(0, len(centres), _BLOCK):  # memory stays flat in the number of points
+        near[lo : lo + _BLOCK] = _near(centres[lo : lo + _BLOCK], start, end, reach).any(axis=1)
     if (~near).any() and chains.may_sweep(call.before[None], call.poses[None])[0]:
         rest = np.flatnonzero(~near)
         near[rest[chains.crossed(

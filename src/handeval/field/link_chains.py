@@ -1,0 +1,87 @@
+"""The planar link chains of the fingers: the pass-through ("tunnelling") check of the engine."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from handeval.field.sensors import OBJECT_GEOM
+
+
+class LinkChains:
+    """The planar link chains of the fingers, for the pass-through check."""
+
+    def __init__(self, model: mujoco.MjModel):
+        self.fingers = []
+        radius = float(model.geom_size[model.geom(OBJECT_GEOM).id][0])
+        self.radius = radius
+        i = 0
+        while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"f{i}_base") >= 0:
+            base = model.body(f"f{i}_base")
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, base.quat)
+            adr, lengths, reach = [], [], 0.0
+            j = 0
+            while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"f{i}_j{j}") >= 0:
+                adr.append(int(model.jnt_qposadr[model.joint(f"f{i}_j{j}").id]))
+                nxt = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"f{i}_p{j + 1}")
+                length = float(model.body_pos[nxt][2]) if nxt >= 0 else float(model.site(f"f{i}_tip").pos[2])
+                lengths.append(length)
+                geom = model.geom(f"f{i}_g{j}")
+                reach = max(reach, float(geom.size[1] if geom.type[0] == mujoco.mjtGeom.mjGEOM_BOX else geom.size[0]))
+                j += 1
+            # the sphere meets the finger plane only within this distance of it
+            self.fingers.append((rotation.reshape(3, 3), np.array(base.pos), np.array(adr), np.array(lengths), radius + reach))
+            i += 1
+
+    def may_cross(self, jumps: np.ndarray) -> np.ndarray:
+        """(n,) bool: a jump of the joints by ``jumps`` (n, nq) rad could move a link point by the object's radius.
+
+        No point of a finger moves farther than the sum over its joints of the
+        joint's turn times the finger's length; a link outside the sphere whose
+        points all move less than the radius cannot sweep across its centre.
+        """
+        out = np.zeros(len(jumps), dtype=bool)
+        for _, _, adr, lengths, _ in self.fingers:
+            out |= np.abs(jumps[:, adr]).sum(axis=1) * lengths.sum() >= self.radius
+        return out
+
+    def may_sweep(self, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """(n,) bool: the steps from ``before`` (n, nq) through ``poses`` (n, k, nq) could move a link point by half the radius.
+
+        The path's total joint travel bounds how far any link point moved; a
+        link that moved less than half the object's radius cannot have swept
+        across the centre of an object it does not already half enclose.
+        """
+        travel = np.abs(np.diff(np.concatenate([before[:, None, :], poses], axis=1), axis=1)).sum(axis=1)  # (n, nq)
+        out = np.zeros(len(before), dtype=bool)
+        for _, _, adr, lengths, _ in self.fingers:
+            out |= travel[:, adr].sum(axis=1) * lengths.sum() >= 0.5 * self.radius
+        return out
+
+    def crossed(self, centres: np.ndarray, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """(n,) bool: some link swept across the object's centre during these steps.
+
+        ``centres`` (n, 3) m; ``before`` (n, nq) the poses before the steps;
+        ``poses`` (n, k, nq) the poses after each step.
+        """
+        out = np.zeros(len(centres), dtype=bool)
+        q_all = np.concatenate([before[:, None, :], poses], axis=1)
+        for rotation, origin, adr, lengths, near in self.fingers:
+            local = (centres - origin) @ rotation  # finger frame
+            close = np.abs(local[:, 1]) < near
+            if not close.any():
+                continue
+            q = q_all[close][:, :, adr]
+            theta = np.cumsum(q, axis=2)
+            direction = np.stack([np.sin(theta), np.cos(theta)], axis=-1)  # (m, k+1, nj, 2) in (x, z)
+            steps = direction * lengths[None, None, :, None]
+            joints = np.cumsum(steps, axis=2) - steps  # each link's start
+            c = local[close][:, None, None, :][..., [0, 2]]
+            rel = c - joints
+            side = direction[..., 0] * rel[..., 1] - direction[..., 1] * rel[..., 0]
+            along = (direction * rel).sum(axis=-1) / lengths[None, None, :]
+            inside = (along >= 0.0) & (along <= 1.0)
+            flip = (np.sign(side[:, 1:]) * np.sign(side[:, :-1]) < 0) & inside[:, 1:] & inside[:, :-1]
+            out[np.flatnonzero(close)] |= flip.any(axis=(1, 2))
+        return out

@@ -1,0 +1,361 @@
+"""The batch scheduler of the settling engine: first runs, release checks and reruns in one batch of slots."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from handeval.field.extrapolation import extrapolate
+from handeval.field.free_closing import FAR_AWAY, REJOIN_TOLERANCE, TracedCall, divergent_calls
+from handeval.field.link_chains import LinkChains
+from handeval.field.sensors import OBJECT_GEOM, FieldSensors
+from handeval.field.settle_result import CONVERGED, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
+from handeval.field.settle_settings import SettleSettings
+
+
+@dataclass
+class Entry:
+    """Where each simulation of a batch starts: at ``level`` after ``steps`` steps, from ``state``.
+
+    ``level`` (m,) int (n_levels: never simulated); ``steps`` (m,) int32;
+    ``depth`` (m,) float, m; ``state`` (m, nstate) mjSTATE_INTEGRATION rows,
+    or None: a reset state at the point's start pose. With the free closing,
+    ``near_level`` (m,) int is the last level in which it comes near the
+    point (-1: never) and ``free`` its results (one row).
+    """
+
+    level: np.ndarray
+    steps: np.ndarray
+    depth: np.ndarray
+    state: np.ndarray | None
+    near_level: np.ndarray | None = None
+    free: "SettleResult | None" = None
+
+
+_MAIN, _CHECK, _RERUN = 0, 1, 2  # what a slot's simulation is for (its results go to a different place)
+
+
+@dataclass
+class Task:
+    """One simulation the scheduler runs: ``point`` from ``level`` up to (not including) ``stop``."""
+
+    kind: int
+    point: int
+    level: int
+    stop: int
+    timestep: float
+    max_steps: int
+    iteration: int = 0  # the retry this simulation is part of (reruns and checks)
+    qpos: np.ndarray | None = None  # start pose (a reset state), or the entry's state is used
+    out: SettleResult | None = None  # a follow-up's own results (one row), merged when it ends
+
+
+class Scheduler:
+    """Runs every simulation of :func:`settle_levels` in one batch of slots.
+
+    A point's first run (kind MAIN) settles every level; when it is finished,
+    its troubles decide what follows (:meth:`_plan`): a release is checked by
+    rerunning that level alone at a smaller step (CHECK), and a trouble the
+    check does not explain reruns the point from that level at a smaller step
+    (RERUN), up to :attr:`SettleSettings.retries` times. Every slot whose
+    simulation is finished takes the next waiting one (follow-ups first), so
+    each batch call steps every slot in use, whatever its kind and time step
+    (the time step is a per-simulation model field). Each simulation goes
+    through its levels at its own pace (the next level starts on the call
+    after it settles). A simulation's trajectory depends on its own inputs
+    only, so the results do not depend on the slot count, the order, or the
+    thread count.
+    """
+
+    def __init__(self, model, positions, tensions, qpos0, settings, limit, result, progress, trace=None):
+        self.model, self.positions, self.tensions, self.qpos0 = model, positions, tensions, qpos0
+        self.settings, self.limit, self.result, self.progress, self.trace = settings, limit, result, progress, trace
+        n, n_levels = tensions.shape[:2]
+        self.n_levels = n_levels
+        # releases a rerun of that level alone at the smaller step confirmed (the exact
+        # statics lets go there too in ~95 % of the cases measured): kept, not rerun again
+        self.confirmed = np.zeros((n, n_levels), dtype=bool)
+        self.follow_ups: list[Task] = []
+        self.rejoined = 0  # first runs that rejoined the free closing
+
+    # -- what follows a finished simulation -------------------------------------------------
+    def _plan(self, p: int, iteration: int) -> None:
+        settings, result = self.settings, self.result
+        if self.trace is not None or iteration >= settings.retries:  # the free closing has no follow-ups
+            return
+        status = result.status[p]
+        hard = (status == STEP_CAPPED) | (status == PENETRATED)
+        bad = hard.copy()
+        if settings.rerun_released:
+            count = result.contact_count[p]
+            released = np.zeros_like(bad)
+            released[1:] = (count[:-1] > 0) & (count[1:] == 0)
+            bad |= released & ~self.confirmed[p]
+        if not bad.any():
+            return
+        level = int(np.argmax(bad))
+        dt = self.model.opt.timestep
+        if not hard[level] and settings.check_released:  # a release (level >= 1: it follows a contact)
+            check_dt = dt * (settings.release_check_timestep_factor or settings.retry_timestep_factor ** (iteration + 1))
+            steps = int(np.ceil(settings.max_steps * dt / check_dt))
+            start = result.qpos[p, level - 1]
+            self.follow_ups.append(Task(_CHECK, p, level, level + 1, check_dt, steps, iteration, start, self._row()))
+        else:
+            self._rerun(p, level, iteration)
+
+    def _rerun(self, p: int, level: int, iteration: int) -> None:
+        factor = self.settings.retry_timestep_factor ** (iteration + 1)
+        start = self.qpos0[p] if level == 0 else self.result.qpos[p, level - 1]
+        dt = self.model.opt.timestep * factor
+        steps = int(np.ceil(self.settings.max_steps / factor))
+        self.follow_ups.append(Task(_RERUN, p, level, self.n_levels, dt, steps, iteration, start, self._row()))
+
+    def _row(self) -> SettleResult:
+        return SettleResult.empty(1, self.n_levels, self.model.nq)
+
+    def _finished(self, task: Task) -> None:
+        p, result = task.point, self.result
+        if task.kind == _MAIN:
+            if self.progress is not None:
+                self.progress(1)
+            self._plan(p, 0)
+        elif task.kind == _CHECK:
+            lv = task.level
+            result.steps[p, lv] += task.out.steps[0, lv]
+            if task.out.status[0, lv] == NO_CONTACT:
+                self.confirmed[p, lv] = True
+                self._plan(p, task.iteration + 1)
+            else:
+                self._rerun(p, lv, task.iteration)
+        else:
+            lv, redo = task.level, task.out
+            for name in ("force", "moment", "contact_count", "status", "qpos", "max_depth"):
+                getattr(result, name)[p, lv:] = getattr(redo, name)[0, lv:]
+            result.steps[p, lv:] += redo.steps[0, lv:]
+            result.timestep[p] = task.timestep
+            self._plan(p, task.iteration + 1)
+
+    def _rejoin(self, entry, slots, p, lv, qpos, level, stop) -> None:
+        """First runs that settled level ``lv`` without contact where the free closing did take its later levels.
+
+        The free finger's equilibrium at a tension is one pose; a simulation
+        that let go of its object and settled within :data:`REJOIN_TOLERANCE`
+        of the free closing's pose, at a level after the free closing last came
+        near the object, follows the free closing from there on (no contact,
+        zero force); its later levels are the free closing's.
+        """
+        if not len(slots):
+            return
+        free = entry.free
+        close = np.abs(qpos[slots] - free.qpos[0, lv]).max(axis=1) <= REJOIN_TOLERANCE
+        ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels)
+        for s, row, at in zip(slots[ok], p[ok], lv[ok]):
+            for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+                getattr(self.result, name)[row, at + 1 :] = getattr(free, name)[0, at + 1 :]
+            level[s] = stop[s] - 1  # finished once the level counter moves on
+            self.rejoined += 1
+
+    # -- the batch loop ----------------------------------------------------------------------
+    def run(self, main_points: np.ndarray, entry: "Entry | None") -> int:
+        """Run the first runs of ``main_points`` and everything that follows; return the steps simulated."""
+        model, settings = self.model, self.settings
+        sensors, chains = FieldSensors(model), LinkChains(model)
+        mocap = int(model.body_mocapid[model.body("object").id])
+        k, w = settings.steps_per_call, settings.window
+        nslot = max(1, min(settings.batch_size, len(main_points) + len(self.follow_ups)))
+        batch = mjbatch.Batch(model, nsim=nslot, nthread=settings.nthread)
+        batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        # bound before any call: a derived field bound later reads zero until the next call
+        # (the extrapolation guard reads sensordata after a forward)
+        batch.bind("sensordata")
+        qpos, ctrl, mocap_pos = batch.bind("qpos"), batch.bind("ctrl"), batch.bind("mocap_pos")
+        timestep = batch.expand("opt.timestep")
+        fresh = batch.state[0].copy()  # a reset simulation's state row
+        tasks: list[Task | None] = [None] * nslot
+        point = np.full(nslot, -1)
+        kind = np.zeros(nslot, dtype=int)
+        level = np.zeros(nslot, dtype=int)
+        stop = np.zeros(nslot, dtype=int)
+        cap = np.zeros(nslot, dtype=int)
+        steps = np.zeros(nslot, dtype=np.int32)
+        depth = np.zeros(nslot)
+        free_calls = np.zeros(nslot, dtype=int)
+        pending = list(main_points[::-1])
+        simulated = 0
+
+        def next_task() -> Task | None:
+            if self.follow_ups:
+                return self.follow_ups.pop(0)
+            if pending:
+                p = int(pending.pop())
+                lv = 0 if entry is None else int(entry.level[p])
+                return Task(_MAIN, p, lv, self.n_levels, model.opt.timestep, settings.max_steps)
+            return None
+
+        def fill(slots) -> None:
+            for s in slots:
+                task = next_task()
+                tasks[s] = task
+                if task is None:
+                    point[s] = -1
+                    continue
+                p = task.point
+                point[s], kind[s], level[s], stop[s], cap[s] = p, task.kind, task.level, task.stop, task.max_steps
+                if task.kind == _MAIN and entry is not None and entry.state is not None:
+                    batch.state[s] = entry.state[p]
+                    steps[s], depth[s] = entry.steps[p], entry.depth[p]
+                else:
+                    batch.state[s] = fresh
+                    qpos[s] = self.qpos0[p] if task.qpos is None else task.qpos
+                    steps[s], depth[s] = 0, 0.0
+                mocap_pos[s, mocap] = self.positions[p]
+                ctrl[s] = self.tensions[p, task.level]
+                timestep[s] = task.timestep
+                free_calls[s] = 0
+
+        fill(range(nslot))
+        trace = self.trace
+        while (point >= 0).any():
+            ids = np.flatnonzero(point >= 0).astype(np.int32)
+            p = point[ids]
+            before = qpos[ids].copy()
+            if trace is not None:
+                call = TracedCall(int(level[0]), int(steps[0]), float(depth[0]), batch.state[0].copy(), before[0], None)
+                trace.append(call)
+            out = batch.rollout(k, record=("sensordata", "qvel", "qpos"), ids=ids)
+            simulated += k * len(ids)
+            sens, poses = out["sensordata"], out["qpos"]
+            if trace is not None:
+                call.poses = poses[0].copy()
+            steps[ids] += k
+            obj_depth = np.where(sens[:, :, sensors.obj_found] > 0, -sens[:, :, sensors.obj_dist], 0.0)
+            palm_depth = np.where(sens[:, :, sensors.palm_found] > 0, -sens[:, :, sensors.palm_dist], 0.0)
+            depth[ids] = np.maximum(depth[ids], np.maximum(obj_depth.max(axis=1), palm_depth.max(axis=1)))
+            speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
+            settled_depth = np.maximum(obj_depth[:, -w:].max(axis=1), palm_depth[:, -w:].max(axis=1))
+            crossed = np.zeros(len(ids), dtype=bool)
+            sweeping = chains.may_sweep(before, poses)
+            if sweeping.any():
+                crossed[sweeping] = chains.crossed(self.positions[p[sweeping]], before[sweeping], poses[sweeping])
+            window_force = sens[:, -w:, sensors.force]
+            drift = np.linalg.norm(window_force[:, -1] - window_force[:, 0], axis=1)
+            steady = drift <= settings.force_tolerance * np.linalg.norm(window_force[:, -1], axis=1) + 1e-9
+            settled = (speed < settings.velocity_tolerance) & steady & (settled_depth <= self.limit) & ~crossed
+            at_cap = (steps[ids] >= cap[ids]) & ~settled
+            penetrated = crossed | (at_cap & (settled_depth > self.limit))
+            capped = at_cap & ~penetrated
+            done = settled | capped | penetrated
+            checking = kind[ids] == _CHECK
+            if settings.release_check_calls is not None and checking.any():
+                # a release check needs only to know that the finger lets go
+                untouched = (sens[:, :, sensors.count] == 0).all(axis=1)
+                free_calls[ids] = np.where(untouched & checking, free_calls[ids] + 1, 0)
+                let_go = (free_calls[ids] >= settings.release_check_calls) & ~done
+                settled |= let_go
+                done |= let_go
+            if done.any():
+                slots, rows, lv = ids[done], p[done], level[ids[done]]
+                win = sens[done, -w:]
+                # The sensor's wrench acts on the finger (its normal points from the
+                # object to the finger); the object gets the opposite.
+                force = -win[:, :, sensors.force].mean(axis=1)
+                arm = win[:, :, sensors.pos] - self.positions[rows][:, None, :]
+                moment = -(win[:, :, sensors.torque] + np.cross(arm, win[:, :, sensors.force])).mean(axis=1)
+                count = win[:, -1, sensors.count].astype(np.int32)
+                status = np.where(capped[done], STEP_CAPPED, CONVERGED).astype(np.int8)
+                empty = (count == 0) & settled[done]
+                status[empty] = NO_CONTACT
+                force[empty] = 0.0
+                moment[empty] = 0.0
+                pen = penetrated[done]
+                status[pen] = PENETRATED
+                force[pen] = 0.0
+                moment[pen] = 0.0
+                main = kind[slots] == _MAIN
+                groups = [(self.result, main, rows[main])]  # first runs write the result, follow-ups their own row
+                groups += [(tasks[sl].out, i == np.arange(len(slots)), 0) for i, sl in enumerate(slots) if not main[i]]
+                for target, mine, r in groups:
+                    at, sl = lv[mine], slots[mine]
+                    target.force[r, at] = force[mine]
+                    target.moment[r, at] = moment[mine]
+                    target.contact_count[r, at] = count[mine]
+                    target.status[r, at] = status[mine]
+                    target.qpos[r, at] = qpos[sl]
+                    target.steps[r, at] = steps[sl]
+                    target.max_depth[r, at] = depth[sl]
+                    for row, a, s in zip(np.broadcast_to(r, len(at))[pen[mine]], at[pen[mine]], sl[pen[mine]]):
+                        # a penetrated simulation stops: its later levels are flagged
+                        target.status[row, a + 1 : stop[s]] = PENETRATED
+                        target.qpos[row, a + 1 : stop[s]] = target.qpos[row, a]
+                if entry is not None and entry.free is not None:
+                    back = empty & (kind[slots] == _MAIN)
+                    self._rejoin(entry, slots[back], rows[back], lv[back], qpos, level, stop)
+                level[slots] += 1
+                finished = pen | (level[slots] >= stop[slots])
+                going = slots[~finished]
+                ctrl[going] = self.tensions[point[going], level[going]]
+                steps[going], depth[going], free_calls[going] = 0, 0.0, 0
+                for s in slots[finished]:
+                    self._finished(tasks[s])
+                    tasks[s] = None
+                point[slots[finished]] = -1
+            if settings.extrapolate:
+                rest = ~done
+                tried = call.jumps if trace is not None else None
+                extrapolate(batch, sensors, chains, ids[rest], poses[rest], sens[rest], self.positions[p[rest]], tried)
+            idle = np.flatnonzero(point < 0)
+            if len(idle) and (self.follow_ups or pending):
+                fill(idle)
+        return simulated
+
+
+def shares_free_closing(tensions: np.ndarray, qpos0: np.ndarray) -> bool:
+    """Whether every simulation has the same start pose and tension ramp (then they share one free closing)."""
+    return len(tensions) > 1 and bool((tensions == tensions[:1]).all()) and bool((qpos0 == qpos0[:1]).all())
+
+
+def free_closing_entry(
+    model: mujoco.MjModel,
+    positions: np.ndarray,
+    tensions: np.ndarray,
+    qpos0: np.ndarray,
+    settings: SettleSettings,
+    limit: float,
+    result: SettleResult,
+    todo: np.ndarray,
+) -> tuple[Entry, int]:
+    """Run the free closing once; give each point of ``todo`` its levels before its own simulation starts.
+
+    Writes the free trajectory's results into the rows of ``result`` for every
+    level before each point's entry level; returns the entries (indexed by
+    point, over every row of ``positions``) and the steps simulated.
+    """
+    n, n_levels, _ = tensions.shape
+    free = SettleResult.empty(1, n_levels, model.nq)
+    trace: list[TracedCall] = []
+    first = todo[:1]
+    runner = Scheduler(model, FAR_AWAY[None], tensions[first], qpos0[first], settings, limit, free, None, trace)
+    simulated = runner.run(np.zeros(1, dtype=int), None)
+    obj = model.geom(OBJECT_GEOM).id
+    call, last = np.full(n, len(trace)), np.full(n, -1)
+    call[todo], last[todo] = divergent_calls(
+        model, positions[todo], float(model.geom_size[obj][0]), trace, LinkChains(model), obj
+    )
+    calls = trace + [TracedCall(n_levels, 0, 0.0, trace[-1].state, qpos0[first[0]], qpos0[first])]
+    level = np.array([c.level for c in calls])[call]
+    entry = Entry(
+        level=level,
+        steps=np.array([c.steps for c in calls], dtype=np.int32)[call],
+        depth=np.array([c.depth for c in calls])[call],
+        state=np.stack([c.state for c in calls])[call],
+        near_level=np.where(last >= 0, np.array([c.level for c in trace])[np.maximum(last, 0)], -1),
+        free=free,
+    )
+    for lv in range(n_levels):
+        before = todo[level[todo] > lv]
+        for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+            getattr(result, name)[before, lv] = getattr(free, name)[0, lv]
+    return entry, simulated
