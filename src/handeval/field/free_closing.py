@@ -154,13 +154,19 @@ def _near(centres: np.ndarray, start: np.ndarray, end: np.ndarray, reach: np.nda
     return out
 
 
-def _comes_near(model, capsules, reach, centres, call: TracedCall, chains) -> np.ndarray:
-    """(n,) bool: the call brings a finger geom near each centre (n, 3), or a link could sweep across it."""
-    poses = np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps])
-    start, end = _segments(model, capsules, poses)
+def _comes_near(segments, reach, centres, call: TracedCall, chains) -> np.ndarray:
+    """(n,) bool: the call brings a finger geom near each centre (n, 3), or a link could sweep across it.
+
+    ``segments``: the call's capsule segment ends (two (P, G, 3) arrays, m).
+    """
+    start, end = segments
+    ends = np.concatenate([start, end]).reshape(-1, 3)
+    box = (ends.min(axis=0) - reach.max(), ends.max(axis=0) + reach.max())
+    inside = np.flatnonzero(((centres >= box[0]) & (centres <= box[1])).all(axis=1))  # the rest are far
     near = np.zeros(len(centres), dtype=bool)
-    for lo in range(0, len(centres), _BLOCK):  # memory stays flat in the number of points
-        near[lo : lo + _BLOCK] = _near(centres[lo : lo + _BLOCK], start, end, reach).any(axis=1)
+    for lo in range(0, len(inside), _BLOCK):  # memory stays flat in the number of points
+        block = inside[lo : lo + _BLOCK]
+        near[block] = _near(centres[block], start, end, reach).any(axis=1)
     if (~near).any() and chains.may_sweep(call.before[None], call.poses[None])[0]:
         rest = np.flatnonzero(~near)
         near[rest[chains.crossed(
@@ -202,10 +208,14 @@ def divergent_calls(
         return first, last
     capsules = object_capsules(model, object_geom)
     reach = capsules.radius + object_radius + CLEARANCE
+    segments = [
+        _segments(model, capsules, np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps]))
+        for call in trace
+    ]
     for out, order in ((first, range(len(trace))), (last, range(len(trace) - 1, -1, -1))):
         undecided = np.arange(n)
         for i in order:  # a centre is decided by the first call in this order that comes near it
-            near = _comes_near(model, capsules, reach, centres[undecided], trace[i], chains)
+            near = _comes_near(segments[i], reach, centres[undecided], trace[i], chains)
             out[undecided[near]] = i
             undecided = undecided[~near]
             if not len(undecided):

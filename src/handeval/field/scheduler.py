@@ -106,8 +106,10 @@ class Scheduler:
         else:
             self._rerun(p, level, iteration)
 
-    def _rerun(self, p: int, level: int, iteration: int) -> None:
-        factor = self.settings.retry_timestep_factor ** (iteration + 1)
+    def _rerun(self, p: int, level: int, iteration: int, factor: float | None = None) -> None:
+        """Rerun point p from ``level`` at the model's step times ``factor`` (default: the retry's)."""
+        if factor is None:
+            factor = self.settings.retry_timestep_factor ** (iteration + 1)
         start = self.qpos0[p] if level == 0 else self.result.qpos[p, level - 1]
         dt = self.model.opt.timestep * factor
         steps = int(np.ceil(self.settings.max_steps / factor))
@@ -128,6 +130,16 @@ class Scheduler:
             if task.out.status[0, lv] == NO_CONTACT:
                 self.confirmed[p, lv] = True
                 self._plan(p, task.iteration + 1)
+            elif self.settings.continue_checks:
+                # the smaller step holds the object: that is the level's answer, and the
+                # later levels are rerun at the same step from it
+                for name in ("force", "moment", "contact_count", "status", "qpos", "max_depth"):
+                    getattr(result, name)[p, lv] = getattr(task.out, name)[0, lv]
+                result.timestep[p] = task.timestep
+                if lv + 1 < self.n_levels and task.out.status[0, lv] != PENETRATED:
+                    self._rerun(p, lv + 1, task.iteration, task.timestep / self.model.opt.timestep)
+                else:
+                    self._plan(p, task.iteration + 1)
             else:
                 self._rerun(p, lv, task.iteration)
         else:
@@ -295,6 +307,13 @@ class Scheduler:
                     self._rejoin(entry, slots[back], rows[back], lv[back], qpos, level, stop)
                 level[slots] += 1
                 finished = pen | (level[slots] >= stop[slots])
+                if settings.retries > 0 and self.trace is None:
+                    # a first run that hits the cap is rerun from that level: its later levels would be discarded
+                    capped_main = np.flatnonzero(capped[done] & (kind[slots] == _MAIN) & ~finished)
+                    for i in capped_main:
+                        count = self.result.contact_count[rows[i], : lv[i]]
+                        if not ((count[:-1] > 0) & (count[1:] == 0)).any():  # no release before: this is its first trouble
+                            finished[i] = True
                 going = slots[~finished]
                 ctrl[going] = self.tensions[point[going], level[going]]
                 steps[going], depth[going], free_calls[going] = 0, 0.0, 0

@@ -98,6 +98,7 @@ class SettleSettings:
     check_released: bool = True
     release_check_calls: int | None = 2
     release_check_timestep_factor: float | None = 0.5
+    continue_checks: bool = True
     penetration_limit: float | None = None
     joint_damping: float | None = 0.01
     extrapolate: bool = True
