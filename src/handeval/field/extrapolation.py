@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
@@ -68,7 +69,7 @@ def extrapolate(
     rho = rho2[ok]
     jump = d2[ok] * (rho / (1.0 - rho))[:, None]
     final = sens[ok, -1]
-    count = final[:, sensors.count]
+    count = final[:, sensors.obj_found]  # the object contacts (the position-stage sensor's count)
     palm = final[:, sensors.palm_found] > 0
     jump *= np.minimum(1.0, _MAX_JUMP / np.maximum(np.abs(jump).max(axis=1), tiny))[:, None]
     rows, last, centres = ids[ok], poses[ok, -1], centres[ok]
@@ -83,10 +84,10 @@ def extrapolate(
         if check.any():
             crossed[check] = chains.crossed(centres[check], last[check], target[check][:, None, :])
         qpos[rows] = target
-        batch.forward(ids=rows)
+        batch.forward(ids=rows, stage=mujoco.mjtStage.mjSTAGE_POS)  # the guard reads position-stage sensors only
         after = batch.bind("sensordata")[rows]
         good = (
-            (after[:, sensors.count] == count)
+            (after[:, sensors.obj_found] == count)
             & ((after[:, sensors.palm_found] > 0) == palm)
             & (np.abs(deepest_contact(after, sensors) - depth) <= _DEPTH_RTOL * np.abs(depth) + _DEPTH_ATOL)
             & ~crossed
