@@ -44,9 +44,13 @@ def test_sharing_the_free_closing_changes_no_result(example):
         np.testing.assert_array_equal(getattr(shared, name), getattr(alone, name), err_msg=name)
     # levels a released finger spends free are the free closing's: the same equilibrium, settled apart
     np.testing.assert_allclose(shared.qpos, alone.qpos, rtol=0, atol=FIELD_REJOIN_QPOS_ATOL_RAD)
-    np.testing.assert_allclose(shared.max_depth, alone.max_depth, rtol=0, atol=FIELD_REJOIN_DEPTH_ATOL_M)
-    differs = (shared.qpos != alone.qpos).any(axis=2)
-    assert (shared.contact_count[differs] == 0).all(), "only free levels may take the free closing's pose"
+    differs = (shared.qpos != alone.qpos).any(axis=2) | (shared.max_depth != alone.max_depth)
+    assert (shared.contact_count[differs] == 0).all(), "only free levels may take the free closing's values"
+    # a first run's free levels are the free closing's at the same step: the palm depths agree closely
+    first_run = (shared.timestep == model.opt.timestep)[:, None] & (shared.contact_count == 0)
+    np.testing.assert_allclose(
+        shared.max_depth[first_run], alone.max_depth[first_run], rtol=0, atol=FIELD_REJOIN_DEPTH_ATOL_M
+    )
     # the sharing must save work, or it is not doing anything
     assert shared.simulated_steps < 0.95 * alone.simulated_steps
 

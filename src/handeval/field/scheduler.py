@@ -150,14 +150,15 @@ class Scheduler:
             result.timestep[p] = task.timestep
             self._plan(p, task.iteration + 1)
 
-    def _rejoin(self, entry, slots, p, lv, qpos, level, stop) -> None:
-        """First runs that settled level ``lv`` without contact where the free closing did take its later levels.
+    def _rejoin(self, entry, slots, p, lv, qpos, level, stop, tasks) -> None:
+        """Runs that settled level ``lv`` without contact where the free closing did take its later levels.
 
         The free finger's equilibrium at a tension is one pose; a simulation
         that let go of its object and settled within :data:`REJOIN_TOLERANCE`
         of the free closing's pose, at a level after the free closing last came
         near the object, follows the free closing from there on (no contact,
-        zero force); its later levels are the free closing's.
+        zero force); its later levels are the free closing's. A rerun at a
+        smaller step rejoins it too: the equilibrium does not depend on the step.
         """
         if not len(slots):
             return
@@ -165,8 +166,9 @@ class Scheduler:
         close = np.abs(qpos[slots] - free.qpos[0, lv]).max(axis=1) <= REJOIN_TOLERANCE
         ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels)
         for s, row, at in zip(slots[ok], p[ok], lv[ok]):
+            target, row = (self.result, row) if tasks[s].kind == _MAIN else (tasks[s].out, 0)
             for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
-                getattr(self.result, name)[row, at + 1 :] = getattr(free, name)[0, at + 1 :]
+                getattr(target, name)[row, at + 1 :] = getattr(free, name)[0, at + 1 :]
             level[s] = stop[s] - 1  # finished once the level counter moves on
             self.rejoined += 1
 
@@ -303,8 +305,8 @@ class Scheduler:
                         target.status[row, a + 1 : stop[s]] = PENETRATED
                         target.qpos[row, a + 1 : stop[s]] = target.qpos[row, a]
                 if entry is not None and entry.free is not None:
-                    back = empty & (kind[slots] == _MAIN)
-                    self._rejoin(entry, slots[back], rows[back], lv[back], qpos, level, stop)
+                    back = empty & (kind[slots] != _CHECK)
+                    self._rejoin(entry, slots[back], rows[back], lv[back], qpos, level, stop, tasks)
                 level[slots] += 1
                 finished = pen | (level[slots] >= stop[slots])
                 if settings.retries > 0 and self.trace is None:

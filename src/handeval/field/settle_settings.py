@@ -77,9 +77,12 @@ class SettleSettings:
         simulation where the finger first comes near its object
         (:mod:`handeval.field.free_closing`); a finger that lets go of its
         object and settles where the free closing settled takes the free
-        closing's later levels. Forces, moments, contacts and statuses are
-        bit-identical to False, which simulates every point from rest; the
-        poses of those free levels agree within ``REJOIN_TOLERANCE``.
+        closing's later levels (a rerun at a smaller step too: the free
+        equilibrium does not depend on the step). Forces, moments, contacts
+        and statuses are bit-identical to False, which simulates every point
+        from rest; the poses of those free levels agree within
+        ``REJOIN_TOLERANCE``, and their ``max_depth`` is the free closing's
+        (the deepest transient palm contact of the finger swinging freely).
     batch_size : int
         Slots of the ``mujoco.batch.Batch`` every simulation runs in (a slot
         whose simulation ends takes the next one); bounds the memory.
