@@ -86,17 +86,13 @@ class Scheduler:
         settings, result = self.settings, self.result
         if self.trace is not None or iteration >= settings.retries:  # the free closing has no follow-ups
             return
-        status = result.status[p]
-        hard = (status == STEP_CAPPED) | (status == PENETRATED)
-        bad = hard.copy()
-        if settings.rerun_released:
-            count = result.contact_count[p]
-            released = np.zeros_like(bad)
-            released[1:] = (count[:-1] > 0) & (count[1:] == 0)
-            bad |= released & ~self.confirmed[p]
-        if not bad.any():
+        status, count, confirmed = result.status[p].tolist(), result.contact_count[p].tolist(), self.confirmed[p].tolist()
+        hard = [st in (STEP_CAPPED, PENETRATED) for st in status]
+        released = [False] + [a > 0 and b == 0 for a, b in zip(count[:-1], count[1:])]
+        bad = [h or (settings.rerun_released and r and not c) for h, r, c in zip(hard, released, confirmed)]
+        if not any(bad):
             return
-        level = int(np.argmax(bad))
+        level = bad.index(True)
         dt = self.model.opt.timestep
         if not hard[level] and settings.check_released:  # a release (level >= 1: it follows a contact)
             check_dt = dt * (settings.release_check_timestep_factor or settings.retry_timestep_factor ** (iteration + 1))
@@ -210,25 +206,32 @@ class Scheduler:
             return None
 
         def fill(slots) -> None:
-            for s in slots:
-                task = next_task()
+            slots = np.asarray(slots, dtype=int)
+            new = [next_task() for _ in slots]
+            for s, task in zip(slots, new):
                 tasks[s] = task
-                if task is None:
-                    point[s] = -1
-                    continue
-                p = task.point
-                point[s], kind[s], level[s], stop[s], cap[s] = p, task.kind, task.level, task.stop, task.max_steps
-                if task.kind == _MAIN and entry is not None and entry.state is not None:
-                    batch.state[s] = entry.state[p]
-                    steps[s], depth[s] = entry.steps[p], entry.depth[p]
-                else:
-                    batch.state[s] = fresh
-                    qpos[s] = self.qpos0[p] if task.qpos is None else task.qpos
-                    steps[s], depth[s] = 0, 0.0
-                mocap_pos[s, mocap] = self.positions[p]
-                ctrl[s] = self.tensions[p, task.level]
-                timestep[s] = task.timestep
-                free_calls[s] = 0
+            used = np.array([t is not None for t in new], dtype=bool)
+            point[slots[~used]] = -1
+            if not used.any():
+                return
+            slots, new = slots[used], [t for t in new if t is not None]
+            p = np.array([t.point for t in new])
+            point[slots], kind[slots] = p, [t.kind for t in new]
+            level[slots], stop[slots], cap[slots] = [t.level for t in new], [t.stop for t in new], [t.max_steps for t in new]
+            entered = np.array([t.kind == _MAIN and entry is not None and entry.state is not None for t in new])
+            if entered.any():
+                batch.state[slots[entered]] = entry.state[p[entered]]
+                steps[slots[entered]], depth[slots[entered]] = entry.steps[p[entered]], entry.depth[p[entered]]
+            fresh_slots = slots[~entered]
+            if len(fresh_slots):
+                batch.state[fresh_slots] = fresh
+                starts = [self.qpos0[t.point] if t.qpos is None else t.qpos for t, e in zip(new, entered) if not e]
+                qpos[fresh_slots] = starts
+                steps[fresh_slots], depth[fresh_slots] = 0, 0.0
+            mocap_pos[slots, mocap] = self.positions[p]
+            ctrl[slots] = self.tensions[p, level[slots]]
+            timestep[slots] = [t.timestep for t in new]
+            free_calls[slots] = 0
 
         fill(range(nslot))
         trace = self.trace
@@ -300,6 +303,8 @@ class Scheduler:
                     target.qpos[r, at] = qpos[sl]
                     target.steps[r, at] = steps[sl]
                     target.max_depth[r, at] = depth[sl]
+                    if not pen[mine].any():
+                        continue
                     for row, a, s in zip(np.broadcast_to(r, len(at))[pen[mine]], at[pen[mine]], sl[pen[mine]]):
                         # a penetrated simulation stops: its later levels are flagged
                         target.status[row, a + 1 : stop[s]] = PENETRATED

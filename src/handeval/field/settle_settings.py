@@ -106,7 +106,7 @@ class SettleSettings:
     joint_damping: float | None = 0.01
     extrapolate: bool = True
     share_free_closing: bool = True
-    batch_size: int = 512
+    batch_size: int = 1024
     nthread: int = 0
 
     def __post_init__(self) -> None:
