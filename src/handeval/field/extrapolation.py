@@ -53,7 +53,7 @@ def extrapolate(
     """
     if len(ids) == 0 or poses.shape[1] < 4:
         return
-    d0, d1, d2 = np.moveaxis(np.diff(poses[:, -4:], axis=1), 1, 0)  # (m, nq) each
+    d0, d1, d2 = (poses[:, j + 1] - poses[:, j] for j in (-4, -3, -2))  # the last three increments, (m, nq) each
     low, high = _RHO_RANGE
     tiny = 1e-30
     n0, n1, n2 = (d0 * d0).sum(axis=1), (d1 * d1).sum(axis=1), (d2 * d2).sum(axis=1)
