@@ -32,12 +32,21 @@ from tolerances import FIELD_REJOIN_DEPTH_ATOL_M, FIELD_REJOIN_QPOS_ATOL_RAD
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
-@pytest.mark.parametrize("example", ["paper_hand", "paper_hand_box"])
-def test_sharing_the_free_closing_changes_no_result(example):
+@pytest.mark.parametrize(
+    "example, levels, radius, grid",
+    [
+        ("paper_hand", 8, 0.03, "x=0:140:20mm,y=-20:20:20mm,z=0:150:15mm"),
+        ("paper_hand_box", 8, 0.03, "x=0:140:20mm,y=-20:20:20mm,z=0:150:15mm"),
+        # 4 levels: the free finger hits the palm hard enough at the last level to be
+        # flagged penetrated at 10 ms, so rejoining must not copy that level
+        ("paper_hand", 4, 0.04, "x=-75:125:12.5mm,y=0:25:12.5mm,z=30:160:12.5mm"),
+    ],
+)
+def test_sharing_the_free_closing_changes_no_result(example, levels, radius, grid):
     design = load_design(EXAMPLES / f"{example}.toml")
-    model = build_field_model(design, object_radius=0.03, finger=0, engine=FIELD_ENGINE)
-    points = grid_points("x=0:140:20mm,y=-20:20:20mm,z=0:150:15mm")
-    tensions = tension_levels(design, 8)[:, None]
+    model = build_field_model(design, object_radius=radius, finger=0, engine=FIELD_ENGINE)
+    points = grid_points(grid)
+    tensions = tension_levels(design, levels)[:, None]
     shared = settle_levels(model, points, tensions, SettleSettings())
     alone = settle_levels(model, points, tensions, SettleSettings(share_free_closing=False))
     for name in ("force", "moment", "contact_count", "status", "timestep"):

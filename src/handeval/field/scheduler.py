@@ -160,7 +160,12 @@ class Scheduler:
             return
         free = entry.free
         close = np.abs(qpos[slots] - free.qpos[0, lv]).max(axis=1) <= REJOIN_TOLERANCE
-        ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels)
+        # only onto levels the free closing settled cleanly (a capped or penetrated free level is a
+        # fragile state that a trajectory this close to it need not share)
+        hard = (free.status[0] == STEP_CAPPED) | (free.status[0] == PENETRATED)
+        clean_after = ~np.flip(np.cumsum(np.flip(hard))).astype(bool)  # [L]: no hard level from L on
+        clean_after = np.append(clean_after[1:], True)  # [L]: no hard level after L
+        ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels) & clean_after[lv]
         for s, row, at in zip(slots[ok], p[ok], lv[ok]):
             target, row = (self.result, row) if tasks[s].kind == _MAIN else (tasks[s].out, 0)
             for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
