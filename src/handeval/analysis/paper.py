@@ -75,9 +75,10 @@ _ALL_RADII = tuple(r * MM for r in RADII_MM)
 RESOLUTIONS: dict[str, Resolution] = {
     # A tiny run for CI: every stage and every output, one radius, a coarse grid.
     "test": Resolution(25 * MM, 20 * MM, (40 * MM,), (40 * MM,), _ALL_THETAS, (0.0, 30 * MM, 60 * MM), 2),
-    # The default: the whole sweep in at most 5 minutes on two cores (12.5 mm finger grid: 6,836
-    # simulations for 5 fields; 10 mm would take 12,288, about 4.5 minutes of fields alone).
-    "quick": Resolution(12.5 * MM, 10 * MM, _ALL_RADII, (FIG8_RADIUS_MM * MM,), _ALL_THETAS, _ALL_SPACINGS, 4),
+    # The default: the whole sweep in at most 5 minutes on two cores (12.5 mm finger grid: 6,956
+    # simulations for 5 fields), with the paper's 8 tension levels: with 4, the 10 N steps slam the
+    # free finger into the palm and ~6 % of the finger nodes stayed penetrated after the reruns.
+    "quick": Resolution(12.5 * MM, 10 * MM, _ALL_RADII, (FIG8_RADIUS_MM * MM,), _ALL_THETAS, _ALL_SPACINGS, 8),
     # The paper's fidelity: 5 mm grids, the box variant at every radius.
     "fine": Resolution(5 * MM, 5 * MM, _ALL_RADII, _ALL_RADII, _ALL_THETAS, _ALL_SPACINGS, 8),
 }
