@@ -64,6 +64,20 @@ def test_sharing_the_free_closing_changes_no_result(example, levels, radius, gri
     assert shared.simulated_steps < 0.95 * alone.simulated_steps
 
 
+def test_sharing_the_free_closing_for_the_whole_hand():
+    # three fingers close together (they touch each other at the palm centre with no object)
+    design = load_design(EXAMPLES / "paper_hand.toml")
+    model = build_field_model(design, object_radius=0.03, finger=None, engine=FIELD_ENGINE)
+    points = grid_points("x=-60:60:30mm,y=-60:60:30mm,z=30:130:50mm")
+    tensions = np.repeat(tension_levels(design, 4)[:, None], model.nu, axis=1)  # one tendon per finger
+    shared = settle_levels(model, points, tensions, SettleSettings())
+    alone = settle_levels(model, points, tensions, SettleSettings(share_free_closing=False))
+    for name in ("force", "moment", "contact_count", "status", "timestep"):
+        np.testing.assert_array_equal(getattr(shared, name), getattr(alone, name), err_msg=name)
+    np.testing.assert_allclose(shared.qpos, alone.qpos, rtol=0, atol=FIELD_REJOIN_QPOS_ATOL_RAD)
+    assert shared.simulated_steps < alone.simulated_steps
+
+
 def test_points_beyond_reach_never_run_their_own_simulation():
     design = load_design(EXAMPLES / "paper_hand.toml")
     model = build_field_model(design, object_radius=0.03, finger=0, engine=FIELD_ENGINE)
