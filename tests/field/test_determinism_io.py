@@ -79,3 +79,11 @@ def test_bad_inputs(paper_design):
     model = build_field_model(paper_design, object_radius=0.04, finger=0)
     with pytest.raises(DesignError):
         settle_levels(model, np.zeros((1, 3)), np.ones((3, 2)))
+
+
+def test_settings_left_unset_survive_the_round_trip(paper_design, tmp_path):
+    settle = SettleSettings(release_check_calls=None, release_check_timestep_factor=None, joint_damping=None)
+    field = force_field(paper_design, object_radius=0.04, points="x=60:90:30mm,y=0mm,z=60mm", finger=0, settle=settle)
+    loaded = load_field(field.save(tmp_path / "f.nc"))
+    assert loaded.dataset.attrs["settle_release_check_calls"] == "none"
+    assert loaded.dataset.identical(field.dataset)

@@ -87,7 +87,7 @@ def _attrs(
         value = getattr(settle, field.name)
         if field.name == "penetration_limit":
             value = float(penetration_limit)
-        attrs[f"settle_{field.name}"] = int(value) if isinstance(value, bool) else value
+        attrs[f"settle_{field.name}"] = "none" if value is None else int(value) if isinstance(value, bool) else value
     return attrs
 
 
