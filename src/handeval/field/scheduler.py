@@ -11,7 +11,7 @@ from mujoco import batch as mjbatch
 from handeval.field.extrapolation import extrapolate
 from handeval.field.free_closing import FAR_AWAY, REJOIN_TOLERANCE, TracedCall, divergent_calls
 from handeval.field.link_chains import LinkChains
-from handeval.field.sensors import OBJECT_GEOM, FieldSensors
+from handeval.field.sensors import OBJECT_GEOM, FieldSensors, deepest_contact
 from handeval.field.settle_result import CONVERGED, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
 from handeval.field.settle_settings import SettleSettings
 
@@ -253,11 +253,10 @@ class Scheduler:
             if trace is not None:
                 call.poses = poses[0].copy()
             steps[ids] += k
-            obj_depth = np.where(sens[:, :, sensors.obj_found] > 0, -sens[:, :, sensors.obj_dist], 0.0)
-            palm_depth = np.where(sens[:, :, sensors.palm_found] > 0, -sens[:, :, sensors.palm_dist], 0.0)
-            depth[ids] = np.maximum(depth[ids], np.maximum(obj_depth.max(axis=1), palm_depth.max(axis=1)))
+            deepest = deepest_contact(sens, sensors)  # (m, k), m
+            depth[ids] = np.maximum(depth[ids], deepest.max(axis=1))
             speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
-            settled_depth = np.maximum(obj_depth[:, -w:].max(axis=1), palm_depth[:, -w:].max(axis=1))
+            settled_depth = deepest[:, -w:].max(axis=1)
             crossed = np.zeros(len(ids), dtype=bool)
             sweeping = chains.may_sweep(before, poses)
             if sweeping.any():
