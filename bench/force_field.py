@@ -1,7 +1,8 @@
 """Benchmark of method 3: the paper finger, a 40 mm sphere, 8 levels, 2,205 grid points.
 
 Prints points/s, mean steps/point, the raw steps/s of the same compiled model
-(mujoco.batch stepping every simulation, no settling logic), the ratio
+(mujoco.batch stepping the feasible positions at the last level's tension with the
+settle damping, no settling logic), the ratio
 points/s x steps/point / raw steps/s (1 = no overhead beyond stepping), the
 statuses, and the peak memory before and after (it must stay flat: points are
 processed in chunks of SettleSettings.batch_size).
@@ -12,6 +13,7 @@ processed in chunks of SettleSettings.batch_size).
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import platform
 import resource
@@ -72,7 +74,12 @@ def main() -> None:
     result = settle_levels(model, points, tensions, settle)
     elapsed = time.perf_counter() - start
     rss_after = peak_rss_mib()
-    raw = raw_steps_per_second(model, points, float(tensions[-1, 0]), args.threads)
+    # raw stepping of what the engine steps: its model (the settle damping in place of the
+    # design's) at the feasible positions (an object overlapping the finger at rest is never simulated)
+    stepped = copy.copy(model)
+    if settle.joint_damping is not None:
+        stepped.dof_damping[:] = settle.joint_damping
+    raw = raw_steps_per_second(stepped, points[(result.status != 3).all(axis=1)], float(tensions[-1, 0]), args.threads)
     # the cost: steps simulated, the shared free closing once (result.steps counts
     # each point's whole trajectory, the shared part included)
     steps_per_point = result.simulated_steps / len(points)

@@ -43,3 +43,15 @@ def test_tunnelling_is_caught_as_penetrated():
     # the same point with the default engine settles in contact
     ok = force_field(design, object_radius=0.015, points=np.array([(0.04, 0.0, 0.06)]), finger=0).dataset
     assert (ok["status"].values[0] == 0).all()
+
+
+def test_a_simulation_that_goes_unstable_is_flagged_not_reset(paper_design):
+    # A tendon tension of 1e14 N blows the acceleration up; MuJoCo warns and resets the
+    # simulation to rest, where it would look settled with no contact. It must be flagged.
+    from handeval.field import FIELD_ENGINE, SettleSettings, build_field_model, settle_levels
+
+    model = build_field_model(paper_design, object_radius=0.04, finger=0, engine=FIELD_ENGINE)
+    points = np.array([[0.08, 0.0, 0.08], [0.3, 0.0, 0.1]])  # touching the closed finger, and far from it
+    result = settle_levels(model, points, np.array([[1e14]]), SettleSettings())
+    assert (result.status == 4).all(), result.status
+    assert np.isfinite(result.force).all() and (result.force == 0).all()

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from mujoco import batch as mjbatch
 
 # Extra gap between a finger geom's bounding capsule and the object below which a
 # point runs its own simulation, m. Any positive value keeps the results exact
@@ -127,17 +128,14 @@ def object_capsules(model: mujoco.MjModel, object_geom: int) -> Capsules:
 
 
 def _segments(model: mujoco.MjModel, capsules: Capsules, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Capsule segment ends for each pose: two (P, G, 3) arrays, m."""
-    data = mujoco.MjData(model)
-    start = np.empty((len(poses), len(capsules.geoms), 3))
-    end = np.empty_like(start)
-    for i, pose in enumerate(poses):
-        data.qpos[:] = pose
-        mujoco.mj_kinematics(model, data)
-        centre = data.geom_xpos[capsules.geoms]
-        axis = data.geom_xmat[capsules.geoms].reshape(-1, 3, 3)[:, :, 2] * capsules.half_length[:, None]
-        start[i], end[i] = centre - axis, centre + axis
-    return start, end
+    """Capsule segment ends for each pose (P, nq) rad: two (P, G, 3) arrays, m."""
+    batch = mjbatch.Batch(model, nsim=len(poses), nthread=1)
+    xpos, xmat = batch.bind("geom_xpos"), batch.bind("geom_xmat")  # bound before the call that computes them
+    batch.bind("qpos")[:] = poses
+    batch.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
+    centre = xpos[:, capsules.geoms]
+    axis = xmat[:, capsules.geoms].reshape(len(poses), -1, 3, 3)[:, :, :, 2] * capsules.half_length[None, :, None]
+    return centre - axis, centre + axis
 
 
 def _near(centres: np.ndarray, start: np.ndarray, end: np.ndarray, reach: np.ndarray) -> np.ndarray:
@@ -208,10 +206,10 @@ def divergent_calls(
         return first, last
     capsules = object_capsules(model, object_geom)
     reach = capsules.radius + object_radius + CLEARANCE
-    segments = [
-        _segments(model, capsules, np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps]))
-        for call in trace
-    ]
+    blocks = [np.concatenate([call.before[None], call.poses] + [j[None] for j in call.jumps]) for call in trace]
+    start, end = _segments(model, capsules, np.concatenate(blocks))  # every pose in one batch call
+    bounds = np.cumsum([0] + [len(b) for b in blocks])
+    segments = [(start[a:b], end[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
     for out, order in ((first, range(len(trace))), (last, range(len(trace) - 1, -1, -1))):
         undecided = np.arange(n)
         for i in order:  # a centre is decided by the first call in this order that comes near it

@@ -189,6 +189,7 @@ class Scheduler:
         qpos, ctrl, mocap_pos = batch.bind("qpos"), batch.bind("ctrl"), batch.bind("mocap_pos")
         timestep = batch.expand("opt.timestep")
         fresh = batch.state[0].copy()  # a reset simulation's state row
+        warnings = np.zeros(nslot, dtype=np.int64)  # MuJoCo warnings a slot had when its simulation started
         tasks: list[Task | None] = [None] * nslot
         point = np.full(nslot, -1)
         kind = np.zeros(nslot, dtype=int)
@@ -237,6 +238,7 @@ class Scheduler:
             ctrl[slots] = self.tensions[p, level[slots]]
             timestep[slots] = [t.timestep for t in new]
             free_calls[slots] = 0
+            warnings[slots] = batch.warning[slots, :, 1].sum(axis=1)
 
         fill(range(nslot))
         trace = self.trace
@@ -257,10 +259,14 @@ class Scheduler:
             depth[ids] = np.maximum(depth[ids], deepest.max(axis=1))
             speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
             settled_depth = deepest[:, -w:].max(axis=1)
+            # a MuJoCo warning (bad qacc, a full contact buffer, ...): the simulation went unstable and
+            # stopped stepping (MuJoCo resets it); it is a failed simulation, like a penetration
+            unstable = batch.warning[ids, :, 1].sum(axis=1) > warnings[ids]
             crossed = np.zeros(len(ids), dtype=bool)
             sweeping = chains.may_sweep(before, poses)
             if sweeping.any():
                 crossed[sweeping] = chains.crossed(self.positions[p[sweeping]], before[sweeping], poses[sweeping])
+            crossed |= unstable
             window_force = sens[:, -w:, sensors.force]
             drift = np.linalg.norm(window_force[:, -1] - window_force[:, 0], axis=1)
             steady = drift <= settings.force_tolerance * np.linalg.norm(window_force[:, -1], axis=1) + 1e-9
