@@ -212,7 +212,7 @@ class Scheduler:
             return None
 
         def fill(slots) -> None:
-            slots = np.asarray(slots, dtype=int)
+            slots = np.asarray(slots, dtype=int)[: len(self.follow_ups) + len(pending)]  # as many as there are tasks
             new = [next_task() for _ in slots]
             for s, task in zip(slots, new):
                 tasks[s] = task
