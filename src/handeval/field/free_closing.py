@@ -141,14 +141,15 @@ def _segments(model: mujoco.MjModel, capsules: Capsules, poses: np.ndarray) -> t
 def _near(centres: np.ndarray, start: np.ndarray, end: np.ndarray, reach: np.ndarray) -> np.ndarray:
     """(n, P) bool: a centre lies within ``reach`` (G,) of a segment (P, G) of the pose."""
     out = np.zeros((len(centres), len(start)), dtype=bool)
+    cx, cy, cz = (centres[:, i : i + 1] for i in range(3))  # (n, 1) each: by component, no size-3 reductions
     for g in range(start.shape[1]):
-        a, b = start[:, g], end[:, g]  # (P, 3)
-        ab = b - a
-        length2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
-        rel = centres[:, None, :] - a[None]  # (n, P, 3)
-        t = np.clip((rel * ab[None]).sum(axis=2) / length2[None], 0.0, 1.0)
-        gap = rel - t[..., None] * ab[None]
-        out |= (gap * gap).sum(axis=2) < reach[g] ** 2
+        ax, ay, az = start[:, g, 0], start[:, g, 1], start[:, g, 2]  # (P,)
+        bx, by, bz = end[:, g, 0] - ax, end[:, g, 1] - ay, end[:, g, 2] - az
+        length2 = np.maximum(bx * bx + by * by + bz * bz, 1e-300)
+        rx, ry, rz = cx - ax, cy - ay, cz - az  # (n, P)
+        t = np.clip((rx * bx + ry * by + rz * bz) / length2, 0.0, 1.0)
+        gx, gy, gz = rx - t * bx, ry - t * by, rz - t * bz
+        out |= gx * gx + gy * gy + gz * gz < reach[g] ** 2
     return out
 
 
