@@ -268,8 +268,10 @@ class Scheduler:
                 crossed[sweeping] = chains.crossed(self.positions[p[sweeping]], before[sweeping], poses[sweeping])
             crossed |= unstable
             window_force = sens[:, -w:, sensors.force]
-            drift = np.linalg.norm(window_force[:, -1] - window_force[:, 0], axis=1)
-            steady = drift <= settings.force_tolerance * np.linalg.norm(window_force[:, -1], axis=1) + 1e-9
+            change, last = window_force[:, -1] - window_force[:, 0], window_force[:, -1]
+            drift = np.sqrt(change[:, 0] ** 2 + change[:, 1] ** 2 + change[:, 2] ** 2)  # norms, summed as np.linalg.norm does
+            size = np.sqrt(last[:, 0] ** 2 + last[:, 1] ** 2 + last[:, 2] ** 2)
+            steady = drift <= settings.force_tolerance * size + 1e-9
             settled = (speed < settings.velocity_tolerance) & steady & (settled_depth <= self.limit) & ~crossed
             at_cap = (steps[ids] >= cap[ids]) & ~settled
             penetrated = crossed | (at_cap & (settled_depth > self.limit))
