@@ -24,7 +24,11 @@ class Entry:
     ``depth`` (m,) float, m; ``state`` (m, nstate) mjSTATE_INTEGRATION rows,
     or None: a reset state at the point's start pose. With the free closing,
     ``near_level`` (m,) int is the last level in which it comes near the
-    point (-1: never) and ``free`` its results (one row).
+    point (-1: never), ``free`` its results (one row) and ``clean_after``
+    (n_levels,) bool whether it settled every level after that one cleanly
+    (no cap, no penetration: only such levels are rejoined; a capped or
+    penetrated free level is a fragile state that a trajectory close to it
+    need not share).
     """
 
     level: np.ndarray
@@ -33,6 +37,7 @@ class Entry:
     state: np.ndarray | None
     near_level: np.ndarray | None = None
     free: "SettleResult | None" = None
+    clean_after: np.ndarray | None = None
 
 
 _MAIN, _CHECK, _RERUN = 0, 1, 2  # what a slot's simulation is for (its results go to a different place)
@@ -79,7 +84,6 @@ class Scheduler:
         # statics lets go there too in ~95 % of the cases measured): kept, not rerun again
         self.confirmed = np.zeros((n, n_levels), dtype=bool)
         self.follow_ups: list[Task] = []
-        self.rejoined = 0  # first runs that rejoined the free closing
 
     # -- what follows a finished simulation -------------------------------------------------
     def _plan(self, p: int, iteration: int) -> None:
@@ -160,18 +164,12 @@ class Scheduler:
             return
         free = entry.free
         close = np.abs(qpos[slots] - free.qpos[0, lv]).max(axis=1) <= REJOIN_TOLERANCE
-        # only onto levels the free closing settled cleanly (a capped or penetrated free level is a
-        # fragile state that a trajectory this close to it need not share)
-        hard = (free.status[0] == STEP_CAPPED) | (free.status[0] == PENETRATED)
-        clean_after = ~np.flip(np.cumsum(np.flip(hard))).astype(bool)  # [L]: no hard level from L on
-        clean_after = np.append(clean_after[1:], True)  # [L]: no hard level after L
-        ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels) & clean_after[lv]
+        ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels) & entry.clean_after[lv]
         for s, row, at in zip(slots[ok], p[ok], lv[ok]):
             target, row = (self.result, row) if tasks[s].kind == _MAIN else (tasks[s].out, 0)
             for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
                 getattr(target, name)[row, at + 1 :] = getattr(free, name)[0, at + 1 :]
             level[s] = stop[s] - 1  # finished once the level counter moves on
-            self.rejoined += 1
 
     # -- the batch loop ----------------------------------------------------------------------
     def run(self, main_points: np.ndarray, entry: "Entry | None") -> int:
@@ -384,6 +382,8 @@ def free_closing_entry(
     )
     calls = trace + [TracedCall(n_levels, 0, 0.0, trace[-1].state, qpos0[first[0]], qpos0[first])]
     level = np.array([c.level for c in calls])[call]
+    hard = (free.status[0] == STEP_CAPPED) | (free.status[0] == PENETRATED)
+    clean_after = np.append(~np.flip(np.cumsum(np.flip(hard))).astype(bool)[1:], True)  # [L]: no hard level after L
     entry = Entry(
         level=level,
         steps=np.array([c.steps for c in calls], dtype=np.int32)[call],
@@ -391,6 +391,7 @@ def free_closing_entry(
         state=np.stack([c.state for c in calls])[call],
         near_level=np.where(last >= 0, np.array([c.level for c in trace])[np.maximum(last, 0)], -1),
         free=free,
+        clean_after=clean_after,
     )
     for lv in range(n_levels):
         before = todo[level[todo] > lv]
