@@ -212,7 +212,8 @@ def divergent_calls(
     bounds = np.cumsum([0] + [len(b) for b in blocks])
     segments = [(start[a:b], end[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
     for out, order in ((first, range(len(trace))), (last, range(len(trace) - 1, -1, -1))):
-        undecided = np.arange(n)
+        # the last near call exists only where a first one does (at or after it)
+        undecided = np.arange(n) if out is first else np.flatnonzero(first < len(trace))
         for i in order:  # a centre is decided by the first call in this order that comes near it
             near = _comes_near(segments[i], reach, centres[undecided], trace[i], chains)
             out[undecided[near]] = i
