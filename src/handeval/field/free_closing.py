@@ -45,7 +45,7 @@ CLEARANCE = 1e-3
 # finger); 1e-3 rad moves no finger point by more than ~0.13 mm, well inside CLEARANCE.
 REJOIN_TOLERANCE = 1e-3
 
-_BLOCK = 4096  # object centres per block of the distance test
+_BLOCK = 1024  # object centres per block of the distance test (bounds its temporaries)
 
 # Where the free trajectory's object is held: far from any finger, m.
 FAR_AWAY = np.array([1e3, 1e3, 1e3])
@@ -166,21 +166,19 @@ def _comes_near(segments, reach, centres, call: TracedCall, chains) -> np.ndarra
     for lo in range(0, len(inside), _BLOCK):  # memory stays flat in the number of points
         block = inside[lo : lo + _BLOCK]
         near[block] = _near(centres[block], start, end, reach).any(axis=1)
-    if (~near).any() and chains.may_sweep(call.before[None], call.poses[None])[0]:
-        rest = np.flatnonzero(~near)
-        near[rest[chains.crossed(
-            centres[rest], np.broadcast_to(call.before, (len(rest), len(call.before))),
-            np.broadcast_to(call.poses, (len(rest), *call.poses.shape)),
-        )]] = True
+    sweeps = []  # (pose before, poses after): the call's steps, and each jump it tried
+    if chains.may_sweep(call.before[None], call.poses[None])[0]:
+        sweeps.append((call.before, call.poses))
     last = call.poses[-1]
-    for target in call.jumps:
-        if near.all() or not chains.may_cross((target - last)[None])[0]:
-            continue
+    sweeps += [(last, target[None]) for target in call.jumps if chains.may_cross((target - last)[None])[0]]
+    for before, after in sweeps:
         rest = np.flatnonzero(~near)
-        near[rest[chains.crossed(
-            centres[rest], np.broadcast_to(last, (len(rest), len(last))),
-            np.broadcast_to(target, (len(rest), 1, len(target))),
-        )]] = True
+        for lo in range(0, len(rest), _BLOCK):  # the pass-through check, in blocks too
+            block = rest[lo : lo + _BLOCK]
+            m = len(block)
+            near[block[chains.crossed(
+                centres[block], np.broadcast_to(before, (m, len(before))), np.broadcast_to(after, (m, *after.shape))
+            )]] = True
     return near
 
 

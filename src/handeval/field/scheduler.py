@@ -18,13 +18,15 @@ from handeval.field.settle_settings import SettleSettings
 
 @dataclass
 class Entry:
-    """Where each simulation of a batch starts: at ``level`` after ``steps`` steps, from ``state``.
+    """Where each point's first run starts: from the free closing's state before call ``call``.
 
-    ``level`` (m,) int (n_levels: never simulated); ``steps`` (m,) int32;
-    ``depth`` (m,) float, m; ``state`` (m, nstate) mjSTATE_INTEGRATION rows,
-    or None: a reset state at the point's start pose. With the free closing,
-    ``near_level`` (m,) int is the last level in which it comes near the
-    point (-1: never), ``free`` its results (one row) and ``clean_after``
+    Indexed by point: ``level`` (n,) int, the level of that call (n_levels:
+    never simulated); ``steps`` (n,) int32, the steps the level had taken;
+    ``depth`` (n,) float, its deepest palm contact so far, m; ``call`` (n,)
+    int, the call, whose mjSTATE_INTEGRATION row is ``states[call]`` (one row
+    per call, not per point: memory stays flat); ``near_level`` (n,) int, the
+    last level in which the free closing comes near the point (-1: never).
+    ``free`` is the free closing's result (one row) and ``clean_after``
     (n_levels,) bool whether it settled every level after that one cleanly
     (no cap, no penetration: only such levels are rejoined; a capped or
     penetrated free level is a fragile state that a trajectory close to it
@@ -34,10 +36,11 @@ class Entry:
     level: np.ndarray
     steps: np.ndarray
     depth: np.ndarray
-    state: np.ndarray | None
-    near_level: np.ndarray | None = None
-    free: "SettleResult | None" = None
-    clean_after: np.ndarray | None = None
+    call: np.ndarray
+    states: np.ndarray
+    near_level: np.ndarray
+    free: SettleResult
+    clean_after: np.ndarray
 
 
 _MAIN, _CHECK, _RERUN = 0, 1, 2  # what a slot's simulation is for (its results go to a different place)
@@ -222,9 +225,9 @@ class Scheduler:
             p = np.array([t.point for t in new])
             point[slots], kind[slots] = p, [t.kind for t in new]
             level[slots], stop[slots], cap[slots] = [t.level for t in new], [t.stop for t in new], [t.max_steps for t in new]
-            entered = np.array([t.kind == _MAIN and entry is not None and entry.state is not None for t in new])
+            entered = np.array([t.kind == _MAIN and entry is not None for t in new])
             if entered.any():
-                batch.state[slots[entered]] = entry.state[p[entered]]
+                batch.state[slots[entered]] = entry.states[entry.call[p[entered]]]
                 steps[slots[entered]], depth[slots[entered]] = entry.steps[p[entered]], entry.depth[p[entered]]
             fresh_slots = slots[~entered]
             if len(fresh_slots):
@@ -319,7 +322,7 @@ class Scheduler:
                         # a penetrated simulation stops: its later levels are flagged
                         target.status[row, a + 1 : stop[s]] = PENETRATED
                         target.qpos[row, a + 1 : stop[s]] = target.qpos[row, a]
-                if entry is not None and entry.free is not None:
+                if entry is not None:
                     back = empty & (kind[slots] != _CHECK)
                     self._rejoin(entry, slots[back], rows[back], lv[back], qpos, level, stop, tasks)
                 level[slots] += 1
@@ -388,7 +391,8 @@ def free_closing_entry(
         level=level,
         steps=np.array([c.steps for c in calls], dtype=np.int32)[call],
         depth=np.array([c.depth for c in calls])[call],
-        state=np.stack([c.state for c in calls])[call],
+        call=call,
+        states=np.stack([c.state for c in calls]),
         near_level=np.where(last >= 0, np.array([c.level for c in trace])[np.maximum(last, 0)], -1),
         free=free,
         clean_after=clean_after,
