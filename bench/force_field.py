@@ -4,8 +4,9 @@ Prints points/s, mean steps/point, the raw steps/s of the same compiled model
 (mujoco.batch stepping the feasible positions at the last level's tension with the
 settle damping, no settling logic), the ratio
 points/s x steps/point / raw steps/s (1 = no overhead beyond stepping), the
-statuses, and the peak memory before and after (it must stay flat: points are
-processed in chunks of SettleSettings.batch_size).
+statuses, the peak memory before and after, and the traced memory beyond the output
+arrays at the benchmark grid and at a 7x larger one (it must stay flat: the simulations
+run in SettleSettings.batch_size slots).
 
     python bench/force_field.py [--threads N] [--grid SPEC] [--no-extrapolate]
 """
@@ -14,10 +15,12 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import os
 import platform
 import resource
 import time
+import tracemalloc
 from pathlib import Path
 
 import mujoco
@@ -30,6 +33,7 @@ from handeval.field.api import tension_levels
 
 ROOT = Path(__file__).resolve().parents[1]
 GRID = "x=0:140:10mm,y=-30:30:10mm,z=0:150:7.5mm"
+MEMORY_GRID = "x=0:140:5mm,y=-30:30:5mm,z=0:150:3.75mm"  # 7x the points
 
 
 def peak_rss_mib() -> float:
@@ -55,6 +59,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=0, help="batch threads (0: every CPU)")
     parser.add_argument("--grid", default=GRID)
+    parser.add_argument("--memory-grid", default=MEMORY_GRID, help="a larger grid for the memory figure")
     parser.add_argument(
         "--no-extrapolate", action="store_true", help="turn SettleSettings.extrapolate off (the baseline)"
     )
@@ -99,8 +104,17 @@ def main() -> None:
     print(f"mean steps per level (feasible points, all runs): {' '.join(f'{x:.0f}' for x in per_level)}")
     reruns = (result.timestep < model.opt.timestep).sum()
     print(f"points rerun at a smaller step (after the release checks): {reruns}")
-    print(f"targets: points/s >= 1000, steps/point <= 300, ratio >= 0.7")
+    print("targets: points/s >= 1000, steps/point <= 300, ratio >= 0.7")
     print(f"peak RSS: {rss_before:.0f} MiB before, {rss_after:.0f} MiB after")
+    # memory beyond the output arrays, traced (not timed): it must not grow with the number of points
+    for spec in (args.grid, args.memory_grid):
+        grid = grid_points(spec)
+        tracemalloc.start()
+        traced = settle_levels(model, grid, tensions, settle)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        outputs = sum(getattr(traced, f.name).nbytes for f in dataclasses.fields(traced) if f.name != "simulated_steps")
+        print(f"memory beyond the output arrays: {(peak - outputs) / 2**20:.1f} MiB at {len(grid)} points")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
