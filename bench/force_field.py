@@ -4,7 +4,8 @@ Prints points/s, mean steps/point, the raw steps/s of the same compiled model
 (mujoco.batch stepping the feasible positions at the last level's tension with the
 settle damping, no settling logic), the ratio
 points/s x steps/point / raw steps/s (1 = no overhead beyond stepping), the
-statuses, the peak memory before and after, and the traced memory beyond the output
+statuses, the share of the run spent inside Batch.rollout (the overhead measured directly),
+the peak memory before and after, and the traced memory beyond the output
 arrays at the benchmark grid and at a 7x larger one (it must stay flat: the simulations
 run in SettleSettings.batch_size slots).
 
@@ -75,9 +76,21 @@ def main() -> None:
     print(f"engine: {FIELD_ENGINE.integrator} dt={FIELD_ENGINE.timestep * 1e3:g} ms; settle: {settle}")
     settle_levels(model, points[:16], tensions, settle)  # warm up
     rss_before = peak_rss_mib()
+    stepping = [0.0]  # wall time inside Batch.rollout: MuJoCo's stepping
+    rollout = mjbatch.Batch.rollout
+
+    def timed_rollout(self, *a, **k):
+        t0 = time.perf_counter()
+        try:
+            return rollout(self, *a, **k)
+        finally:
+            stepping[0] += time.perf_counter() - t0
+
+    mjbatch.Batch.rollout = timed_rollout
     start = time.perf_counter()
     result = settle_levels(model, points, tensions, settle)
     elapsed = time.perf_counter() - start
+    mjbatch.Batch.rollout = rollout
     rss_after = peak_rss_mib()
     # raw stepping of what the engine steps: its model (the settle damping in place of the
     # design's) at the feasible positions (an object overlapping the finger at rest is never simulated)
@@ -98,6 +111,7 @@ def main() -> None:
     )
     print(f"raw steps/s (same model, batch.step): {raw:.0f}")
     print(f"ratio points/s x steps/point / raw steps/s: {points_per_s * steps_per_point / raw:.2f}")
+    print(f"share of the run inside Batch.rollout (MuJoCo stepping): {stepping[0] / elapsed:.2f}")
     counts = {name: int((result.status == code).sum()) for code, name in STATUS_NAMES.items()}
     print(f"statuses (point-levels): {counts}")
     per_level = result.steps[feasible].mean(axis=0)
