@@ -47,8 +47,10 @@ from handeval.region.superpose import (
 )
 from handeval.study.sweep import Case, Study, finger_key, paper_layout_of
 
-# Points per field task: a few seconds of simulation each (docs/interfaces.md: tasks last seconds).
-FIELD_CHUNK_POINTS = 256
+# Points per field task: about a second of simulation each (docs/interfaces.md: tasks last seconds).
+# Each chunk pays the engine's fixed costs once (the shared free closing, the run's last reruns):
+# the quick run's fields took 12.7 s with 512 points per chunk, 14.9 s with 256, 12.3 s with 1,024.
+FIELD_CHUNK_POINTS = 512
 
 # Points mirrored and simulated as a check that the field is symmetric under y -> -y.
 MIRROR_CHECK_POINTS = 24
