@@ -214,14 +214,11 @@ class Scheduler:
 
         def fill(slots) -> None:
             slots = np.asarray(slots, dtype=int)[: len(self.follow_ups) + len(pending)]  # as many as there are tasks
-            new = [next_task() for _ in slots]
+            if not len(slots):
+                return
+            new = [next_task() for _ in slots]  # never None: there are as many tasks as slots
             for s, task in zip(slots, new):
                 tasks[s] = task
-            used = np.array([t is not None for t in new], dtype=bool)
-            point[slots[~used]] = -1
-            if not used.any():
-                return
-            slots, new = slots[used], [t for t in new if t is not None]
             p = np.array([t.point for t in new])
             point[slots], kind[slots] = p, [t.kind for t in new]
             level[slots], stop[slots], cap[slots] = [t.level for t in new], [t.stop for t in new], [t.max_steps for t in new]

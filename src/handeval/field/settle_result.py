@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,11 +71,3 @@ class SettleResult:
             max_depth=np.zeros((n, n_levels)),
             timestep=np.zeros(n),
         )
-
-    def assign(self, rows: np.ndarray, other: "SettleResult", other_rows: np.ndarray | slice = slice(None)) -> None:
-        """Copy ``other``'s rows into rows ``rows`` of this result (steps are added)."""
-        for field in dataclasses.fields(self):
-            if field.name in ("steps", "simulated_steps"):
-                continue
-            getattr(self, field.name)[rows] = getattr(other, field.name)[other_rows]
-        self.steps[rows] += other.steps[other_rows]
