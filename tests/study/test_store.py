@@ -8,6 +8,7 @@ from pathlib import Path
 import common
 import pytest
 
+from handeval.design.errors import DesignError
 from handeval.study import SerialExecutor, StoreBusy, open_study
 from handeval.study.store import ResultStore
 
@@ -52,6 +53,21 @@ def test_concurrent_writers_do_not_corrupt_the_store(tmp_path):
     subprocess.run([sys.executable, str(SCRIPT), str(reference)], check=True, capture_output=True, timeout=300)
     # Contents, not names: a key also hashes the source code, which may change between runs in a shared tree.
     assert sorted(_chunk_files(tmp_path).values()) == sorted(_chunk_files(reference).values())
+
+
+def test_a_store_another_process_is_creating_opens(tmp_path):
+    # The moment between another process's folders and its marker (the race the concurrent writers hit).
+    for sub in ("chunks", "studies", "tmp"):
+        (tmp_path / sub).mkdir()
+    store = ResultStore.open(tmp_path)
+    assert store.keys() == [] and (tmp_path / "store.json").exists()
+    (tmp_path / "figure.png").write_bytes(b"")
+    other = tmp_path.parent / "other"
+    other.mkdir()
+    (other / "chunks").mkdir()
+    (other / "figure.png").write_bytes(b"")
+    with pytest.raises(DesignError, match="other files"):
+        ResultStore.open(other)
 
 
 def test_gc_keeps_what_a_study_uses_and_refuses_while_one_runs(tmp_path):

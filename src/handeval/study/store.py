@@ -47,6 +47,10 @@ from handeval.design.errors import DesignError
 STORE_FORMAT = "handeval-store"
 STORE_VERSION = 1
 MARKER = "store.json"
+# What a store directory holds before its marker is written: another process may be creating the
+# same store at this moment (its folders exist, its marker not yet), so these are not "other files".
+# "store" is an output folder's store, opened instead.
+_LAYOUT = frozenset({"chunks", "studies", "tmp", ".lock", "store"})
 
 
 class StoreBusy(DesignError):
@@ -155,11 +159,11 @@ class ResultStore:
         if path.exists() and not path.is_dir():
             raise DesignError("store", str(path), "a directory")
         marker = path / MARKER
-        if path.is_dir() and not marker.exists() and any(p.name != "store" for p in path.iterdir()):
-            inner = path / "store" / MARKER
-            if inner.exists():
+        if path.is_dir() and not marker.exists():
+            if (path / "store" / MARKER).exists():
                 return cls.open(path / "store")
-            raise DesignError("store", str(path), "an empty directory or a handeval store (it has other files)")
+            if any(p.name not in _LAYOUT for p in path.iterdir()):
+                raise DesignError("store", str(path), "an empty directory or a handeval store (it has other files)")
         for sub in ("chunks", "studies", "tmp"):
             (path / sub).mkdir(parents=True, exist_ok=True)
         if not marker.exists():
