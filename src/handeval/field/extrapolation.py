@@ -29,6 +29,7 @@ def extrapolate(
     sens: np.ndarray,
     centres: np.ndarray,
     tried: list | None = None,
+    bound: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> None:
     """Jump geometric relaxations toward their extrapolated rest pose (Aitken's delta-squared).
 
@@ -50,16 +51,20 @@ def extrapolate(
     after each step of the call; ``sens`` (m, k, nsensordata) their sensors;
     ``centres`` (m, 3) the object centres, m. ``tried``: if a list, each
     pose tried for the first simulation is appended to it (the free closing's trace).
+    ``bound``: the batch's ``qpos``, ``qvel`` and ``sensordata`` as bound by the caller
+    (bound here if None).
     """
     if len(ids) == 0 or poses.shape[1] < 4:
         return
-    d0, d1, d2 = (poses[:, j + 1] - poses[:, j] for j in (-4, -3, -2))  # the last three increments, (m, nq) each
+    d = np.diff(poses[:, -4:], axis=1)  # the last three increments, (m, 3, nq)
     low, high = _RHO_RANGE
     tiny = 1e-30
-    n0, n1, n2 = (d0 * d0).sum(axis=1), (d1 * d1).sum(axis=1), (d2 * d2).sum(axis=1)
-    rho1 = (d1 * d0).sum(axis=1) / np.maximum(n0, tiny)
-    rho2 = (d2 * d1).sum(axis=1) / np.maximum(n1, tiny)
-    cos = (d2 * d1).sum(axis=1) / np.sqrt(np.maximum(n1 * n2, tiny))
+    norms = (d * d).sum(axis=2)  # (m, 3)
+    dots = (d[:, 1:] * d[:, :-1]).sum(axis=2)  # (m, 2): increment 1 with 0, 2 with 1
+    n0, n1, n2 = norms[:, 0], norms[:, 1], norms[:, 2]
+    rho1 = dots[:, 0] / np.maximum(n0, tiny)
+    rho2 = dots[:, 1] / np.maximum(n1, tiny)
+    cos = dots[:, 1] / np.sqrt(np.maximum(n1 * n2, tiny))
     ok = (
         (n1 > tiny) & (rho1 > low) & (rho1 < high) & (rho2 > low) & (rho2 < high)
         & (np.abs(rho1 - rho2) < _RHO_SPREAD) & (cos > _DIRECTION_COS)
@@ -67,35 +72,31 @@ def extrapolate(
     if not ok.any():
         return
     rho = rho2[ok]
-    jump = d2[ok] * (rho / (1.0 - rho))[:, None]
+    jump = d[ok, 2] * (rho / (1.0 - rho))[:, None]
     final = sens[ok, -1]
     count = final[:, sensors.obj_found]  # the object contacts (the position-stage sensor's count)
     palm = final[:, sensors.palm_found] > 0
     jump *= np.minimum(1.0, _MAX_JUMP / np.maximum(np.abs(jump).max(axis=1), tiny))[:, None]
     rows, last, centres = ids[ok], poses[ok, -1], centres[ok]
     depth = deepest_contact(final, sensors)
-    qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
+    allowed = _DEPTH_RTOL * np.abs(depth) + _DEPTH_ATOL  # the deepest contact's largest change, m
+    qpos, qvel, sensordata = bound if bound is not None else (batch.bind(n) for n in ("qpos", "qvel", "sensordata"))
     for fraction in _BACKTRACK:
         target = last + fraction * jump
         if tried is not None and len(rows) and rows[0] == 0:
             tried.append(target[0].copy())
-        crossed = np.zeros(len(rows), dtype=bool)
-        check = chains.may_cross(target - last)
-        if check.any():
-            crossed[check] = chains.crossed(centres[check], last[check], target[check][:, None, :])
         qpos[rows] = target
         batch.forward(ids=rows, stage=mujoco.mjtStage.mjSTAGE_POS)  # the guard reads position-stage sensors only
-        after = batch.bind("sensordata")[rows]
-        good = (
-            (after[:, sensors.obj_found] == count)
-            & ((after[:, sensors.palm_found] > 0) == palm)
-            & (np.abs(deepest_contact(after, sensors) - depth) <= _DEPTH_RTOL * np.abs(depth) + _DEPTH_ATOL)
-            & ~crossed
-        )
+        after = sensordata[rows]
+        good = (after[:, sensors.obj_found] == count) & ((after[:, sensors.palm_found] > 0) == palm)
+        good &= np.abs(deepest_contact(after, sensors) - depth) <= allowed
+        check = chains.may_cross(target - last)
+        if check.any():
+            good[check] &= ~chains.crossed(centres[check], last[check], target[check][:, None, :])
         qvel[rows[good]] = 0.0
         bad = ~good
-        qpos[rows[bad]] = last[bad]
         if not bad.any():
             return
+        qpos[rows[bad]] = last[bad]
         rows, last, jump, centres = rows[bad], last[bad], jump[bad], centres[bad]
-        count, palm, depth = count[bad], palm[bad], depth[bad]
+        count, palm, depth, allowed = count[bad], palm[bad], depth[bad], allowed[bad]

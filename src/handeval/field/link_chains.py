@@ -13,6 +13,7 @@ class LinkChains:
 
     def __init__(self, model: mujoco.MjModel):
         self.fingers = []
+        self.tails = []
         radius = float(model.geom_size[model.geom(OBJECT_GEOM).id][0])
         self.radius = radius
         i = 0
@@ -32,31 +33,39 @@ class LinkChains:
                 j += 1
             # the sphere meets the finger plane only within this distance of it
             self.fingers.append((rotation.reshape(3, 3), np.array(base.pos), np.array(adr), np.array(lengths), radius + reach))
+            # from each joint to the finger's tip along the chain, m: no link point beyond the
+            # joint is farther from it, so a turn of the joint by d moves none by more than d times this
+            self.tails.append(np.cumsum(lengths[::-1])[::-1])
             i += 1
 
     def may_cross(self, jumps: np.ndarray) -> np.ndarray:
         """(n,) bool: a jump of the joints by ``jumps`` (n, nq) rad could move a link point by the object's radius.
 
-        No point of a finger moves farther than the sum over its joints of the
-        joint's turn times the finger's length; a link outside the sphere whose
-        points all move less than the radius cannot sweep across its centre.
+        A turn of joint i by d moves no point of the links beyond it by more
+        than d times the chain's length from joint i to the tip; a link outside
+        the sphere whose points all move less than the radius cannot sweep
+        across its centre.
         """
-        out = np.zeros(len(jumps), dtype=bool)
-        for _, _, adr, lengths, _ in self.fingers:
-            out |= np.abs(jumps[:, adr]).sum(axis=1) * lengths.sum() >= self.radius
-        return out
+        return self._moves(np.abs(jumps)) >= self.radius
 
     def may_sweep(self, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """(n,) bool: the steps from ``before`` (n, nq) through ``poses`` (n, k, nq) could move a link point by half the radius.
 
-        The path's total joint travel bounds how far any link point moved; a
-        link that moved less than half the object's radius cannot have swept
-        across the centre of an object it does not already half enclose.
+        The path's joint travel bounds how far any link point moved (as in
+        :meth:`may_cross`); a link that moved less than half the object's
+        radius cannot have swept across the centre of an object it does not
+        already half enclose.
         """
-        travel = np.abs(np.diff(np.concatenate([before[:, None, :], poses], axis=1), axis=1)).sum(axis=1)  # (n, nq)
-        out = np.zeros(len(before), dtype=bool)
-        for _, _, adr, lengths, _ in self.fingers:
-            out |= travel[:, adr].sum(axis=1) * lengths.sum() >= 0.5 * self.radius
+        travel = np.abs(poses[:, 0] - before)  # (n, nq)
+        if poses.shape[1] > 1:
+            travel += np.abs(np.diff(poses, axis=1)).sum(axis=1)
+        return self._moves(travel) >= 0.5 * self.radius
+
+    def _moves(self, turns: np.ndarray) -> np.ndarray:
+        """(n,) the farthest any link point can move for joint turns ``turns`` (n, nq) >= 0 rad, m (largest over fingers)."""
+        out = np.zeros(len(turns))
+        for (_, _, adr, _, _), tails in zip(self.fingers, self.tails):
+            out = np.maximum(out, turns[:, adr] @ tails)
         return out
 
     def crossed(self, centres: np.ndarray, before: np.ndarray, poses: np.ndarray) -> np.ndarray:

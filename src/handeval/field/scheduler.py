@@ -186,8 +186,8 @@ class Scheduler:
         batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         # bound before any call: a derived field bound later reads zero until the next call
         # (the extrapolation guard reads sensordata after a forward)
-        batch.bind("sensordata")
-        qpos, ctrl, mocap_pos = batch.bind("qpos"), batch.bind("ctrl"), batch.bind("mocap_pos")
+        sensordata = batch.bind("sensordata")
+        qpos, qvel, ctrl, mocap_pos = (batch.bind(name) for name in ("qpos", "qvel", "ctrl", "mocap_pos"))
         timestep = batch.expand("opt.timestep")
         fresh = batch.state[0].copy()  # a reset simulation's state row
         warnings = np.zeros(nslot, dtype=np.int64)  # MuJoCo warnings a slot had when its simulation started
@@ -290,7 +290,7 @@ class Scheduler:
                 # object to the finger); the object gets the opposite.
                 force = -win[:, :, sensors.force].mean(axis=1)
                 arm = win[:, :, sensors.pos] - self.positions[rows][:, None, :]
-                moment = -(win[:, :, sensors.torque] + np.cross(arm, win[:, :, sensors.force])).mean(axis=1)
+                moment = -(win[:, :, sensors.torque] + _cross(arm, win[:, :, sensors.force])).mean(axis=1)
                 count = win[:, -1, sensors.count].astype(np.int32)
                 status = np.where(capped[done], STEP_CAPPED, CONVERGED).astype(np.int8)
                 empty = (count == 0) & settled[done]
@@ -341,11 +341,23 @@ class Scheduler:
             if settings.extrapolate:
                 rest = ~done
                 tried = call.jumps if trace is not None else None
-                extrapolate(batch, sensors, chains, ids[rest], poses[rest], sens[rest], self.positions[p[rest]], tried)
+                extrapolate(
+                    batch, sensors, chains, ids[rest], poses[rest], sens[rest], self.positions[p[rest]], tried,
+                    (qpos, qvel, sensordata),
+                )
             idle = np.flatnonzero(point < 0)
             if len(idle) and (self.follow_ups or pending):
                 fill(idle)
         return simulated
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross product along the last axis (..., 3), as np.cross computes it, without its setup cost."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def shares_free_closing(tensions: np.ndarray, qpos0: np.ndarray) -> bool:
