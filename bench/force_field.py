@@ -7,9 +7,11 @@ points/s x steps/point / raw steps/s (1 = no overhead beyond stepping), the
 statuses, the share of the run spent inside Batch.rollout (the overhead measured directly),
 the peak memory before and after, and the traced memory beyond the output
 arrays at the benchmark grid and at a 7x larger one (it must stay flat: the simulations
-run in SettleSettings.batch_size slots).
+run in SettleSettings.batch_size slots). The engine run and the raw measurement
+alternate --repeats times (3); the fastest engine run and the highest raw rate are
+used (each the least disturbed by other work on a shared machine), every one printed.
 
-    python bench/force_field.py [--threads N] [--grid SPEC] [--no-extrapolate]
+    python bench/force_field.py [--threads N] [--grid SPEC] [--repeats N] [--no-extrapolate]
 """
 
 from __future__ import annotations
@@ -60,6 +62,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=0, help="batch threads (0: every CPU)")
     parser.add_argument("--grid", default=GRID)
+    parser.add_argument("--repeats", type=int, default=3, help="engine runs and raw measurements (the best of each is used)")
     parser.add_argument("--memory-grid", default=MEMORY_GRID, help="a larger grid for the memory figure")
     parser.add_argument(
         "--no-extrapolate", action="store_true", help="turn SettleSettings.extrapolate off (the baseline)"
@@ -86,18 +89,27 @@ def main() -> None:
         finally:
             stepping[0] += time.perf_counter() - t0
 
-    mjbatch.Batch.rollout = timed_rollout
-    start = time.perf_counter()
-    result = settle_levels(model, points, tensions, settle)
-    elapsed = time.perf_counter() - start
-    mjbatch.Batch.rollout = rollout
-    rss_after = peak_rss_mib()
     # raw stepping of what the engine steps: its model (the settle damping in place of the
     # design's) at the feasible positions (an object overlapping the finger at rest is never simulated)
     stepped = copy.copy(model)
     if settle.joint_damping is not None:
         stepped.dof_damping[:] = settle.joint_damping
-    raw = raw_steps_per_second(stepped, points[(result.status != 3).all(axis=1)], float(tensions[-1, 0]), args.threads)
+    # The engine run and the raw rate alternate, --repeats times; the best of each is reported (the
+    # run least disturbed by the other sessions on this shared machine), every run is printed.
+    runs, raws, shares = [], [], []
+    for _ in range(args.repeats):
+        stepping[0] = 0.0
+        mjbatch.Batch.rollout = timed_rollout
+        start = time.perf_counter()
+        result = settle_levels(model, points, tensions, settle)
+        runs.append(time.perf_counter() - start)
+        mjbatch.Batch.rollout = rollout
+        shares.append(stepping[0] / runs[-1])
+        feasible = (result.status != 3).all(axis=1)
+        raws.append(raw_steps_per_second(stepped, points[feasible], float(tensions[-1, 0]), args.threads))
+    elapsed, raw = min(runs), max(raws)
+    rss_after = peak_rss_mib()
+    print(f"engine runs: {', '.join(f'{t:.2f}' for t in runs)} s; raw rates: {', '.join(f'{r / 1e3:.0f}k' for r in raws)} steps/s")
     # the cost: steps simulated, the shared free closing once (result.steps counts
     # each point's whole trajectory, the shared part included)
     steps_per_point = result.simulated_steps / len(points)
@@ -111,7 +123,7 @@ def main() -> None:
     )
     print(f"raw steps/s (same model, batch.step): {raw:.0f}")
     print(f"ratio points/s x steps/point / raw steps/s: {points_per_s * steps_per_point / raw:.2f}")
-    print(f"share of the run inside Batch.rollout (MuJoCo stepping): {stepping[0] / elapsed:.2f}")
+    print(f"share of the run inside Batch.rollout (MuJoCo stepping): {shares[runs.index(elapsed)]:.2f}")
     counts = {name: int((result.status == code).sum()) for code, name in STATUS_NAMES.items()}
     print(f"statuses (point-levels): {counts}")
     per_level = result.steps[feasible].mean(axis=0)

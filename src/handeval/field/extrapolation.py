@@ -56,7 +56,8 @@ def extrapolate(
     """
     if len(ids) == 0 or poses.shape[1] < 4:
         return
-    d = np.diff(poses[:, -4:], axis=1)  # the last three increments, (m, 3, nq)
+    tail = poses[:, -4:]
+    d = tail[:, 1:] - tail[:, :-1]  # the last three increments, (m, 3, nq)
     low, high = _RHO_RANGE
     tiny = 1e-30
     norms = (d * d).sum(axis=2)  # (m, 3)

@@ -139,17 +139,23 @@ def _segments(model: mujoco.MjModel, capsules: Capsules, poses: np.ndarray) -> t
 
 
 def _near(centres: np.ndarray, start: np.ndarray, end: np.ndarray, reach: np.ndarray) -> np.ndarray:
-    """(n, P) bool: a centre lies within ``reach`` (G,) of a segment (P, G) of the pose."""
-    out = np.zeros((len(centres), len(start)), dtype=bool)
-    cx, cy, cz = (centres[:, i : i + 1] for i in range(3))  # (n, 1) each: by component, no size-3 reductions
+    """(n,) bool: a centre lies within ``reach`` (G,) of a segment (P, G) of some pose."""
+    out = np.zeros(len(centres), dtype=bool)
     for g in range(start.shape[1]):
+        # only centres in the box of this geom's segments, grown by its reach, can be near them
+        ends = np.concatenate([start[:, g], end[:, g]])
+        low, high = ends.min(axis=0) - reach[g], ends.max(axis=0) + reach[g]
+        rows = np.flatnonzero(((centres >= low) & (centres <= high)).all(axis=1) & ~out)
+        if not len(rows):
+            continue
+        cx, cy, cz = (centres[rows, i : i + 1] for i in range(3))  # (m, 1) each: by component, no size-3 reductions
         ax, ay, az = start[:, g, 0], start[:, g, 1], start[:, g, 2]  # (P,)
         bx, by, bz = end[:, g, 0] - ax, end[:, g, 1] - ay, end[:, g, 2] - az
         length2 = np.maximum(bx * bx + by * by + bz * bz, 1e-300)
-        rx, ry, rz = cx - ax, cy - ay, cz - az  # (n, P)
+        rx, ry, rz = cx - ax, cy - ay, cz - az  # (m, P)
         t = np.clip((rx * bx + ry * by + rz * bz) / length2, 0.0, 1.0)
         gx, gy, gz = rx - t * bx, ry - t * by, rz - t * bz
-        out |= gx * gx + gy * gy + gz * gz < reach[g] ** 2
+        out[rows] = (gx * gx + gy * gy + gz * gz < reach[g] ** 2).any(axis=1)
     return out
 
 
@@ -165,7 +171,7 @@ def _comes_near(segments, reach, centres, call: TracedCall, chains) -> np.ndarra
     near = np.zeros(len(centres), dtype=bool)
     for lo in range(0, len(inside), _BLOCK):  # memory stays flat in the number of points
         block = inside[lo : lo + _BLOCK]
-        near[block] = _near(centres[block], start, end, reach).any(axis=1)
+        near[block] = _near(centres[block], start, end, reach)
     sweeps = []  # (pose before, poses after): the call's steps, and each jump it tried
     if chains.may_sweep(call.before[None], call.poses[None])[0]:
         sweeps.append((call.before, call.poses))

@@ -58,7 +58,7 @@ class LinkChains:
         """
         travel = np.abs(poses[:, 0] - before)  # (n, nq)
         if poses.shape[1] > 1:
-            travel += np.abs(np.diff(poses, axis=1)).sum(axis=1)
+            travel += np.abs(poses[:, 1:] - poses[:, :-1]).sum(axis=1)
         return self._moves(travel) >= 0.5 * self.radius
 
     def _moves(self, turns: np.ndarray) -> np.ndarray:

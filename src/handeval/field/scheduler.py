@@ -302,23 +302,32 @@ class Scheduler:
                 force[pen] = 0.0
                 moment[pen] = 0.0
                 main = kind[slots] == _MAIN
-                groups = [(self.result, main, rows[main])]  # first runs write the result, follow-ups their own row
-                groups += [(tasks[sl].out, i == np.arange(len(slots)), 0) for i, sl in enumerate(slots) if not main[i]]
-                for target, mine, r in groups:
-                    at, sl = lv[mine], slots[mine]
-                    target.force[r, at] = force[mine]
-                    target.moment[r, at] = moment[mine]
-                    target.contact_count[r, at] = count[mine]
-                    target.status[r, at] = status[mine]
-                    target.qpos[r, at] = qpos[sl]
-                    target.steps[r, at] = steps[sl]
-                    target.max_depth[r, at] = depth[sl]
-                    if not pen[mine].any():
-                        continue
-                    for row, a, s in zip(np.broadcast_to(r, len(at))[pen[mine]], at[pen[mine]], sl[pen[mine]]):
-                        # a penetrated simulation stops: its later levels are flagged
-                        target.status[row, a + 1 : stop[s]] = PENETRATED
-                        target.qpos[row, a + 1 : stop[s]] = target.qpos[row, a]
+                at, sl, r = lv[main], slots[main], rows[main]  # first runs write the result
+                target = self.result
+                target.force[r, at] = force[main]
+                target.moment[r, at] = moment[main]
+                target.contact_count[r, at] = count[main]
+                target.status[r, at] = status[main]
+                target.qpos[r, at] = qpos[sl]
+                target.steps[r, at] = steps[sl]
+                target.max_depth[r, at] = depth[sl]
+                for row, a, s in zip(r[pen[main]], at[pen[main]], sl[pen[main]]):
+                    # a penetrated simulation stops: its later levels are flagged
+                    target.status[row, a + 1 : stop[s]] = PENETRATED
+                    target.qpos[row, a + 1 : stop[s]] = target.qpos[row, a]
+                for i in np.flatnonzero(~main).tolist():  # follow-ups write their own row
+                    s, a = slots[i], lv[i]
+                    target = tasks[s].out
+                    target.force[0, a] = force[i]
+                    target.moment[0, a] = moment[i]
+                    target.contact_count[0, a] = count[i]
+                    target.status[0, a] = status[i]
+                    target.qpos[0, a] = qpos[s]
+                    target.steps[0, a] = steps[s]
+                    target.max_depth[0, a] = depth[s]
+                    if pen[i]:
+                        target.status[0, a + 1 : stop[s]] = PENETRATED
+                        target.qpos[0, a + 1 : stop[s]] = target.qpos[0, a]
                 if entry is not None:
                     back = empty & (kind[slots] != _CHECK)
                     self._rejoin(entry, slots[back], rows[back], lv[back], qpos, level, stop, tasks)
