@@ -78,7 +78,9 @@ class LinkChains:
         q_all = np.concatenate([before[:, None, :], poses], axis=1)
         for rotation, origin, adr, lengths, near in self.fingers:
             local = (centres - origin) @ rotation  # finger frame
-            close = np.abs(local[:, 1]) < near
+            # a link sweeps across a centre only through it: within the chain's length of the base
+            reach = lengths.sum() * (1 + 1e-9)
+            close = (np.abs(local[:, 1]) < near) & (local[:, 0] ** 2 + local[:, 2] ** 2 <= reach * reach)
             if not close.any():
                 continue
             q = q_all[close][:, :, adr]
