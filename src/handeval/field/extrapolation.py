@@ -48,7 +48,8 @@ def extrapolate(
     trajectory only (determinism).
 
     ``ids`` (m,) the unsettled simulations; ``poses`` (m, k, nq) their poses
-    after each step of the call; ``sens`` (m, k, nsensordata) their sensors;
+    after each of the call's last k >= 4 steps; ``sens`` (m, j, nsensordata) their
+    sensors over its last j >= 1 steps (only the last are read);
     ``centres`` (m, 3) the object centres, m. ``tried``: if a list, each
     pose tried for the first simulation is appended to it (the free closing's trace).
     ``bound``: the batch's ``qpos``, ``qvel`` and ``sensordata`` as bound by the caller

@@ -351,7 +351,7 @@ class Scheduler:
                 rest = ~done
                 tried = call.jumps if trace is not None else None
                 extrapolate(
-                    batch, sensors, chains, ids[rest], poses[rest], sens[rest], self.positions[p[rest]], tried,
+                    batch, sensors, chains, ids[rest], poses[rest, -4:], sens[rest, -1:], self.positions[p[rest]], tried,
                     (qpos, qvel, sensordata),
                 )
             idle = np.flatnonzero(point < 0)
