@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -150,13 +150,7 @@ def compute_field_chunk(chunk: FieldChunk) -> Any:
     digest = hashlib.sha256(chunk.design_toml.encode()).hexdigest()
     design = cached(f"design:{digest}", lambda: design_from_toml(chunk.design_toml))
     settle = dataclasses.replace(chunk.settle, nthread=task_threads())
-    try:
-        dataset = _field(design, chunk, chunk.points, settle)
-        errors: list[dict[str, Any]] = []
-    except Exception:
-        dataset, errors = _point_by_point(design, chunk, settle)
-    dataset, nan_errors = _zero_non_finite(dataset)
-    errors += nan_errors
+    dataset, errors = robust_field_dataset(chunk.points, lambda points: _field(design, chunk, points, settle))
     for name in RUN_ONLY_SETTLE_FIELDS:
         dataset.attrs.pop(f"settle_{name}", None)
     if errors:
@@ -178,21 +172,38 @@ def _field(design: HandDesign, chunk: FieldChunk, points: np.ndarray, settle: An
     ).dataset
 
 
-def _point_by_point(design: HandDesign, chunk: FieldChunk, settle: Any) -> tuple[Any, list[dict[str, Any]]]:
+def robust_field_dataset(points: np.ndarray, compute: Callable[[np.ndarray], Any]) -> tuple[Any, list[dict[str, Any]]]:
+    """``compute(points)``, a field Dataset over ``points`` (n, 3) m, that one failing point cannot lose.
+
+    If ``compute`` raises, the points are computed one by one and a point that
+    still raises gets status :data:`~handeval.study.stage.ENGINE_ERROR` with
+    zero force; so does a point with a non-finite force or moment. Returns the
+    Dataset and the errors (a list of ``{"point": index, "error": text}``);
+    :class:`RuntimeError` if every point raises.
+    """
+    try:
+        dataset, errors = compute(points), []
+    except Exception:
+        dataset, errors = _point_by_point(points, compute)
+    dataset, nan_errors = _zero_non_finite(dataset)
+    return dataset, errors + nan_errors
+
+
+def _point_by_point(points: np.ndarray, compute: Callable[[np.ndarray], Any]) -> tuple[Any, list[dict[str, Any]]]:
     import xarray as xr
 
     results: list[Any] = []
     errors: list[dict[str, Any]] = []
-    for index, point in enumerate(chunk.points):
+    for index, point in enumerate(points):
         try:
-            results.append(_field(design, chunk, point[None, :], settle))
+            results.append(compute(point[None, :]))
         except Exception as error:
             results.append(None)
             errors.append({"point": index, "error": f"{type(error).__name__}: {error}".splitlines()[0]})
     template = next((r for r in results if r is not None), None)
     if template is None:
         raise RuntimeError(f"every point of the chunk failed; first: {errors[0]['error']}")
-    filled = [r if r is not None else _error_point(template, p) for r, p in zip(results, chunk.points)]
+    filled = [r if r is not None else _error_point(template, p) for r, p in zip(results, points)]
     return xr.concat(filled, dim="point", data_vars="minimal", coords="minimal", compat="override",
                      combine_attrs="override"), errors
 
@@ -220,6 +231,17 @@ def _zero_non_finite(dataset: Any) -> tuple[Any, list[dict[str, Any]]]:
         values[bad] = 0.0
     dataset["status"].values[bad] = ENGINE_ERROR
     return dataset, [{"point": int(i), "error": "non-finite force"} for i in np.flatnonzero(bad)]
+
+
+def merged_study_errors(chunks: Sequence[Any]) -> list[dict[str, Any]]:
+    """The ``study_errors`` of consecutive chunk Datasets, their point indices counted over all of them."""
+    errors = []
+    offset = 0
+    for chunk in chunks:
+        for entry in json.loads(chunk.attrs.get("study_errors", "[]")):
+            errors.append({**entry, "point": entry["point"] + offset})
+        offset += int(chunk.sizes["point"])
+    return errors
 
 
 def assemble_field(chunks: Sequence[Any], tasks: Sequence[Task] | None = None) -> Any:
@@ -251,12 +273,7 @@ def assemble_field(chunks: Sequence[Any], tasks: Sequence[Task] | None = None) -
                 [{"point": i, "error": "the chunk failed"} for i in range(len(points))]
             )
         filled.append(chunk)
-    errors = []
-    offset = 0
-    for chunk in filled:
-        for entry in json.loads(chunk.attrs.get("study_errors", "[]")):
-            errors.append({**entry, "point": entry["point"] + offset})
-        offset += int(chunk.sizes["point"])
+    errors = merged_study_errors(filled)
     if len(filled) == 1:
         dataset = filled[0].copy()
     else:

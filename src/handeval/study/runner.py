@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
+import json
 import math
 import time
 from typing import Any, Callable, Sequence
@@ -45,6 +46,8 @@ from handeval.region.superpose import (
     grid_points_from_axes,
     superpose,
 )
+from handeval.study.field_chunks import merged_study_errors, robust_field_dataset
+from handeval.study.stage import ENGINE_ERROR
 from handeval.study.sweep import Case, Study, finger_key, paper_layout_of
 
 # Points per field task: about a second of simulation each (docs/interfaces.md: tasks last seconds).
@@ -69,7 +72,7 @@ DEFAULT_TENDON_LEVELS = 8
 FIELD_VARIABLES = ("points", "force", "moment", "tension", "contact_count", "status")
 
 # Status of the points of a chunk whose task failed (handeval.study.stage.ENGINE_ERROR).
-TASK_FAILED_STATUS = 5
+TASK_FAILED_STATUS = ENGINE_ERROR
 
 
 @dataclasses.dataclass(frozen=True)
@@ -227,26 +230,30 @@ def compute_field_chunk(chunk: FieldChunk) -> Any:
     """The single-finger field at one chunk of points: the :data:`FIELD_VARIABLES` of its Dataset.
 
     A pure function of ``chunk``. Only what the later stages read is kept (and
-    stored): that also keeps the chunk within what netCDF files can hold.
+    stored): that also keeps the chunk within what netCDF files can hold. A
+    point whose simulation raises or gives a non-finite force is flagged
+    (status :data:`TASK_FAILED_STATUS`, zero force, listed in the
+    ``study_errors`` attribute) and the chunk's other points are kept
+    (:func:`handeval.study.field_chunks.robust_field_dataset`).
     """
-    from handeval.field import force_field
-
-    design = design_from_toml(chunk.design_toml)
-    from handeval.field import SettleSettings
+    from handeval.field import SettleSettings, force_field
     from handeval.study.worker import task_threads
 
+    design = design_from_toml(chunk.design_toml)
     # The executor decides how many threads MuJoCo's batch may use in this process (never changes a result).
-    field = force_field(
-        design,
-        object_radius=chunk.radius,
-        points=chunk.points,
-        finger=0,
-        tendon_levels=chunk.tendon_levels,
-        settle=SettleSettings(nthread=task_threads()),
-    )
-    dataset = field_dataset(field)[list(FIELD_VARIABLES)]
+    settle = SettleSettings(nthread=task_threads())
+
+    def compute(points: np.ndarray) -> Any:
+        field = force_field(
+            design, object_radius=chunk.radius, points=points, finger=0, tendon_levels=chunk.tendon_levels, settle=settle
+        )
+        return field_dataset(field)[list(FIELD_VARIABLES)]
+
+    dataset, errors = robust_field_dataset(chunk.points, compute)
     # netCDF holds no booleans: store flags as 0/1 (as the field layer does for its engine settings)
     dataset.attrs = {k: int(v) if isinstance(v, (bool, np.bool_)) else v for k, v in dataset.attrs.items()}
+    if errors:
+        dataset.attrs["study_errors"] = json.dumps(errors)
     return dataset
 
 
@@ -375,6 +382,10 @@ def run_fields(
     for k, spec in enumerate(specs):
         half = xr.concat(parts[k], dim="point", data_vars="minimal", coords="minimal", compat="override",
                          combine_attrs="override") if len(parts[k]) > 1 else parts[k][0]
+        errors = merged_study_errors(parts[k])
+        half.attrs.pop("study_errors", None)
+        if errors:  # the points that were flagged because their simulation failed, and why
+            half.attrs["study_errors"] = json.dumps(errors)
         if not spec.mirrored:
             fields[spec.key] = half
             continue
