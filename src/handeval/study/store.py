@@ -50,7 +50,7 @@ MARKER = "store.json"
 # What a store directory holds before its marker is written: another process may be creating the
 # same store at this moment (its folders exist, its marker not yet), so these are not "other files".
 # "store" is an output folder's store, opened instead.
-_LAYOUT = frozenset({"chunks", "studies", "tmp", ".lock", "store"})
+_LAYOUT = frozenset({"chunks", "studies", "tmp", ".lock", ".commit.lock", "store"})
 
 
 class StoreBusy(DesignError):
