@@ -357,7 +357,6 @@ def run_fields(
     fields : dict of key to Dataset (full fields)
     mirror_checked : dict of key to bool
     """
-    import xarray as xr
 
     chunks: list[FieldChunk] = []
     owner: list[int] = []
@@ -380,12 +379,7 @@ def run_fields(
     fields: dict[str, Any] = {}
     checked: dict[str, bool] = {}
     for k, spec in enumerate(specs):
-        half = xr.concat(parts[k], dim="point", data_vars="minimal", coords="minimal", compat="override",
-                         combine_attrs="override") if len(parts[k]) > 1 else parts[k][0]
-        errors = merged_study_errors(parts[k])
-        half.attrs.pop("study_errors", None)
-        if errors:  # the points that were flagged because their simulation failed, and why
-            half.attrs["study_errors"] = json.dumps(errors)
+        half = _concat_chunks(parts[k])
         if not spec.mirrored:
             fields[spec.key] = half
             continue
@@ -398,9 +392,21 @@ def run_fields(
             extra = [FieldChunk(spec.design_toml, spec.radius, lower[s : s + chunk_points], spec.tendon_levels)
                      for s in range(0, len(lower), chunk_points)]
             rest = list(_map_with_store(executor, extra, store, progress, summaries))
-            fields[spec.key] = xr.concat([half, *rest], dim="point", data_vars="minimal", coords="minimal",
-                                         compat="override", combine_attrs="override")
+            fields[spec.key] = _concat_chunks([half, *rest])
     return fields, checked
+
+
+def _concat_chunks(parts: Sequence[Any]) -> Any:
+    """Consecutive field Datasets as one, along ``point``; their ``study_errors`` merged (indices over all)."""
+    import xarray as xr
+
+    whole = xr.concat(parts, dim="point", data_vars="minimal", coords="minimal", compat="override",
+                      combine_attrs="override") if len(parts) > 1 else parts[0].copy()
+    errors = merged_study_errors(parts)
+    whole.attrs.pop("study_errors", None)
+    if errors:  # the points that were flagged because their simulation failed, and why
+        whole.attrs["study_errors"] = json.dumps(errors)
+    return whole
 
 
 def failed_chunk(chunk: FieldChunk, template: Any) -> Any:
