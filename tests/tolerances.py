@@ -117,6 +117,11 @@ REGION_ROTATION_SCATTERED_RTOL = 1e-9
 # element. Measured 0.98 (5 mm grid) and 0.97 (12,700 Sobol points); bound 15%. The
 # paper's one-crossing rule gives no lean at all on the grid (-> 0).
 REGION_DRIFT_RTOL = 0.15
+# Basin of a synthetic stable seat (inward within R_c of the palm axis, outward beyond)
+# under the stable goal, against the exact cylinder (disc band in 2-D), at h = R_c/8:
+# the region is the elements whose paths end at the seat, a staircase around the
+# cylinder's wall, an O(h) error. Measured -1.1% (3-D, R_c/8) and +4.2% (2-D, R_c/6); bound 10%.
+STABLE_BASIN_RTOL = 0.10
 # Superposition of a linear synthetic field (trilinear interpolation is exact
 # for it) and of rotated copies (the same arithmetic on rotated inputs): only
 # round-off of forces of order 1 N, N.

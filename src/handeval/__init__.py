@@ -17,6 +17,8 @@ from handeval.model import ObjectSpec as ObjectSpec
 from handeval.model import build_model as build_model
 from handeval.model import model_xml as model_xml
 from handeval.region import PalmGoal as PalmGoal
+from handeval.region import StableGoal as StableGoal
+from handeval.region import goal_for as goal_for
 from handeval.region import Region as Region
 from handeval.region import Triangulation as Triangulation
 from handeval.region import acquisition_region as acquisition_region

@@ -114,8 +114,12 @@ def paper_hand(shape: str = "cylinder") -> HandDesign:
     )
 
 
-def paper_study(resolution: str = "quick") -> tuple[Study, Resolution]:
-    """The Analysis II sweep (cylinder series and box variant) at a named resolution."""
+def paper_study(resolution: str = "quick", goal: str = "stable") -> tuple[Study, Resolution]:
+    """The Analysis II sweep (cylinder series and box variant) at a named resolution.
+
+    ``goal`` names the region's goal (:func:`handeval.region.goal_for`); the
+    results carry the volumes under every goal either way.
+    """
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     res = RESOLUTIONS[resolution]
@@ -127,7 +131,7 @@ def paper_study(resolution: str = "quick") -> tuple[Study, Resolution]:
             # the box variant costs one field per radius; its layouts are cheap, so it gets the whole sweep
             Series("box", paper_hand("box"), res.box_radii, sweep),
         ),
-        grid=GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing),
+        grid=GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, goal=goal),
     )
     return study, res
 

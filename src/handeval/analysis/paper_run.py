@@ -29,7 +29,7 @@ import numpy as np
 from handeval.analysis.paper import FIG7_RADIUS_MM, FIG8_RADIUS_MM, REFERENCE_SPACING_MM, REFERENCE_THETA_DEG, paper_study
 from handeval.design.errors import DesignError
 from handeval.design.layout import finger_transforms
-from handeval.report.findings import paper_findings
+from handeval.report.findings import findings_by_goal, paper_findings
 from handeval.report.table import select, write_csv
 from handeval.study.runner import (
     LayoutContext,
@@ -80,7 +80,7 @@ def region_on_points(result: StudyResult, index: int, radius: float, points: np.
 
     key = result.field_keys[(index, radius)]
     fields = {key: result.fields[key] if field is None else field}
-    context = LayoutContext.build(points, Triangulation(points), fields, result.study.grid.level)
+    context = LayoutContext.build(points, Triangulation(points), fields, result.study.grid.level, result.study.grid.goal)
     return superpose_and_region(context, LayoutJob(index, result.cases[index].design, key, radius))
 
 
@@ -207,12 +207,13 @@ def run_paper(
     out_dir: str | Path,
     *,
     resolution: str = "quick",
+    goal: str = "stable",
     executor: Any = None,
     store: Any = None,
     progress: Any = None,
 ) -> PaperRun:
-    """Run Analysis II at ``resolution`` and write every output into ``out_dir``."""
-    study, res = paper_study(resolution)
+    """Run Analysis II at ``resolution`` under ``goal`` ("stable" or "paper") and write every output into ``out_dir``."""
+    study, res = paper_study(resolution, goal)
     started = time.perf_counter()
     result = run_study(study, executor=executor, store=store, progress=progress, tendon_levels=res.tendon_levels)
     return write_paper_outputs(out_dir, result, resolution, started=started)
@@ -232,6 +233,7 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
     timings = dict(result.timings)
     files = [write_csv(result.rows, out / "results.csv")]
     findings = paper_findings(result.rows)
+    by_goal = findings_by_goal(result.rows)
 
     start = time.perf_counter()
     checks = run_checks(result, findings)
@@ -265,10 +267,12 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
     }
     timings["report"] = 0.0
     timings["total"] = time.perf_counter() - started
-    document = {"findings": findings, "checks": checks, "timings_s": timings, "meta": _jsonable(meta)}
+    meta["goal"] = study.grid.goal
+    document = {"findings": findings, "findings_by_goal": by_goal, "checks": checks, "timings_s": timings,
+                "meta": _jsonable(meta)}
     (out / "findings.json").write_text(json.dumps(_jsonable(document), indent=1, sort_keys=True))
     files.append(out / "findings.json")
-    files.append(write_paper_report(out / "report.md", result.rows, findings, checks, timings, meta))
+    files.append(write_paper_report(out / "report.md", result.rows, findings, checks, timings, meta, by_goal))
     timings["report"] = time.perf_counter() - start
     return PaperRun(out, result, findings, checks, timings, files)
 

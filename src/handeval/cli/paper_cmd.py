@@ -39,6 +39,9 @@ def paper_command(
     resolution: str = typer.Option(
         "quick", "--resolution", help="test (tiny, for CI), quick (default, minutes) or fine (5 mm grids, the paper's fidelity)."
     ),
+    goal: str = typer.Option(
+        "stable", "--goal", help="stable (default: a stable rest against the palm) or paper (the paper's disc at the palm)."
+    ),
     workers: Optional[int] = opt.WORKERS,
     scheduler: Optional[str] = opt.SCHEDULER,
     cluster: Optional[Path] = opt.CLUSTER,
@@ -56,9 +59,11 @@ def paper_command(
 
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
+    if goal not in ("stable", "paper"):
+        raise DesignError("--goal", goal, "stable or paper")
     folder = output_path(output, folder=True)
     executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):
-        run = run_paper(folder, resolution=resolution, executor=executor, store=result_store, progress=progress)
+        run = run_paper(folder, resolution=resolution, goal=goal, executor=executor, store=result_store, progress=progress)
     stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in run.timings.items())
     typer.echo(f"wrote {folder}/report.md, results.csv and figures ({stages})")

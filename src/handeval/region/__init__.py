@@ -3,7 +3,13 @@
 from handeval.region.acquisition import SINK_RTOL as SINK_RTOL
 from handeval.region.acquisition import Region as Region
 from handeval.region.acquisition import acquisition_region as acquisition_region
+from handeval.region.goal import DEFAULT_GOAL as DEFAULT_GOAL
+from handeval.region.goal import GOAL_NAMES as GOAL_NAMES
 from handeval.region.goal import PalmGoal as PalmGoal
+from handeval.region.goal import StableGoal as StableGoal
+from handeval.region.goal import goal_for as goal_for
+from handeval.region.rests import Rests as Rests
+from handeval.region.rests import seat_summary as seat_summary
 from handeval.region.reach import closure_eq1 as closure_eq1
 from handeval.region.reach import reaches_goal as reaches_goal
 from handeval.region.reach import reaches_goal_eq1 as reaches_goal_eq1

@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from handeval.design.errors import DesignError
-from handeval.region.goal import PalmGoal, goal_elements_from_points
+from handeval.region.goal import PalmGoal, StableGoal, goal_elements_from_points
 from handeval.region.reach import reaches_goal
+from handeval.region.rests import Rests, find_rests
 from handeval.region.successor import LOOKAHEAD, element_forces, successors
 from handeval.region.triangulation import Triangulation, _validated_points
 
@@ -73,6 +74,7 @@ class Region:
     palm_center: np.ndarray
     palm_normal: np.ndarray
     n_invalid_points: int
+    rests: Rests | None = None
 
     @property
     def ndim(self) -> int:
@@ -179,9 +181,13 @@ def acquisition_region(
     forces : (n, d) float, N
         Force on the object at each point. NaN is allowed only where ``valid``
         is false.
-    goal : (n,) bool array or PalmGoal
-        A point mask (an element is a goal element when all its vertices are
-        goal points) or a :class:`PalmGoal` description.
+    goal : StableGoal, PalmGoal or (n,) bool array
+        :class:`StableGoal` (the default of studies): the goal elements are
+        where paths come to a stable rest against the palm, found from the
+        field itself (see :mod:`handeval.region.rests`). :class:`PalmGoal`:
+        the paper's geometric disc at the palm, acquired by definition. A
+        point mask: an element is a goal element when all its vertices are
+        goal points.
     palm_normal : (d,) float, optional
         Palm axis, pointing out of the palm. Default +z in 3-D, +y in 2-D.
     palm_center : (d,) float, m, optional
@@ -277,7 +283,10 @@ def acquisition_region(
     magnitude = np.linalg.norm(ef, axis=1)
     sink = (magnitude <= threshold) & ~excluded
     moving = ~sink & ~excluded
-    if isinstance(goal, PalmGoal):
+    stable = isinstance(goal, StableGoal)
+    if stable:
+        goal_el = np.zeros(len(excluded), dtype=bool)  # found from the paths' ends below
+    elif isinstance(goal, PalmGoal):
         goal_el = goal.elements(tri, center, normal)
     else:
         gmask = np.asarray(goal)
@@ -286,14 +295,23 @@ def acquisition_region(
         goal_el = goal_elements_from_points(tri, gmask)
     goal_el = goal_el & ~excluded
 
-    if palm_height is None and isinstance(goal, PalmGoal):
+    if palm_height is None and isinstance(goal, (PalmGoal, StableGoal)):
         palm_height = goal.object_radius
     wall = wall_faces(tri, excluded, center, normal, palm_height) if slide else np.zeros(tri.neighbors.shape, dtype=bool)
-    succ, exits, held = successors(
+    succ, exits, held, path_end = successors(
         tri, ef, moving, wall, threshold, stop=~moving | goal_el, lookahead=lookahead
     )
 
-    reach = reaches_goal(succ, goal_el)
+    rests = None
+    if stable:
+        rests = find_rests(
+            tri, succ, exits, path_end, excluded, ef, threshold, center, normal, seat_height=goal.object_radius,
+            clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction,
+        )
+        goal_el = rests.goal_elements()
+        reach = rests.in_stable_rest()
+    else:
+        reach = reaches_goal(succ, goal_el)
     return Region(
         triangulation=tri,
         element_force=ef,
@@ -309,6 +327,7 @@ def acquisition_region(
         palm_center=center,
         palm_normal=normal,
         n_invalid_points=int((~valid_mask).sum()),
+        rests=rests,
     )
 
 

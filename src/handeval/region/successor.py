@@ -148,6 +148,9 @@ def successors(
         Moving elements whose streamline ends pressed onto walls with a
         negligible tangential force (or in a corner of d walls): the object
         rests against the wall there.
+    end : (m,) int
+        For held elements the element where the streamline stalls, for exits
+        the element it leaves the mesh from; -1 elsewhere.
 
     Notes
     -----
@@ -180,6 +183,7 @@ def successors(
     succ = np.full(m, -1, dtype=np.int64)
     exits = np.zeros(m, dtype=bool)
     held = np.zeros(m, dtype=bool)
+    end = np.full(m, -1, dtype=np.int64)
     geo = _path_geometry(tri)
     # Per element, gathered by rows at every crossing (separate arrays: contiguous rows, numpy's
     # fast loops). With the rates of the barycentric coordinates along the element's own force,
@@ -193,16 +197,18 @@ def successors(
     # Streamlines are independent: follow them in blocks that keep the loop's arrays in cache.
     for start in range(0, len(own), PATH_BLOCK):
         _follow(
-            tri, record, face_code, own[start:start + PATH_BLOCK], force, threshold, halt, lookahead, succ, exits, held
+            tri, record, face_code, own[start:start + PATH_BLOCK], force, threshold, halt, lookahead, succ, exits, held,
+            end,
         )
-    return succ, exits, held
+    return succ, exits, held, end
 
 
 def _follow(
     tri: Triangulation, record: tuple, face_code: np.ndarray, own: np.ndarray, force: np.ndarray,
     threshold: float, halt: np.ndarray, lookahead: int, succ: np.ndarray, exits: np.ndarray, held: np.ndarray,
+    end: np.ndarray,
 ) -> None:
-    """Follow the streamlines of elements ``own`` (k,), writing ``succ``, ``exits``, ``held`` in place.
+    """Follow the streamlines of elements ``own`` (k,), writing ``succ``, ``exits``, ``held``, ``end`` in place.
 
     ``record``: per element its first vertex (m, d), its force (m, d), and the
     negated rates and floors (m, d+1) of its barycentric coordinates along that
@@ -250,6 +256,7 @@ def _follow(
             stalled = ~np.isfinite(step)  # no direction left that leaves the element
             if stalled.any():
                 held[own[active & stalled]] = True
+                end[own[active & stalled]] = el[active & stalled]
                 live = active & ~stalled
             else:
                 live = active
@@ -272,12 +279,14 @@ def _follow(
             weak = np.linalg.norm(f[rows], axis=1) <= threshold
             weak |= blocked[rows].sum(axis=1) >= d
             held[own[rows[weak]]] = True
+            end[own[rows[weak]]] = el[rows[weak]]
         # Crossings into the neighbour.
         cross = live & ~hit_wall
         nxt = (code >> 4) - 1
         outside = nxt < 0
         if outside.any():
             exits[own[cross & outside]] = True
+            end[own[cross & outside]] = el[cross & outside]
             inside = cross & ~outside
         else:
             inside = cross

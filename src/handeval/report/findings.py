@@ -145,3 +145,29 @@ def paper_findings(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "orientation": orientation_effect(rows),
         "box": box_ratio(rows),
     }
+
+
+#: The goals whose volumes every results table carries (``volume_<goal>_cm3``), in report order.
+TABLE_GOALS = ("stable", "paper")
+
+
+def rows_under_goal(rows: Sequence[dict[str, Any]], goal: str) -> list[dict[str, Any]]:
+    """The rows with ``volume_cm3`` taken from the goal's own column ``volume_<goal>_cm3``."""
+    column = f"volume_{goal}_cm3"
+    return [{**row, "volume_cm3": row[column]} for row in rows]
+
+
+def findings_by_goal(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The three findings under each goal of :data:`TABLE_GOALS`, and how many layouts have a stable seat.
+
+    Returns ``{"findings": {goal: paper_findings}, "stable_seats": {series: {radius_mm: [with, of]}}}``.
+    """
+    seats: dict[str, dict[float, list[int]]] = {}
+    for row in rows:
+        per = seats.setdefault(row["series"], {}).setdefault(float(row["radius_mm"]), [0, 0])
+        per[0] += int(row["stable_seats"] > 0)
+        per[1] += 1
+    return {
+        "findings": {goal: paper_findings(rows_under_goal(rows, goal)) for goal in TABLE_GOALS},
+        "stable_seats": seats,
+    }

@@ -39,8 +39,13 @@ def write_paper_report(
     checks: dict[str, Any],
     timings: dict[str, float],
     meta: dict[str, Any],
+    by_goal: dict[str, Any] | None = None,
 ) -> Path:
-    """Write ``report.md``; returns its path."""
+    """Write ``report.md``; returns its path.
+
+    ``by_goal`` (:func:`handeval.report.findings.findings_by_goal`) adds the
+    section that sets the findings under the stable goal beside the paper's.
+    """
     lines: list[str] = []
     add = lines.append
     res = meta["resolution_settings"]
@@ -53,6 +58,12 @@ def write_paper_report(
         f"{time.strftime('%Y-%m-%d')}. Volumes are true volumes of the region's tetrahedra (cm^3); the paper's "
         "measure, the element count, is in `results.csv`.")
     add("")
+    goal = meta.get("goal", "stable")
+    add(f"Goal: `{goal}` ({GOAL_TEXT[goal]}). The findings below use it; `results.csv` holds the volume under both "
+        "goals (`volume_stable_cm3`, `volume_paper_cm3`) and each layout's seat (`seat`).")
+    add("")
+    if by_goal is not None:
+        lines.extend(goal_section(by_goal))
 
     conv = checks["convergence"]
     if not _within(conv, 0.05):
@@ -145,11 +156,13 @@ def write_paper_report(
         "at rest (excluded from the region); `failed`: points that used a failed simulation (excluded); "
         "`finger-contact`: fingers touch each other at rest (computed anyway; superposition ignores the contact).")
     add("")
-    add("| series | theta [deg] | s [mm] | radius [mm] | positions | infeasible | failed | volume [cm^3] | flags |")
-    add("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    add("| series | theta [deg] | s [mm] | radius [mm] | positions | infeasible | failed | volume, stable goal [cm^3] "
+        "| volume, paper goal [cm^3] | seat | flags |")
+    add("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for row in rows:
         add(f"| {row['series']} | {row['theta_deg']:g} | {row['s_mm']:g} | {row['radius_mm']:g} | {row['positions']} | "
-            f"{row['infeasible']} | {row['failed']} | {_f(row['volume_cm3'])} | {row['flags'] or '-'} |")
+            f"{row['infeasible']} | {row['failed']} | {_f(row['volume_stable_cm3'])} | {_f(row['volume_paper_cm3'])} | "
+            f"{row['seat']} | {row['flags'] or '-'} |")
     add("")
     for series in sorted({r["series"] for r in rows}):
         touching = sorted({(r["theta_deg"], r["s_mm"]) for r in select(rows, series=series) if "finger-contact" in r["flags"]})
@@ -178,6 +191,65 @@ def write_paper_report(
         add("")
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+GOAL_TEXT = {
+    "stable": "an element counts when its quasi-static path comes to a stable rest against the palm",
+    "paper": "the paper's geometric disc at the palm, whose elements count as acquired by definition",
+}
+
+
+def _verdicts(findings: dict[str, Any]) -> dict[str, str]:
+    """One line per finding: the verdict and the numbers behind it."""
+    sp, ori, box = findings["spacing"], findings["orientation"], findings["box"]
+    best = ", ".join(f"{_s(v['best_s_mm'])}" for v in sp["per_radius"].values())
+    spacing = (f"best s = {best} mm; overall {sp['overall']['best_s_mm']:g} mm" if sp["overall"] is not None
+               else "every region empty: cannot be checked")
+    ratios = ", ".join(_f(v["ratio_best"], 2) for v in box["per_radius"].values()) or "n/a"
+    return {
+        "1. spacings of 30-50 mm are best": f"{spacing}: {_yes(sp['agrees'])}",
+        "2. orientation has no strong effect": f"weak for {ori['weak_count']} of {ori['radii']} radii: {_yes(ori['agrees'])}",
+        "3. box phalanges give a much larger volume": f"box / cylinder = {ratios}: {_yes(box['agrees'])}",
+    }
+
+
+def goal_section(by_goal: dict[str, Any]) -> list[str]:
+    """The findings under each goal side by side, and how many layouts have a stable seat."""
+    out = ["## The goal: a stable rest against the palm, or the paper's disc", ""]
+    out.append("The paper counts an element as acquired when its path reaches a disc at the palm. Nothing in that "
+               "checks that the object can stay there, and the direct test (method 1) ejects objects from seats where "
+               "the force along the palm points outward. The stable goal counts only paths that end at a stable rest "
+               "against the palm, found from the field itself (`docs/regions.md`).")
+    out.append("")
+    verdicts = {goal: _verdicts(f) for goal, f in by_goal["findings"].items()}
+    goals = list(verdicts)
+    out.append("| finding | " + " | ".join(f"{g} goal" for g in goals) + " |")
+    out.append("| --- | " + " | ".join("---" for _ in goals) + " |")
+    for finding in verdicts[goals[0]]:
+        out.append(f"| {finding} | " + " | ".join(verdicts[g][finding] for g in goals) + " |")
+    out.append("")
+    changed = [f for f in verdicts[goals[0]] if len({verdicts[g][f].rsplit(': ', 1)[-1] for g in goals}) > 1]
+    out.append(f"Verdicts that change with the goal: {', '.join(changed) if changed else 'none'}.")
+    out.append("")
+    out.append("Layouts with a stable seat (frictionless field), per series and radius:")
+    out.append("")
+    out.append("| series | radius [mm] | layouts with a stable seat |")
+    out.append("| --- | --- | --- |")
+    total_with = total = 0
+    for series, per in by_goal["stable_seats"].items():
+        for radius, (with_seat, of) in sorted(per.items()):
+            out.append(f"| {series} | {radius:g} | {with_seat} of {of} |")
+            if series == "cylinder":
+                total_with, total = total_with + with_seat, total + of
+    out.append("")
+    if total:
+        if total_with * 2 < total:
+            out.append(f"**Most cylinder layouts have no stable frictionless seat** ({total - total_with} of {total}): "
+                       "the object placed at the palm slides out along it, and under the stable goal their volume is 0.")
+        else:
+            out.append(f"{total_with} of {total} cylinder layouts have a stable frictionless seat.")
+        out.append("")
+    return out
 
 
 def _within(conv: dict[str, Any], limit: float) -> bool:

@@ -10,8 +10,10 @@ from typing import Any, Sequence
 import numpy as np
 
 # Columns written as integers.
-INTEGER_COLUMNS = ("count", "goal_count", "positions", "infeasible", "failed", "patched", "outside", "excluded_elements")
-TEXT_COLUMNS = ("series", "shape", "flags")
+INTEGER_COLUMNS = (
+    "count", "goal_count", "stable_seats", "positions", "infeasible", "failed", "patched", "outside", "excluded_elements",
+)
+TEXT_COLUMNS = ("series", "shape", "flags", "goal", "seat")
 
 
 def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:

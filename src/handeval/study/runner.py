@@ -152,7 +152,9 @@ class StudyResult:
 
     def layout(self, case_index: int, radius: float) -> tuple[SuperposedField, Any]:
         """Superposed field and region of one (case, radius), recomputed from the stored field."""
-        context = LayoutContext.build(self.hand_points, self.triangulation, self.fields, self.study.grid.level)
+        context = LayoutContext.build(
+            self.hand_points, self.triangulation, self.fields, self.study.grid.level, self.study.grid.goal
+        )
         job = LayoutJob(case_index, self.cases[case_index].design, self.field_keys[(case_index, radius)], radius)
         return superpose_and_region(context, job)
 
@@ -499,48 +501,72 @@ class LayoutContext:
     interpolators: dict[str, FingerFieldInterpolator]
     fields: dict[str, Any]
     level: int
+    goal: str = "stable"
 
     @classmethod
-    def build(cls, hand_points: np.ndarray, triangulation: Any, fields: dict[str, Any], level: int) -> "LayoutContext":
+    def build(
+        cls, hand_points: np.ndarray, triangulation: Any, fields: dict[str, Any], level: int, goal: str = "stable"
+    ) -> "LayoutContext":
         interps = {}
         for key, field in fields.items():
             arrays = field_arrays(field, level)
             interps[key] = FingerFieldInterpolator(arrays["points"], arrays["force"], arrays["infeasible"], arrays["failed"])
-        return cls(hand_points, triangulation, interps, fields, level)
+        return cls(hand_points, triangulation, interps, fields, level, goal)
 
 
-def superpose_and_region(context: LayoutContext, job: LayoutJob) -> tuple[SuperposedField, Any]:
-    """The superposed field and the acquisition region of one layout."""
-    from handeval.region import PalmGoal, acquisition_region
+def superpose_and_region(context: LayoutContext, job: LayoutJob, goal: str | None = None) -> tuple[SuperposedField, Any]:
+    """The superposed field and the acquisition region of one layout, under ``goal`` (default the context's)."""
+    sup = superpose(
+        context.fields[job.field_key], job.design, context.hand_points, level=context.level,
+        interpolator=context.interpolators[job.field_key],
+    )
+    return sup, layout_region(context, job, sup, goal or context.goal)
+
+
+def layout_region(context: LayoutContext, job: LayoutJob, sup: SuperposedField, goal: str) -> Any:
+    """The acquisition region of a superposed layout under the goal named ``goal`` (:func:`handeval.region.goal_for`)."""
+    from handeval.region import acquisition_region, goal_for
+
+    return acquisition_region(
+        None, sup.force, goal_for(goal, job.radius), valid=sup.valid, triangulation=context.triangulation
+    )
+
+
+def evaluate_layout(context: LayoutContext, job: LayoutJob) -> dict[str, Any]:
+    """A task: superpose, find the region under both goals, and summarise it (see :func:`layout_row`)."""
+    from handeval.region import GOAL_NAMES
 
     sup = superpose(
         context.fields[job.field_key], job.design, context.hand_points, level=context.level,
         interpolator=context.interpolators[job.field_key],
     )
-    region = acquisition_region(
-        None, sup.force, PalmGoal(object_radius=job.radius), valid=sup.valid, triangulation=context.triangulation
-    )
-    return sup, region
+    regions = {name: layout_region(context, job, sup, name) for name in GOAL_NAMES}
+    return layout_summary(job, sup, regions, context.goal, context.hand_points)
 
 
-def evaluate_layout(context: LayoutContext, job: LayoutJob) -> dict[str, Any]:
-    """A task: superpose, find the region, and summarise it (see :func:`layout_row`)."""
-    sup, region = superpose_and_region(context, job)
-    return layout_summary(job, sup, region, context.hand_points)
-
-
-def layout_summary(job: LayoutJob, sup: SuperposedField, region: Any, hand_points: np.ndarray) -> dict[str, Any]:
-    """Counts of one layout: region size, and its positions' feasibility.
+def layout_summary(
+    job: LayoutJob, sup: SuperposedField, regions: dict[str, Any], goal: str, hand_points: np.ndarray
+) -> dict[str, Any]:
+    """Counts of one layout: region size under the chosen goal and volume under each, seat, feasibility.
 
     ``positions`` counts the hand points where this object can be at all (its
     centre at least one radius above the palm); ``infeasible`` those among
-    them where it overlaps a finger or the palm at rest.
+    them where it overlaps a finger or the palm at rest. ``seat`` says where
+    the paths from the paper's goal disc end under the stable goal
+    (:func:`handeval.region.seat_summary`).
     """
+    from handeval.region import seat_summary
+
+    region = regions[goal]
     above = hand_points[:, 2] >= job.radius - 1e-9
+    seat = seat_summary(regions["stable"], regions["paper"].goal)
     return {
         "count": region.count,
         "volume_m3": region.volume,
+        **{f"volume_{name}_m3": r.volume for name, r in regions.items()},
         "goal_count": region.goal_count,
+        "stable_seats": seat["stable_seats"],
+        "seat": seat["text"],
         "excluded_elements": region.n_excluded,
         "positions": int(above.sum()),
         "infeasible": int((sup.infeasible & above).sum()),
@@ -577,6 +603,11 @@ def layout_row(study: Study, case: Case, radius: float, summary: dict[str, Any],
     row.update(
         count=summary["count"],
         volume_cm3=summary["volume_m3"] * 1e6,
+        goal=study.grid.goal,
+        volume_stable_cm3=summary["volume_stable_m3"] * 1e6,
+        volume_paper_cm3=summary["volume_paper_m3"] * 1e6,
+        stable_seats=summary["stable_seats"],
+        seat=summary["seat"],
         goal_count=summary["goal_count"],
         positions=summary["positions"],
         infeasible=summary["infeasible"],
@@ -629,7 +660,7 @@ def run_study(
     timings["triangulation"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    context = LayoutContext.build(hand_points, triangulation, fields, study.grid.level)
+    context = LayoutContext.build(hand_points, triangulation, fields, study.grid.level, study.grid.goal)
     radius_of_series = {s.name: s.object_radii for s in study.series}
     jobs = [
         LayoutJob(i, case.design, keys[(i, r)], r) for i, case in enumerate(cases) for r in radius_of_series[case.series]

@@ -13,6 +13,7 @@ A study file (TOML, documented in ``docs/studies.md`` and by the shipped
     hand_top = "200 mm"              # highest hand point (default: finger length + base height + largest radius)
     seed = 0                         # scattered points
     mirror = true                    # compute y >= 0 of the finger field and mirror it (y -> -y)
+    goal = "stable"                  # or "paper": the goal of the region (results.csv has both volumes)
 
     [[series]]
     name = "cylinder"
@@ -46,6 +47,7 @@ from handeval.design.layout import paper_layout
 from handeval.design.toml_format import load_design
 from handeval.design.types import FingerPlacement, HandDesign
 from handeval.design.units import parse_list, parse_scalar
+from handeval.region.goal import DEFAULT_GOAL, GOAL_NAMES
 
 # The dimension of every scalar attribute a parameter path may end in.
 ATTRIBUTE_DIMENSIONS: dict[str, str] = {
@@ -184,6 +186,11 @@ class GridSpec:
         Compute the finger field for y >= 0 only and mirror it (the finger is symmetric in y).
     level : int
         Tendon level of the field used for the region (default: the last, full force).
+    goal : {"stable", "paper"}
+        Goal of the acquisition region (:func:`handeval.region.goal_for`): the
+        object comes to a stable rest against the palm (default), or the
+        paper's geometric disc at the palm. Each layout's row holds the
+        volumes under both; this one is ``volume_cm3`` and the findings'.
     """
 
     finger_spacing: float = 0.01
@@ -194,6 +201,7 @@ class GridSpec:
     seed: int = 0
     mirror: bool = True
     level: int = -1
+    goal: str = DEFAULT_GOAL
 
     def __post_init__(self) -> None:
         for name in ("finger_spacing", "hand_spacing"):
@@ -202,6 +210,8 @@ class GridSpec:
                 raise DesignError(f"grid.{name}", value, "a positive spacing in m")
         if self.hand_points not in HAND_POINT_KINDS:
             raise DesignError("grid.hand_points", self.hand_points, f"one of {', '.join(HAND_POINT_KINDS)}")
+        if self.goal not in GOAL_NAMES:
+            raise DesignError("grid.goal", self.goal, f"one of {', '.join(GOAL_NAMES)}")
 
     def replace(self, **changes: Any) -> "GridSpec":
         return dataclasses.replace(self, **changes)
@@ -367,8 +377,9 @@ def grid_from_dict(data: dict[str, Any], defaults: GridSpec | None = None) -> Gr
     for key in ("finger_spacing", "hand_spacing", "hand_radius", "hand_top"):
         if key in table:
             changes[key] = parse_scalar(table.pop(key), "length", f"grid.{key}")
-    if "hand_points" in table:
-        changes["hand_points"] = table.pop("hand_points")
+    for key in ("hand_points", "goal"):
+        if key in table:
+            changes[key] = table.pop(key)
     for key, kind in (("seed", int), ("mirror", bool), ("level", int)):
         if key in table:
             value = table.pop(key)
