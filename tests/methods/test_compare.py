@@ -64,7 +64,7 @@ def test_region_numbers_match_data_files(report_dir, summary, index, tag):
     ).summary()
     regions = case["regions"]
     for key in ("jaccard", "method1_volume_cm3", "method3_volume_cm3", "both_volume_cm3", "compared_elements"):
-        assert regions[key] == again[key]
+        np.testing.assert_equal(regions[key], again[key])  # NaN (nothing to compare) equals NaN
     union = regions["method1_volume_cm3"] + regions["method3_volume_cm3"] - regions["both_volume_cm3"]
     if union > 0:
         assert regions["jaccard"] == pytest.approx(regions["both_volume_cm3"] / union, rel=1e-12)
@@ -129,3 +129,27 @@ def test_compare_bad_input_is_one_line_exit_2(tmp_path, examples_dir, capsys, ar
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0]
     assert not out.exists()
+
+
+def test_two_empty_regions_are_nothing_to_compare():
+    """Empty against empty is never agreement: the Jaccard is NaN and the report says so."""
+    from handeval.methods.compare_report import region_findings, superposition_findings
+    from handeval.methods.superposition import region_jaccard
+
+    empty = np.zeros(4, dtype=bool)
+    assert np.isnan(region_jaccard(empty, empty, np.ones(4)))
+    regions = {"compared_elements": 12, "method1_volume_cm3": 0.0, "method3_volume_cm3": 0.0, "goal": "stable"}
+    (text,) = region_findings({"friction": 0.0, "regions": regions})
+    assert "nothing to compare" in text and "regions agree (" not in text
+    sup = {"compared_points": 5, "median_relative_difference": 0.1, "p95_relative_difference": 0.2,
+           "max_abs_difference_N": 1.0, "full_volume_m3": 0.0, "superposed_volume_m3": 0.0,
+           "volume_jaccard": float("nan"), "fingers_interfere": False}
+    assert "nothing to compare" in superposition_findings(sup)[0]
+
+
+def test_the_report_names_both_goals(summary, report_dir):
+    text = (report_dir / "report.md").read_text()
+    for case in summary["cases"]:
+        assert set(case["regions_by_goal"]) == {"stable", "paper"}
+        assert case["regions"] == case["regions_by_goal"][summary["goal"]]
+    assert "| stable |" in text and "| paper |" in text

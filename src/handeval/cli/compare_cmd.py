@@ -19,6 +19,7 @@ def compare_command(
     resolution: str = typer.Option("quick", "--resolution", help="test (CI, seconds), quick (minutes) or full."),
     friction: float = typer.Option(0.5, "--friction", help="Coulomb coefficient of the second case (the first is frictionless)."),
     medium: str = typer.Option("water", "--medium", help="Methods 1 and 2: water, water-gravity, air, air-no-gravity."),
+    goal: str = typer.Option("stable", "--goal", help="Method 3's goal: stable (default) or paper (the paper's disc)."),
 ) -> None:
     """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (Markdown and PNG) to -o."""
     from handeval.methods.compare import compare_methods, resolve_resolution
@@ -31,8 +32,10 @@ def compare_command(
         raise DesignError("--radius", radius, "a positive radius, e.g. 40mm")
     res = resolve_resolution(resolution)
     resolve_medium(medium)
+    if goal not in ("stable", "paper"):
+        raise DesignError("--goal", goal, "stable or paper")
     comparison = compare_methods(
-        design, object_radius=object_radius, resolution=res, friction=friction, medium=medium,
+        design, object_radius=object_radius, resolution=res, friction=friction, medium=medium, goal=goal,
         progress=lambda line: typer.echo(line, err=True),
     )  # fmt: skip
     path = write_report(comparison, output_path(output, folder=True))

@@ -119,8 +119,15 @@ class RegionComparison:
         Elements with no failed method 1 vertex and no invalid method 3 vertex.
     element_volume : (m,) float, m^3
     centroids : (m, 3) float, m
+    goal : str
+        Method 3's goal (:func:`handeval.region.goal_for`).
     jaccard : float
-        Volume-weighted overlap of ``method1`` and ``method3`` over ``compared``.
+        Volume-weighted overlap of ``method1`` and ``method3`` over ``compared``;
+        NaN when both are empty (nothing to compare).
+    precision, recall : float
+        Volume of ``method1 & method3`` over method 3's volume (how much of
+        what method 3 predicts method 1 confirms) and over method 1's (how much
+        of what method 1 acquires method 3 predicts); NaN when the divisor is 0.
     method1_volume, method3_volume, both_volume : float, m^3 (over ``compared``)
     method3_only_volume, method1_only_volume : float, m^3
     excluded_method1, excluded_method3 : int
@@ -138,7 +145,10 @@ class RegionComparison:
     compared: np.ndarray
     element_volume: np.ndarray
     centroids: np.ndarray
+    goal: str
     jaccard: float
+    precision: float
+    recall: float
     method1_volume: float
     method3_volume: float
     both_volume: float
@@ -151,7 +161,11 @@ class RegionComparison:
 
     def summary(self) -> dict:
         return {
+            "goal": self.goal,
             "jaccard": self.jaccard,
+            "precision": self.precision,
+            "recall": self.recall,
+            "nothing_to_compare": bool(self.method1_volume == 0 and self.method3_volume == 0),
             "method1_volume_cm3": self.method1_volume * 1e6,
             "method3_volume_cm3": self.method3_volume * 1e6,
             "both_volume_cm3": self.both_volume * 1e6,
@@ -198,6 +212,7 @@ def region_comparison(
     valid: np.ndarray,
     *,
     triangulation=None,
+    goal: str = "stable",
 ) -> RegionComparison:
     """Compare method 1 outcomes and a method 3 field given at the same points.
 
@@ -210,13 +225,15 @@ def region_comparison(
     force : (n, 3) float, N, method 3 force at full actuation
     valid : (n,) bool, method 3 usable points
     triangulation : Triangulation or None
+    goal : str
+        Method 3's goal (:func:`handeval.region.goal_for`): "stable" or "paper".
     """
     from handeval.methods.superposition import region_jaccard
-    from handeval.region import PalmGoal, Triangulation, acquisition_region
+    from handeval.region import Triangulation, acquisition_region, goal_for
 
     tri = triangulation or Triangulation(points)
     region = acquisition_region(
-        None, np.where(valid[:, None], force, 0.0), PalmGoal(object_radius), valid=valid, triangulation=tri
+        None, np.where(valid[:, None], force, 0.0), goal_for(goal, object_radius), valid=valid, triangulation=tri
     )
     simplices = tri.simplices
     acquired = outcome == ACQUIRED
@@ -233,13 +250,18 @@ def region_comparison(
     vertices = np.unique(simplices[only3])
     vertices = vertices[~acquired[vertices]]
     outcomes = {name: int(np.sum(outcome[vertices] == code)) for code, name in OUTCOME_NAMES.items()}
+    both = float(vol[m1 & m3].sum())
+    v1, v3 = float(vol[m1].sum()), float(vol[m3].sum())
     return RegionComparison(
         method1=m1,
         method3=m3,
         compared=compared,
         element_volume=vol,
         centroids=centroids,
+        goal=goal,
         jaccard=region_jaccard(m1, m3, vol),
+        precision=both / v3 if v3 > 0 else math.nan,
+        recall=both / v1 if v1 > 0 else math.nan,
         method1_volume=float(vol[m1].sum()),
         method3_volume=float(vol[m3].sum()),
         both_volume=float(vol[m1 & m3].sum()),
@@ -331,7 +353,8 @@ class FrictionCase:
     friction: float
     direct: object  # DirectTestResult
     field: object  # ForceField (whole hand)
-    regions: RegionComparison
+    regions: RegionComparison  # under the comparison's goal
+    regions_by_goal: dict  # goal name -> RegionComparison, every goal of handeval.region.GOAL_NAMES
     pullout: object  # PullOutResult
     restoring: RestoringForces
 
@@ -358,6 +381,7 @@ class Comparison:
             "object_radius_mm": self.object_radius * 1e3,
             "resolution": self.resolution.name,
             "medium": self.medium,
+            "goal": self.cases[0].regions.goal if self.cases else "stable",
             "points": int(len(self.points)),
             "spacing_mm": self.resolution.spacing * 1e3,
             "fingers_touch_at_rest": bool(self.fingers_touch_at_rest),
@@ -374,6 +398,7 @@ class Comparison:
                     "method1_flags": case.direct.flag_counts(),
                     "method3_status": {int(k): int(np.sum(status == k)) for k in np.unique(status)},
                     "regions": case.regions.summary(),
+                    "regions_by_goal": {g: r.summary() for g, r in case.regions_by_goal.items()},
                     "pullout": [
                         {
                             "direction": [float(v) for v in d],
@@ -444,6 +469,7 @@ def compare_methods(
     resolution: "str | Resolution" = "quick",
     friction: float = 0.5,
     medium: str = "water",
+    goal: str = "stable",
     progress: Callable[[str], None] | None = None,
 ) -> Comparison:
     """Run methods 1, 2 and 3 on ``design`` and compare them (see the module docstring).
@@ -459,6 +485,9 @@ def compare_methods(
         The Coulomb coefficient of the second case (the first is frictionless).
     medium : str
         Method 1 and 2 environment (:data:`handeval.methods.medium.MEDIA`).
+    goal : str
+        Method 3's goal ("stable" or "paper", :func:`handeval.region.goal_for`); the
+        comparison under every goal is computed as well (``regions_by_goal``).
     progress : callable or None
         Called with a line of text as each stage starts.
     """
@@ -471,8 +500,10 @@ def compare_methods(
     from handeval.methods.pullout import pullout_test
     from handeval.methods.superposition import compare_fields, finger_points_covering
     from handeval.model.build import build_model, fingers_touch_at_rest
-    from handeval.region import Triangulation
+    from handeval.region import GOAL_NAMES, Triangulation
 
+    if goal not in GOAL_NAMES:
+        raise DesignError("goal", goal, f"one of {', '.join(GOAL_NAMES)}")
     if not (isinstance(object_radius, (int, float)) and math.isfinite(object_radius) and object_radius > 0):
         raise DesignError("object_radius", object_radius, "a positive radius in m")
     if not (math.isfinite(friction) and friction > 0):
@@ -499,15 +530,16 @@ def compare_methods(
         say(f"method 3 (whole hand), mu = {mu:g}: {len(points)} points")
         field3 = timed(f"method3_{tag}", lambda: force_field(hand, object_radius=object_radius, points=points, tendon_levels=res.tendon_levels, settle=settle))
         force, valid = field3.dataset["force"].values[:, -1], field3.valid[:, -1]
-        regions = region_comparison(design, object_radius, points, direct.outcome, force, valid, triangulation=tri)
+        by_goal = {g: region_comparison(design, object_radius, points, direct.outcome, force, valid, triangulation=tri, goal=g)
+                   for g in GOAL_NAMES}
         say(f"method 2, mu = {mu:g}: {res.n_directions} directions")
         pull = timed(f"method2_{tag}", lambda: pullout_test(hand, object_radius=object_radius, directions=res.n_directions, friction=mu, medium=medium, pull=res.pull))
         restoring = restoring_forces(points, force, valid, pull.grasp_position, pull.directions, res.spacing / 4)
-        cases.append(FrictionCase(mu, direct, field3, regions, pull, restoring))
+        cases.append(FrictionCase(mu, direct, field3, by_goal[goal], by_goal, pull, restoring))
 
     finger_points = finger_points_covering(design, points, object_radius, res.spacing)
     say(f"method 3 (finger 0), mu = 0: {len(finger_points)} points, for superposition")
     finger = timed("method3_finger0_mu0", lambda: force_field(with_friction(design, 0.0), object_radius=object_radius, points=finger_points, finger=0, tendon_levels=res.tendon_levels, settle=settle))
-    sup = compare_fields(with_friction(design, 0.0), cases[0].field, finger, triangulation=tri)
+    sup = compare_fields(with_friction(design, 0.0), cases[0].field, finger, triangulation=tri, goal=goal)
     touch = fingers_touch_at_rest(build_model(design, allow_finger_contact=True), design)
     return Comparison(design, float(object_radius), res, medium, points, cases, finger, sup, bool(touch), seconds)

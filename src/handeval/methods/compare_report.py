@@ -44,11 +44,17 @@ def region_findings(case: dict) -> list[str]:
     out = []
     if r["compared_elements"] == 0:
         return [f"mu = {mu}: no element has all its vertices usable by both methods; nothing to compare."]
+    if r["method1_volume_cm3"] == 0 and r["method3_volume_cm3"] == 0:
+        return [f"mu = {mu}: both regions are empty (method 1 0 cm^3, method 3 0 cm^3 under the {r['goal']} goal, "
+                f"over {r['compared_elements']} compared elements): nothing to compare. Two empty regions agree on "
+                "nothing; choose a design and sphere that the hand can hold."]
     verdict = "agree" if r["jaccard"] >= AGREE_JACCARD else "disagree"
     out.append(
-        f"mu = {mu}: the regions {verdict} (Jaccard {fmt(r['jaccard'])}): method 1 {fmt(r['method1_volume_cm3'])} cm^3, "
-        f"method 3 {fmt(r['method3_volume_cm3'])} cm^3, both {fmt(r['both_volume_cm3'])} cm^3 "
-        f"over {r['compared_elements']} compared elements."
+        f"mu = {mu}: the regions {verdict} (Jaccard {fmt(r['jaccard'])}, {r['goal']} goal): method 1 "
+        f"{fmt(r['method1_volume_cm3'])} cm^3, method 3 {fmt(r['method3_volume_cm3'])} cm^3, both "
+        f"{fmt(r['both_volume_cm3'])} cm^3 over {r['compared_elements']} compared elements; method 3's precision "
+        f"{fmt(r['precision'])} (share of its region that method 1 acquires), recall {fmt(r['recall'])} "
+        "(share of method 1's region that it predicts)."
     )
     for key, label in (("method3_only", "method 3 acquires but method 1 does not"), ("method1_only", "method 1 acquires but method 3 does not")):
         w = r["where"][key]
@@ -100,11 +106,13 @@ def pullout_findings(case: dict) -> list[str]:
 def superposition_findings(sup: dict) -> list[str]:
     if sup["compared_points"] == 0:
         return ["No point has a usable force in both the whole-hand and the superposed field."]
+    empty = sup["full_volume_m3"] == 0 and sup["superposed_volume_m3"] == 0
     text = (
         f"Whole hand against superposition: relative force difference median {fmt(sup['median_relative_difference'])}, "
         f"95th percentile {fmt(sup['p95_relative_difference'])} over {sup['compared_points']} points "
         f"(largest {fmt(sup['max_abs_difference_N'])} N); region volume {fmt(sup['full_volume_m3'] * 1e6)} cm^3 (whole hand) "
-        f"against {fmt(sup['superposed_volume_m3'] * 1e6)} cm^3 (superposed), Jaccard {fmt(sup['volume_jaccard'])}."
+        f"against {fmt(sup['superposed_volume_m3'] * 1e6)} cm^3 (superposed), "
+        + ("both regions empty: nothing to compare for the regions." if empty else f"Jaccard {fmt(sup['volume_jaccard'])}.")
     )
     cause = (
         "The fingers of this design touch each other when they close (handeval.methods.fingers_interfere), "
@@ -213,6 +221,16 @@ def report_markdown(summary: dict) -> str:
     lines += _table(
         ["mu", "method 1 (cm^3)", "method 3 (cm^3)", "both (cm^3)", "Jaccard", "method 3 only (cm^3)",
          "method 1 only (cm^3)", "compared", "left out (m1 failed)", "left out (m3 invalid)"], rows)  # fmt: skip
+    lines += ["", f"Method 3's region under each goal (the table above uses the `{s['goal']}` goal; "
+              "`stable`: paths that end at a stable rest against the palm, `paper`: the paper's disc at the palm, "
+              "acquired by definition):", ""]
+    rows = []
+    for case in s["cases"]:
+        for goal, r in case["regions_by_goal"].items():
+            rows.append([fmt(case["friction"]), goal, fmt(r["method1_volume_cm3"]), fmt(r["method3_volume_cm3"]),
+                         "nothing to compare" if r["nothing_to_compare"] else fmt(r["jaccard"]),
+                         fmt(r["precision"]), fmt(r["recall"]), str(r["compared_elements"])])
+    lines += _table(["mu", "goal", "method 1 (cm^3)", "method 3 (cm^3)", "Jaccard", "precision", "recall", "compared"], rows)
     lines += ["", "Method 1 outcomes per start, and flags:", ""]
     for case in s["cases"]:
         flags = {k: v for k, v in case["method1_flags"].items() if v}

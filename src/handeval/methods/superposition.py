@@ -11,6 +11,8 @@ and :func:`superposition_error` measures by how much.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import mujoco
@@ -103,9 +105,13 @@ class SuperpositionError:
 
 
 def region_jaccard(a: np.ndarray, b: np.ndarray, volumes: np.ndarray) -> float:
-    """Volume-weighted Jaccard index of two element masks on one mesh (1 when both are empty)."""
+    """Volume-weighted Jaccard index of two element masks on one mesh.
+
+    NaN when both are empty: two empty regions agree on nothing, so there is
+    nothing to compare (reports say so; it is never counted as agreement).
+    """
     union = float(volumes[a | b].sum())
-    return float(volumes[a & b].sum()) / union if union > 0 else 1.0
+    return float(volumes[a & b].sum()) / union if union > 0 else math.nan
 
 
 def finger_points_covering(design: HandDesign, hand_points: np.ndarray, object_radius: float, spacing: float) -> np.ndarray:
@@ -179,7 +185,7 @@ def superposition_error(
     return compare_fields(design, full, finger)
 
 
-def compare_fields(design: HandDesign, full_field, finger_field, *, triangulation=None) -> SuperpositionError:
+def compare_fields(design: HandDesign, full_field, finger_field, *, triangulation=None, goal: str = "stable") -> SuperpositionError:
     """The superposition error of two computed fields: whole hand against one finger's field superposed.
 
     Parameters
@@ -193,8 +199,10 @@ def compare_fields(design: HandDesign, full_field, finger_field, *, triangulatio
         each finger frame (see :func:`finger_points_covering`).
     triangulation : Triangulation or None
         A mesh of ``full_field``'s points to reuse for the regions.
+    goal : str
+        The regions' goal (:func:`handeval.region.goal_for`).
     """
-    from handeval.region import PalmGoal, Triangulation, acquisition_region
+    from handeval.region import Triangulation, acquisition_region, goal_for
     from handeval.region.superpose import superpose
 
     object_radius = float(full_field.dataset.attrs["object_radius"])
@@ -212,9 +220,9 @@ def compare_fields(design: HandDesign, full_field, finger_field, *, triangulatio
     relative = np.full(len(hand_points), np.nan)
     relative[compared] = diff[compared] / size[compared]
     tri = triangulation or Triangulation(hand_points)
-    goal = PalmGoal(object_radius)
-    region_full = acquisition_region(None, np.where(full_valid[:, None], full_force, 0.0), goal, valid=full_valid, triangulation=tri)
-    region_sup = acquisition_region(None, sup.force, goal, valid=sup.valid, triangulation=tri)
+    region_goal = goal_for(goal, object_radius)
+    region_full = acquisition_region(None, np.where(full_valid[:, None], full_force, 0.0), region_goal, valid=full_valid, triangulation=tri)
+    region_sup = acquisition_region(None, sup.force, region_goal, valid=sup.valid, triangulation=tri)
     finite = relative[np.isfinite(relative)]
     return SuperpositionError(
         points=hand_points,
