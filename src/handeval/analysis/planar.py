@@ -32,7 +32,7 @@ from handeval.design.types import HandDesign
 from handeval.field.dataset import AXES, NETCDF_ENGINE
 from handeval.field.engine import STATUS_NAMES
 from handeval.model.settings import EngineSettings
-from handeval.region import PalmGoal, Region, acquisition_region
+from handeval.region import GOAL_NAMES, PalmGoal, Region, StableGoal, acquisition_region, seat_summary
 from handeval.region.superpose import grid_axis, grid_points_from_axes
 
 # Grid spacing (m) and actuator-force levels of each named resolution.
@@ -203,10 +203,19 @@ def planar_field(
     return field_dataset(result, positions, _attrs(design, pm, radius, settings), joints)
 
 
-def default_goal(object_radius: float, spacing: float) -> PalmGoal:
-    """The goal at the palm: within half a radius (or one spacing) of the seat point."""
+def default_goal(object_radius: float, spacing: float, name: str = "stable") -> "StableGoal | PalmGoal":
+    """The goal at the palm, sized for a planar grid of ``spacing`` m.
+
+    ``"stable"`` (default): a stable rest pressed onto the palm, within half a
+    radius (or one spacing) of the seat height. ``"paper"``: the paper's goal,
+    within half a radius (or one spacing) of the seat point.
+    """
     size = max(0.5 * object_radius, spacing)
-    return PalmGoal(object_radius=object_radius, radius=size, clearance=size)
+    if name == "stable":
+        return StableGoal(object_radius=object_radius, clearance=size)
+    if name == "paper":
+        return PalmGoal(object_radius=object_radius, radius=size, clearance=size)
+    raise DesignError("goal", name, f"one of {', '.join(GOAL_NAMES)}")
 
 
 def grid_spacing(field: xr.Dataset) -> float:
@@ -219,7 +228,7 @@ def grid_spacing(field: xr.Dataset) -> float:
     return min(steps) if steps else float(field.attrs["object_radius"])
 
 
-def planar_region(field: xr.Dataset, *, goal: PalmGoal | None = None, level: int = -1) -> Region:
+def planar_region(field: xr.Dataset, *, goal: "StableGoal | PalmGoal | None" = None, level: int = -1) -> Region:
     """The 2-D acquisition region of a planar field, in (x, z), palm normal +z."""
     points = field["points"].values[:, [0, 2]]
     forces = field["force"].values[:, level][:, [0, 2]]
@@ -237,12 +246,15 @@ class PlanarAnalysis:
     field : xarray.Dataset
     region : Region
         In (x, z), m.
-    goal : PalmGoal
+    goal : StableGoal or PalmGoal
+    regions_by_goal : dict
+        The region under every goal name (:data:`handeval.region.GOAL_NAMES`).
     """
 
     field: xr.Dataset
     region: Region
-    goal: PalmGoal
+    goal: "StableGoal | PalmGoal"
+    regions_by_goal: dict = dataclasses.field(default_factory=dict)
 
     @property
     def area(self) -> float:
@@ -256,6 +268,11 @@ class PlanarAnalysis:
         out.update({k: (float(v) if isinstance(v, float) else int(v)) for k, v in self.region.summary().items()})
         out["area_m2"] = out.pop("volume")
         out["goal_area_m2"] = out.pop("goal_volume")
+        out["goal"] = "stable" if isinstance(self.goal, StableGoal) else "paper"
+        for name, region in self.regions_by_goal.items():
+            out[f"area_{name}_m2"] = float(region.volume)
+        if "stable" in self.regions_by_goal and "paper" in self.regions_by_goal:
+            out["seat"] = seat_summary(self.regions_by_goal["stable"], self.regions_by_goal["paper"].goal)["text"]
         out["n_points"] = int(len(status))
         out["status_counts"] = {STATUS_NAMES[k]: int((status == k).sum()) for k in sorted(STATUS_NAMES)}
         out["travel_limit_points"] = int(self.field["travel_limit"].values[:, -1].sum())
@@ -269,12 +286,21 @@ def planar_analysis(
     object_radius: float | None = None,
     spacing: float = RESOLUTIONS["coarse"][0],
     settings: CoupledSettings | None = None,
-    goal: PalmGoal | None = None,
+    goal: "str | StableGoal | PalmGoal" = "stable",
 ) -> PlanarAnalysis:
-    """Field, region and area of the planar coupled hand (see :func:`planar_field`)."""
+    """Field, region and area of the planar coupled hand (see :func:`planar_field`).
+
+    ``goal``: a goal name ("stable", the default, or "paper"; sized by
+    :func:`default_goal`) or a goal object. The regions under both named goals
+    are kept in ``regions_by_goal``.
+    """
     field = planar_field(design, object_radius=object_radius, spacing=spacing, settings=settings)
-    goal = goal or default_goal(float(field.attrs["object_radius"]), spacing)
-    return PlanarAnalysis(field=field, region=planar_region(field, goal=goal), goal=goal)
+    radius = float(field.attrs["object_radius"])
+    by_goal = {name: planar_region(field, goal=default_goal(radius, spacing, name)) for name in GOAL_NAMES}
+    if isinstance(goal, str):
+        chosen = default_goal(radius, spacing, goal)
+        return PlanarAnalysis(field=field, region=by_goal[goal], goal=chosen, regions_by_goal=by_goal)
+    return PlanarAnalysis(field=field, region=planar_region(field, goal=goal), goal=goal, regions_by_goal=by_goal)
 
 
 def save_planar(analysis: PlanarAnalysis, folder: str | Path) -> dict[str, Path]:

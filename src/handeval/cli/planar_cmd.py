@@ -23,6 +23,7 @@ def planar_command(
     spacing: Optional[str] = typer.Option(None, "--spacing", help="Grid spacing instead of the resolution's, e.g. 7.5mm."),
     levels: Optional[int] = typer.Option(None, "--levels", help="Actuator-force levels instead of the resolution's."),
     threads: int = typer.Option(1, "--threads", help="Simulation threads (0: every CPU)."),
+    goal: str = typer.Option("stable", "--goal", help="stable (default: a stable rest against the palm) or paper (the paper's goal)."),
 ) -> None:
     """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view and the data (netCDF, CSV)."""
     from handeval.analysis.planar import RESOLUTIONS, planar_analysis, save_planar
@@ -35,6 +36,8 @@ def planar_command(
         raise DesignError("--threads", threads, "0 (every CPU) or a positive thread count")
     if levels is not None and levels < 1:
         raise DesignError("--levels", levels, "at least one level")
+    if goal not in ("stable", "paper"):
+        raise DesignError("--goal", goal, "stable or paper")
     grid, default_levels = RESOLUTIONS[resolution]
     if spacing is not None:
         grid = quantity_option(spacing, "length", "--spacing")
@@ -45,7 +48,7 @@ def planar_command(
         raise DesignError("--radius", radius, "a positive length")
     design = load_design(design_file)
     settings = CoupledSettings(levels=levels or default_levels, nthread=threads)
-    analysis = planar_analysis(design, object_radius=object_radius, spacing=grid, settings=settings)
+    analysis = planar_analysis(design, object_radius=object_radius, spacing=grid, settings=settings, goal=goal)
     folder = output_path(output, folder=True)
     paths = save_planar(analysis, folder)
     png = fig5_png(analysis, folder / "planar_fig5.png")
@@ -53,7 +56,8 @@ def planar_command(
     summary = analysis.summary()
     typer.echo(
         f"acquisition region: {summary['count']} of {summary['n_elements']} triangles, "
-        f"area {summary['area_m2'] * 1e4:.4g} cm^2 (goal {summary['goal_area_m2'] * 1e4:.4g} cm^2); "
+        f"area {summary['area_m2'] * 1e4:.4g} cm^2 under the {summary['goal']} goal (goal {summary['goal_area_m2'] * 1e4:.4g} cm^2; "
+        f"{summary['area_stable_m2'] * 1e4:.4g} cm^2 stable, {summary['area_paper_m2'] * 1e4:.4g} cm^2 paper; {summary['seat']}); "
         f"{summary['travel_limit_points']} points at the travel limit; "
         + ", ".join(f"{count} {name}" for name, count in summary["status_counts"].items() if count)
     )
