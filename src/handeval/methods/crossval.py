@@ -1,0 +1,301 @@
+"""Cross-validation suite: method 3's acquisition region against method 1 (the direct test) on many cases.
+
+A suite file (TOML, e.g. ``examples/crossval_suite.toml``)::
+
+    [grid]                       # the starts of method 1 = the points of method 3
+    spacing = "10 mm"
+    half_width = "60 mm"         # |x|, |y| <= half_width
+    height = "80 mm"             # z from the object resting on the palm up by height
+
+    [[case]]
+    name = "cylinder 120/70 r40 mu0.5"
+    design = "paper_hand.toml"   # relative to the suite file
+    theta = "120 deg"            # the paper's layout (optional: keep the design's)
+    spacing = "70 mm"
+    radius = "40 mm"
+    friction = 0.5
+
+Per case, :func:`run_case` runs method 1 and the whole-hand method 3 field
+(8 tendon levels, no superposition) on the same grid and compares the regions
+on one triangulation (:func:`handeval.methods.compare.region_comparison`) under
+both goals, at full tension and along the ramp (:func:`ramp_region`). For a
+layout symmetric under y -> -y only the starts with y >= 0 are simulated and
+the rest is their mirror image (the finger layout is checked, not assumed).
+
+Where the two disagree is split by the position of each element's centroid
+(:func:`where_they_disagree`): *near the palm* (within two grid spacings of the
+seat height), *at the edge of reach* (within one spacing of the grid's side or
+top), otherwise *between fingers* or *in front of a finger* by the nearest of
+the fingers' directions and the gaps' directions about the palm axis.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from handeval.design.errors import DesignError
+from handeval.design.types import HandDesign
+from handeval.design.units import parse_scalar
+
+#: Parts of the compared volume where method 1 and method 3 disagree (see the module docstring).
+DISAGREEMENT_PLACES = ("near the palm", "at the edge of reach", "between fingers", "in front of a finger")
+#: Coordinates are compared after rounding to this, m (mirror images of grid nodes).
+COORDINATE_QUANTUM_M = 1e-9
+#: Tendon levels of method 3's ramp (the field layer's default).
+TENDON_LEVELS = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class SuiteGrid:
+    """The hand grid of a suite: spacing, half width and height, m."""
+
+    spacing: float = 0.01
+    half_width: float = 0.06
+    height: float = 0.08
+
+    def __post_init__(self) -> None:
+        for name in ("spacing", "half_width", "height"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise DesignError(f"grid.{name}", getattr(self, name), "a positive length")
+
+
+@dataclasses.dataclass(frozen=True)
+class CrossvalCase:
+    """One design, sphere and friction of a suite."""
+
+    name: str
+    design: HandDesign
+    radius: float
+    friction: float
+
+
+def load_suite(path: "str | Path") -> tuple[SuiteGrid, list[CrossvalCase]]:
+    """The grid and cases of a suite file (see the module docstring)."""
+    from handeval.design.layout import with_layout
+    from handeval.design.toml_format import load_design
+
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise DesignError("suite", str(path), f"a readable TOML suite file ({error})") from error
+    grid_table = dict(data.pop("grid", {}))
+    grid = SuiteGrid(**{k: parse_scalar(grid_table.pop(k), "length", f"grid.{k}") for k in list(grid_table)
+                        if k in ("spacing", "half_width", "height")})
+    if grid_table:
+        key = sorted(grid_table)[0]
+        raise DesignError(f"grid.{key}", grid_table[key], "spacing, half_width or height")
+    entries = data.pop("case", None)
+    if data:
+        key = sorted(data)[0]
+        raise DesignError(key, data[key], "only [grid] and [[case]] tables")
+    if not isinstance(entries, list) or not entries:
+        raise DesignError("case", entries, "a non-empty [[case]] array of tables")
+    cases = []
+    for i, entry in enumerate(entries):
+        entry = dict(entry)
+        where = f"case[{i}]"
+        if "design" not in entry or "radius" not in entry:
+            raise DesignError(where, sorted(entry), "a table with design and radius")
+        design = load_design(path.parent / entry.pop("design"))
+        if "theta" in entry or "spacing" in entry:
+            if "theta" not in entry or "spacing" not in entry:
+                raise DesignError(where, sorted(entry), "both theta and spacing, or neither")
+            design = with_layout(design, parse_scalar(entry.pop("theta"), "angle", f"{where}.theta"),
+                                 parse_scalar(entry.pop("spacing"), "length", f"{where}.spacing"))
+        radius = parse_scalar(entry.pop("radius"), "length", f"{where}.radius")
+        friction = entry.pop("friction", 0.0)
+        if not (isinstance(friction, (int, float)) and not isinstance(friction, bool) and friction >= 0):
+            raise DesignError(f"{where}.friction", friction, "a non-negative Coulomb coefficient")
+        name = entry.pop("name", f"case {i}")
+        if entry:
+            key = sorted(entry)[0]
+            raise DesignError(f"{where}.{key}", entry[key], "no such key (name, design, theta, spacing, radius, friction)")
+        cases.append(CrossvalCase(str(name), design, float(radius), float(friction)))
+    return grid, cases
+
+
+def suite_points(radius: float, grid: SuiteGrid) -> np.ndarray:
+    """(n, 3) hand-frame grid, m: ``|x|, |y| <= half_width``, ``z`` from ``radius`` up by ``height``."""
+    from handeval.methods.compare import Resolution, hand_grid
+
+    return hand_grid(radius, Resolution("suite", grid.spacing, grid.half_width, grid.height, TENDON_LEVELS, 1))
+
+
+def mirror_symmetric(design: HandDesign) -> bool:
+    """Whether the finger layout is its own mirror image under y -> -y (angle -> -angle)."""
+    def placements(sign: float) -> list[tuple[float, float]]:
+        full = 2 * math.pi
+        return sorted((round((sign * p.angle) % full, 9) % round(full, 9), round(p.spacing, 12)) for p in design.fingers)
+
+    return placements(1.0) == placements(-1.0)
+
+
+def _mirror_index(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the points with y >= 0, and for every point the index (into those) of its mirror image."""
+    half = np.flatnonzero(points[:, 1] >= -COORDINATE_QUANTUM_M)
+    keys = {tuple(np.round(points[i] / COORDINATE_QUANTUM_M).astype(np.int64)): j for j, i in enumerate(half)}
+    mirror = points * np.array([1.0, -1.0, 1.0])
+    index = np.array([keys[tuple(np.round((p if p[1] >= -COORDINATE_QUANTUM_M else m) / COORDINATE_QUANTUM_M)
+                                 .astype(np.int64))] for p, m in zip(points, mirror)])
+    return half, index
+
+
+def ramp_region(forces: np.ndarray, valid: np.ndarray, radius: float, tri) -> np.ndarray:
+    """Elements acquired along the tension ramp: the path follows each level's field in turn. (m,) bool.
+
+    ``forces`` (n, levels, 3) N and ``valid`` (n, levels). Starting in an
+    element, the object follows level 0's paths to where they end, continues
+    from that element under level 1, and so on; it is acquired when the last
+    level's path from there ends at a stable rest at the palm.
+    """
+    from handeval.region import StableGoal, acquisition_region
+
+    goal = StableGoal(radius)
+    at = np.arange(tri.n_elements)
+    region = None
+    for level in range(forces.shape[1]):
+        ok = valid[:, level]
+        region = acquisition_region(None, np.where(ok[:, None], forces[:, level], 0.0), goal, valid=ok, triangulation=tri)
+        end = region.rests.end_element
+        moved = end[at]
+        at = np.where(moved >= 0, moved, at)  # an excluded element keeps the object where it was
+    assert region is not None
+    label = region.rests.label[at]
+    stable = np.zeros(region.rests.n_rests + 1, dtype=bool)
+    stable[:-1] = region.rests.stable
+    return stable[label]
+
+
+def where_they_disagree(mask: np.ndarray, centroids: np.ndarray, volume: np.ndarray, design: HandDesign,
+                        radius: float, grid: SuiteGrid) -> dict[str, float]:
+    """Volume of ``mask`` (m,) in each of :data:`DISAGREEMENT_PLACES`, cm^3."""
+    height = centroids[:, 2] - radius
+    near_palm = height <= 2 * grid.spacing
+    edge = ((np.abs(centroids[:, :2]).max(axis=1) >= grid.half_width - grid.spacing)
+            | (height >= grid.height - grid.spacing)) & ~near_palm
+    angles = np.sort(np.array([p.angle for p in design.fingers]) % (2 * math.pi))
+    gaps = (angles + np.diff(np.append(angles, angles[0] + 2 * math.pi)) / 2) % (2 * math.pi)
+    phi = np.arctan2(centroids[:, 1], centroids[:, 0])
+
+    def nearest(directions: np.ndarray) -> np.ndarray:
+        return np.abs(np.angle(np.exp(1j * (phi[:, None] - directions[None, :])))).min(axis=1)
+
+    between = (nearest(gaps) < nearest(angles)) & ~near_palm & ~edge
+    front = ~near_palm & ~edge & ~between
+    return {name: float(volume[mask & part].sum()) * 1e6
+            for name, part in zip(DISAGREEMENT_PLACES, (near_palm, edge, between, front))}
+
+
+def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water") -> dict[str, Any]:
+    """Method 1 against method 3 on one case; JSON-ready numbers (volumes cm^3).
+
+    Returns ``name``, ``points``, ``simulated_starts``, ``method1_outcomes``,
+    ``seconds`` and, per reading of method 3 (``"stable"``, ``"paper"``: the
+    goal at full tension; ``"stable-ramp"``: the stable goal along the ramp),
+    the volumes, Jaccard, precision, recall and where they disagree.
+    """
+    from handeval.field import force_field
+    from handeval.field.engine import SettleSettings
+    from handeval.methods.compare import region_comparison
+    from handeval.methods.direct import direct_test
+    from handeval.methods.freebody import with_friction
+    from handeval.region import Triangulation
+
+    points = suite_points(case.radius, grid)
+    if mirror_symmetric(case.design):
+        half, index = _mirror_index(points)
+    else:
+        half, index = np.arange(len(points)), np.arange(len(points))
+    sim_points = points[half]
+    hand = with_friction(case.design, case.friction)
+    seconds = {}
+    t0 = time.perf_counter()
+    m1 = direct_test(hand, object_radius=case.radius, starts=sim_points, friction=case.friction, medium=medium,
+                     run=run, nthread=nthread)
+    seconds["method1"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    settle = dataclasses.replace(SettleSettings(), nthread=nthread)
+    m3 = force_field(hand, object_radius=case.radius, points=sim_points, tendon_levels=TENDON_LEVELS, settle=settle)
+    seconds["method3"] = time.perf_counter() - t0
+    mirrored = points[:, 1] < -COORDINATE_QUANTUM_M
+    sign = np.ones((len(points), 1, 3))
+    sign[mirrored, 0, 1] = -1.0  # a mirrored point's force is its image's with y negated
+    forces = m3.dataset["force"].values[index] * sign
+    valid = m3.valid[index]
+    outcome = m1.outcome[index]
+    tri = Triangulation(points)
+    out: dict[str, Any] = {
+        "name": case.name,
+        "design": case.design.name,
+        "radius_mm": case.radius * 1e3,
+        "friction": case.friction,
+        "points": int(len(points)),
+        "simulated_starts": int(len(sim_points)),
+        "method1_outcomes": _counts(outcome),
+        "readings": {},
+    }
+    compared = None
+    for goal in ("stable", "paper"):
+        cmp = region_comparison(case.design, case.radius, points, outcome, forces[:, -1], valid[:, -1],
+                                triangulation=tri, goal=goal)
+        out["readings"][goal] = _reading(cmp.method1, cmp.method3, cmp.compared, tri, case, grid)
+        if goal == "stable":
+            method1, compared = cmp.method1, cmp.compared
+    ramp = ramp_region(forces, valid, case.radius, tri)
+    out["readings"]["stable-ramp"] = _reading(method1, ramp & compared, compared, tri, case, grid)
+    out["seconds"] = {k: round(v, 2) for k, v in seconds.items()}
+    return out
+
+
+def _counts(outcome: np.ndarray) -> dict[str, int]:
+    from handeval.methods.direct import OUTCOME_NAMES
+
+    return {name: int(np.sum(outcome == code)) for code, name in OUTCOME_NAMES.items()}
+
+
+def _reading(m1: np.ndarray, m3: np.ndarray, compared: np.ndarray, tri, case: CrossvalCase, grid: SuiteGrid) -> dict:
+    from handeval.methods.superposition import region_jaccard
+
+    vol = tri.volumes
+    both = float(vol[m1 & m3].sum())
+    v1, v3 = float(vol[m1].sum()), float(vol[m3].sum())
+    return {
+        "method1_volume_cm3": v1 * 1e6,
+        "method3_volume_cm3": v3 * 1e6,
+        "jaccard": region_jaccard(m1, m3, vol),
+        "precision": both / v3 if v3 > 0 else math.nan,
+        "recall": both / v1 if v1 > 0 else math.nan,
+        "nothing_to_compare": bool(v1 == 0 and v3 == 0),
+        "compared_elements": int(compared.sum()),
+        "method3_only_cm3": where_they_disagree(m3 & ~m1, tri.centroids, vol, case.design, case.radius, grid),
+        "method1_only_cm3": where_they_disagree(m1 & ~m3, tri.centroids, vol, case.design, case.radius, grid),
+    }
+
+
+def suite_summary(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Median Jaccard per reading and friction class (frictionless, with friction), over comparable cases.
+
+    Cases where both regions are empty have no Jaccard (nothing to compare) and are counted apart.
+    """
+    out: dict[str, Any] = {}
+    readings = sorted({r for res in results for r in res["readings"]})
+    for reading in readings:
+        per: dict[str, Any] = {}
+        for label, pick in (("frictionless", lambda f: f == 0), ("friction", lambda f: f > 0)):
+            values = [res["readings"][reading]["jaccard"] for res in results if pick(res["friction"])]
+            finite = [v for v in values if not math.isnan(v)]
+            per[label] = {
+                "median_jaccard": float(np.median(finite)) if finite else math.nan,
+                "cases": len(values),
+                "nothing_to_compare": len(values) - len(finite),
+            }
+        out[reading] = per
+    return out

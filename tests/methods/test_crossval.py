@@ -1,0 +1,89 @@
+"""The cross-validation suite (issue 11): method 1 against method 3 case by case, on real simulations."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from handeval import load_design, with_layout
+from handeval.methods import direct_test, pullout_test
+from handeval.methods.crossval import DISAGREEMENT_PLACES, SuiteGrid, load_suite, mirror_symmetric, run_case, suite_summary
+from handeval.methods.direct import ACQUIRED
+from handeval.methods.pullout import PULLED_OUT, PullSettings
+
+# A tiny grid for CI: 3 x 3 x 2 starts at 20 mm (12 simulated with the mirror).
+TINY = SuiteGrid(spacing=0.02, half_width=0.02, height=0.02)
+
+
+@pytest.fixture(scope="module")
+def suite(examples_dir):
+    return load_suite(examples_dir / "crossval_suite.toml")
+
+
+def test_the_shipped_suite_has_what_the_issue_asks(suite):
+    grid, cases = suite
+    assert len(cases) >= 8 and grid.spacing == pytest.approx(0.01)
+    shapes = {p.shape for c in cases for p in c.design.finger.phalanges}
+    assert shapes == {"cylinder", "box"}
+    assert {c.friction for c in cases} == {0.0, 0.5}
+    assert min(c.radius for c in cases) >= 0.02 - 1e-12 and max(c.radius for c in cases) <= 0.05 + 1e-12
+    assert len({(round(math.degrees(c.design.fingers[1].angle)), round(c.design.fingers[0].spacing * 1e3)) for c in cases}) >= 3
+    assert all(mirror_symmetric(c.design) for c in cases)
+
+
+@pytest.fixture(scope="module")
+def tiny_results(suite):
+    _, cases = suite
+    return [run_case(case, TINY) for case in cases]
+
+
+def test_the_suite_runs_at_a_tiny_size(suite, tiny_results):
+    _, cases = suite
+    assert [r["name"] for r in tiny_results] == [c.name for c in cases]
+    for res in tiny_results:
+        assert res["points"] == 18 and res["simulated_starts"] == 12
+        assert sum(res["method1_outcomes"].values()) == res["points"]
+        for reading in ("stable", "paper", "stable-ramp"):
+            r = res["readings"][reading]
+            empty = r["method1_volume_cm3"] == 0 and r["method3_volume_cm3"] == 0
+            assert r["nothing_to_compare"] == empty
+            assert math.isnan(r["jaccard"]) == empty  # two empty regions are never agreement
+            if not empty:
+                assert 0 <= r["jaccard"] <= 1
+            for side in ("method3_only_cm3", "method1_only_cm3"):
+                assert set(r[side]) == set(DISAGREEMENT_PLACES)
+    summary = suite_summary(tiny_results)
+    for per in summary.values():
+        assert per["frictionless"]["cases"] + per["friction"]["cases"] == len(cases)
+
+
+def test_the_mirror_maps_every_start_to_a_simulated_image():
+    """Only y >= 0 is simulated for a symmetric layout; every other start is the image of a simulated one."""
+    from handeval.methods.crossval import _mirror_index, suite_points
+
+    points = suite_points(0.04, TINY)
+    half, index = _mirror_index(points)
+    assert np.all(points[half, 1] >= 0) and len(half) < len(points)
+    images = np.column_stack([points[:, 0], np.abs(points[:, 1]), points[:, 2]])
+    np.testing.assert_allclose(points[half][index], images, atol=1e-12)
+
+
+def test_a_layout_that_is_not_symmetric_is_not_mirrored(paper_design):
+    assert mirror_symmetric(with_layout(paper_design, math.radians(120), 0.07))
+    turned = paper_design.replace(fingers=tuple(dataclasses.replace(p, angle=p.angle + 0.1) for p in paper_design.fingers))
+    assert not mirror_symmetric(turned)
+
+
+def test_method1_acquires_what_method2_shows_is_held(examples_dir):
+    """Box hand, s = 70 mm, r = 40 mm, friction 0.5: the pull-out test finds a grasp that holds
+    along the palm normal, and the direct test started at the seat acquires the sphere."""
+    box = with_layout(load_design(examples_dir / "paper_hand_box.toml"), math.radians(120), 0.07)
+    radius = 0.04
+    pull = pullout_test(box, object_radius=radius, directions=np.array([[0.0, 0.0, 1.0]]), friction=0.5,
+                        pull=PullSettings(growth=2.0, bisections=1, level_time=0.5))
+    assert pull.status[0] == PULLED_OUT and pull.pullout_force[0] > 0  # held until a finite force pulls it out
+    direct = direct_test(box, object_radius=radius, starts=np.array([[0.0, 0.0, radius + 1e-4]]), friction=0.5)
+    assert direct.outcome[0] == ACQUIRED
