@@ -25,6 +25,7 @@ ALL_EXAMPLES = sorted(EXAMPLES.glob("*.toml"))
 NON_DESIGN_KINDS: dict[str, str] = {
     "series": "handeval.study.sweep:load_study",  # study files: [[series]] of designs and sweeps
     "job": "handeval.study.cluster:read_cluster_config",  # cluster configurations: [job]
+    "case": "handeval.methods.crossval:load_suite",  # cross-validation suites: [[case]] of designs
 }
 
 

@@ -85,6 +85,11 @@ class RunSettings:
             raise DesignError("run.max_time", self.max_time, "at least ramp_time plus the settling window")
 
 
+#: Method 1's quasi-static mode, with the ``"quasi-static"`` medium (strong viscous drag): the tension
+#: ramps over 4 s instead of 1 s and a start is given 12 s to settle.
+QUASI_STATIC_RUN = RunSettings(ramp_time=4.0, max_time=12.0)
+
+
 @dataclass
 class DirectTestResult:
     """What method 1 found, per start (hand frame, SI).
@@ -252,6 +257,7 @@ def direct_test(
     run: RunSettings | None = None,
     engine: EngineSettings | None = None,
     nthread: int = 1,
+    quasi_static: bool = False,
 ) -> DirectTestResult:
     """Method 1: release a free sphere at each start and classify where it ends.
 
@@ -278,6 +284,11 @@ def direct_test(
         :data:`DEFAULT_FRICTION_ENGINE`.
     nthread : int
         Threads of the batch (results are bit-identical at any count).
+    quasi_static : bool
+        The quasi-static mode: the ``"quasi-static"`` medium (strong viscous
+        drag) and :data:`QUASI_STATIC_RUN` (a slow ramp) unless ``medium`` or
+        ``run`` are given otherwise. The object then moves along the force,
+        as method 3's region assumes.
 
     Returns
     -------
@@ -289,6 +300,9 @@ def direct_test(
     check_friction(friction)
     if not object_radius > 0:
         raise DesignError("object_radius", object_radius, "a positive radius in m")
+    if quasi_static:
+        medium = "quasi-static" if medium == "water" else medium
+        run = run or QUASI_STATIC_RUN
     medium = resolve_medium(medium)
     goal = goal or PalmGoal(object_radius)
     run = run or RunSettings()

@@ -73,6 +73,11 @@ MEDIA: dict[str, Medium] = {
     "water-gravity": Medium("water-gravity", 1000.0, 1.0e-3, gravity=True, object_density=1050.0, buoyancy=True),
     "air": Medium("air", 1.2, 1.8e-5, gravity=True, object_density=1000.0),
     "air-no-gravity": Medium("air-no-gravity", 1.2, 1.8e-5, gravity=False, object_density=1000.0),
+    # Method 1's quasi-static mode (with a slow ramp, :data:`handeval.methods.direct.QUASI_STATIC_RUN`):
+    # no gravity and a viscous fluid, 10 Pa*s (a heavy syrup), so that the object moves along the
+    # force, overdamped: a 40 mm water-density sphere's velocity relaxes in m / (6 pi mu r) = 0.04 s.
+    # In that limit the direct test asks method 3's question.
+    "quasi-static": Medium("quasi-static", 0.0, 10.0, gravity=False, object_density=1000.0),
 }
 
 
