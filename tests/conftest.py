@@ -18,3 +18,12 @@ def paper_design():
     from handeval import load_design
 
     return load_design(EXAMPLES / "paper_hand.toml")
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """One headless system Chromium for the session's page checks (tests/browser_pages.py); fails without it."""
+    from browser_pages import Browser
+
+    with Browser() as running:
+        yield running

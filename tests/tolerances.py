@@ -178,3 +178,13 @@ PLANAR_MIRROR_ATOL_N = 1e-6
 PLANAR_MIRROR_REGION_RTOL = 0.2
 
 # --- study ---------------------------------------------------------------------
+
+# --- report (HTML pages in a real browser) ---------------------------------------
+# A figure "renders" when its screenshot (or a 3-D scene's part of it) shows at least
+# this many distinct colours: a blank or failed plotly div is one flat colour (white,
+# or white plus a border); a drawn scene has antialiased axes, grid and traces, hundreds.
+BROWSER_MIN_COLOURS = 16
+# ... and at least this fraction of its pixels not near-white (channel < 235): an empty
+# 3-D scene still shows its shaded axis planes (about a quarter of the scene), so 2% is
+# far below a drawn one and far above a blank one (0).
+BROWSER_MIN_INK_FRACTION = 0.02
