@@ -12,7 +12,7 @@ import pytest
 from handeval.cli import run_app
 from handeval.report.table import read_csv
 
-FIGURES = ("fig7_force_fields.png", "fig7_force_fields.html", "fig8_regions.png", "fig8_regions.html", "fig9_volume_curves.png")
+FIGURES = ("fig7_force_fields.png", "fig8_regions.png", "fig9_volume_curves.png", "report.html")
 
 
 @pytest.fixture(scope="module")
@@ -131,3 +131,16 @@ def test_store_gc_keeps_every_chunk_the_paper_run_uses(paper_run, shared_store):
     after = sorted(p.name for p in shared_store.rglob("*.nc"))
     assert after == before
     ResultStore(shared_store)  # still opens
+
+
+def test_the_pages_load_offline_in_a_browser_and_their_figures_render(paper_run, browser):
+    from browser_pages import check_pages
+
+    assert (paper_run / "plotly.min.js").stat().st_size > 1_000_000
+    checks = check_pages(browser, paper_run, {"report.html": 2})  # Figs. 7 and 8 in the one page
+    report = checks["report.html"]
+    assert [len(f["parts"]) - 1 for f in report.figures] == [2, 5]  # Fig. 7: 2 scenes; Fig. 8: 4 cylinder + 1 box layouts
+    text = (paper_run / "report.html").read_text()
+    for heading in ("Finding 1: finger spacing", "Finding 3: box phalanges", "Wall time per stage"):
+        assert heading in text
+    assert 'src="fig9_volume_curves.png"' in text

@@ -32,3 +32,14 @@ def test_a_bad_study_file_is_one_line_and_exit_2(tmp_path, capsys, examples_dir)
     assert run_app(["study", str(bad), "-o", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "stiffnes" in err[0]
+
+
+def test_the_study_report_page_loads_offline_in_a_browser(tmp_path, examples_dir, shared_store, browser):
+    from browser_pages import check_pages
+
+    out = tmp_path / "study"
+    assert run_app(["study", str(examples_dir / "paper_analysis2.toml"), "-o", str(out), *ARGS, "--store-dir", str(shared_store)]) == 0
+    check_pages(browser, out, {"report.html": 0})
+    text = (out / "report.html").read_text()
+    assert 'src="volume_by_parameter.png"' in text and "<h2" in text and "<table>" in text
+    assert f"<td>{read_csv(out / 'results.csv')[0]['series']}</td>" in text

@@ -129,3 +129,14 @@ def test_compare_bad_input_is_one_line_exit_2(tmp_path, examples_dir, capsys, ar
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0]
     assert not out.exists()
+
+
+def test_the_report_page_loads_offline_in_a_browser(report_dir, summary, browser):
+    from browser_pages import check_pages
+
+    checks = check_pages(browser, report_dir, {"report.html": 1})  # the regions in 3-D, interactive
+    assert len(checks["report.html"].figures[0]["parts"]) == 1 + len(summary["cases"])  # one scene per friction case
+    text = (report_dir / "report.html").read_text()
+    for name in ("regions.png", "pullout.png", "superposition.png"):
+        assert f'src="{name}"' in text
+    assert f"<td>{fmt(summary['cases'][0]['friction'])}</td><td>{fmt(summary['cases'][0]['regions']['method1_volume_cm3'])}</td>" in text

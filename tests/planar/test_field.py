@@ -112,7 +112,9 @@ def test_fig5_png(analysis, tmp_path):
     assert "plotly" in html and "leads to the palm" in html and "goal at the palm" in html
 
 
-def test_cli(examples_dir, tmp_path, capsys):
+def test_cli(examples_dir, tmp_path, capsys, browser):
+    from browser_pages import check_pages
+
     out = tmp_path / "planar"
     code = run_app(["planar", str(examples_dir / "planar_coupled.toml"), "-o", str(out), "--resolution", "test"])
     assert code == 0
@@ -128,6 +130,15 @@ def test_cli(examples_dir, tmp_path, capsys):
     np.testing.assert_array_equal(csv["force_x_N"], ds["force"].values[:, -1, 0])
     region_csv = np.genfromtxt(out / "planar_region.csv", delimiter=",", names=True)
     assert region_csv["area_m2"][region_csv["reaches_goal"] == 1].sum() == pytest.approx(summary["area_m2"])
+    # the report: its numbers are the summary's; both pages load offline and draw Fig. 5
+    report = (out / "report.md").read_text()
+    assert f"| triangles leading to the palm | {summary['count']} of {summary['n_elements']} |" in report
+    assert f"| area [cm^2] | {summary['area_m2'] * 1e4:.4g} |" in report
+    checks = check_pages(browser, out, {"report.html": 1, "planar_fig5.html": 1})
+    assert all(len(c.figures[0]["parts"]) == 1 for c in checks.values())  # a 2-D figure: no 3-D scene
+    assert (out / "planar_fig5.html").stat().st_size < 200_000  # plotly.js is not inlined, it is plotly.min.js
+    text = (out / "report.html").read_text()
+    assert 'src="planar_fig5.png"' in text and "Acquisition region" in text
 
 
 def test_cli_bad_input(examples_dir, tmp_path, capsys):

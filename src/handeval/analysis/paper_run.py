@@ -1,8 +1,9 @@
 """``handeval paper``: Analysis II end to end, into one output folder.
 
 Writes ``results.csv`` (one row per layout and radius), ``findings.json``,
-``report.md``, and the figures ``fig7_force_fields.{png,html}``,
-``fig8_regions.{png,html}``, ``fig9_volume_curves.png``.
+``report.md``, the figures ``fig7_force_fields.png``, ``fig8_regions.png``,
+``fig9_volume_curves.png``, and ``report.html``: the report with every
+figure, Figs. 7 and 8 interactive (offline: ``plotly.min.js`` beside it).
 
 Besides the sweep, the report's checks use the same fields:
 
@@ -158,7 +159,7 @@ def figure_panels(result: StudyResult, findings: dict[str, Any]) -> dict[str, An
     """The inputs of Figs. 7 and 8, from the study's fields."""
     from handeval.design.layout import RigidTransform
     from handeval.region.superpose import field_arrays
-    from handeval.report.figures import finger_rest_segments, quiver_panel
+    from handeval.report.figures import finger_rest_parts, quiver_panel
 
     rows = result.rows
     radii = sorted({r["radius_mm"] for r in select(rows, series="cylinder")})
@@ -177,9 +178,9 @@ def figure_panels(result: StudyResult, findings: dict[str, Any]) -> dict[str, An
     hand_panel = quiver_panel(sup.points, sup.force, sup.valid)
     identity = RigidTransform(np.eye(3), np.zeros(3))
     fig7 = [
-        (f"(a) one finger, r = {r7:g} mm (finger frame)", finger_panel, finger_rest_segments(design7, [identity])),
+        (f"(a) one finger, r = {r7:g} mm (finger frame)", finger_panel, finger_rest_parts(design7, [identity])),
         (f"(b) hand, theta = {theta_ref:g} deg, s = {s7:g} mm, r = {r7:g} mm", hand_panel,
-         finger_rest_segments(design7, finger_transforms(design7))),
+         finger_rest_parts(design7, finger_transforms(design7))),
     ]
 
     r8 = nearest(radii, FIG8_RADIUS_MM)
@@ -192,14 +193,14 @@ def figure_panels(result: StudyResult, findings: dict[str, Any]) -> dict[str, An
         _, region = result.layout(i, r8 * 1e-3)
         design = result.cases[i].design
         fig8.append((f"({letter}) cylinders, theta = {theta:g} deg: {region.volume * 1e6:.1f} cm^3, {region.count} elements",
-                     region, finger_rest_segments(design, finger_transforms(design))))
+                     region, finger_rest_parts(design, finger_transforms(design))))
     box_rows = select(rows, series="box", radius_mm=r8)
     if box_rows:
         i = case_index(result, "box", theta_ref, nearest(sorted({r["s_mm"] for r in box_rows}), s8))
         _, region = result.layout(i, r8 * 1e-3)
         design = result.cases[i].design
         fig8.append((f"(e) boxes, theta = {theta_ref:g} deg: {region.volume * 1e6:.1f} cm^3, {region.count} elements",
-                     region, finger_rest_segments(design, finger_transforms(design))))
+                     region, finger_rest_parts(design, finger_transforms(design))))
     return {"fig7": fig7, "fig8": fig8, "fig8_s_mm": s8, "fig8_radius_mm": r8, "fig7_radius_mm": r7}
 
 
@@ -221,7 +222,8 @@ def run_paper(
 def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: str, *, started: float | None = None) -> PaperRun:
     """Checks, figures and report of a finished paper study, written into ``out_dir``."""
     from handeval.analysis.paper import RESOLUTIONS
-    from handeval.report.figures import fig7, fig8, fig9
+    from handeval.report.figures import fig7, fig7_figure, fig8, fig8_figure, fig9
+    from handeval.report.html import ReportFigure, write_html_report
     from handeval.report.paper_report import write_paper_report
 
     out = Path(out_dir)
@@ -239,6 +241,8 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
 
     start = time.perf_counter()
     panels = figure_panels(result, findings)
+    interactive7 = fig7_figure(panels["fig7"], study.grid.hand_spacing * 1e3)
+    interactive8 = fig8_figure(panels["fig8"])
     files += fig7(out, panels["fig7"], study.grid.hand_spacing * 1e3)
     files += fig8(out, panels["fig8"])
     files += fig9(out, result.rows, {r: v["best_s_mm"] for r, v in findings["spacing"]["per_radius"].items()})
@@ -268,7 +272,16 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
     document = {"findings": findings, "checks": checks, "timings_s": timings, "meta": _jsonable(meta)}
     (out / "findings.json").write_text(json.dumps(_jsonable(document), indent=1, sort_keys=True))
     files.append(out / "findings.json")
-    files.append(write_paper_report(out / "report.md", result.rows, findings, checks, timings, meta))
+    report = write_paper_report(out / "report.md", result.rows, findings, checks, timings, meta)
+    files.append(report)
+    files.append(write_html_report(out, title="Analysis II: finger layout and acquisition volume", markdown=report.read_text(),
+                                   figures=[
+                                       ReportFigure(interactive7, f"Fig. 7: force fields at r = {panels['fig7_radius_mm']:g} mm "
+                                                    "(cones: direction and |F|; drag to turn)."),
+                                       ReportFigure(interactive8, f"Fig. 8: acquisition regions at r = {panels['fig8_radius_mm']:g} mm, "
+                                                    f"s = {panels['fig8_s_mm']:g} mm (boundary surfaces; fingers at rest)."),
+                                       ReportFigure(out / "fig9_volume_curves.png", "Fig. 9: volume against orientation and spacing."),
+                                   ]))  # fmt: skip
     timings["report"] = time.perf_counter() - start
     return PaperRun(out, result, findings, checks, timings, files)
 

@@ -137,7 +137,16 @@ def _polygon_trace(polygons: np.ndarray, colour: str, name: str):
 
 
 def fig5_html(analysis: PlanarAnalysis, path: str | Path) -> Path:
-    """Write an interactive view of Fig. 5 (plotly, self-contained HTML) and return its path."""
+    """Write an interactive view of Fig. 5 (plotly; plotly.js from the page's folder) and return its path."""
+    from handeval.report.html import write_plotly_page
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return write_plotly_page(path, fig5_figure(analysis))
+
+
+def fig5_figure(analysis: PlanarAnalysis):
+    """The interactive Fig. 5 as a plotly figure (region, triangles, force directions, |F| on hover, fingers)."""
     import plotly.graph_objects as go
 
     region = analysis.region
@@ -204,7 +213,4 @@ def fig5_html(analysis: PlanarAnalysis, path: str | Path) -> Path:
         yaxis=dict(scaleanchor="x", scaleratio=1),
         template="plotly_white",
     )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.write_html(path, include_plotlyjs=True, full_html=True)
-    return path
+    return fig

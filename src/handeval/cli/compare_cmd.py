@@ -20,9 +20,10 @@ def compare_command(
     friction: float = typer.Option(0.5, "--friction", help="Coulomb coefficient of the second case (the first is frictionless)."),
     medium: str = typer.Option("water", "--medium", help="Methods 1 and 2: water, water-gravity, air, air-no-gravity."),
 ) -> None:
-    """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (Markdown and PNG) to -o."""
+    """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (report.md, PNG figures, report.html) to -o."""
     from handeval.methods.compare import compare_methods, resolve_resolution
-    from handeval.methods.compare_report import write_report
+    from handeval.methods.compare_report import regions_figure, write_report
+    from handeval.report.html import ReportFigure, write_html_report
     from handeval.methods.medium import resolve_medium
 
     design = load_design(design_file)
@@ -35,5 +36,9 @@ def compare_command(
         design, object_radius=object_radius, resolution=res, friction=friction, medium=medium,
         progress=lambda line: typer.echo(line, err=True),
     )  # fmt: skip
-    path = write_report(comparison, output_path(output, folder=True))
-    typer.echo(f"wrote {path}")
+    folder = output_path(output, folder=True)
+    path = write_report(comparison, folder)
+    page = write_html_report(folder, title=f"Cross-validation of method 3: {design.name}", markdown=path.read_text(),
+                             figures=[ReportFigure(regions_figure(comparison), "Element centroids by the method that "
+                                                   "acquires them, in 3-D (the x-z projection is regions.png).")])  # fmt: skip
+    typer.echo(f"wrote {path}, {page}")

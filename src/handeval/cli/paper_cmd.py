@@ -48,7 +48,8 @@ def paper_command(
 ) -> None:
     """Analysis II of Aukes & Cutkosky: volume against finger orientation and spacing, 4 spheres, box variant.
 
-    Writes results.csv, findings.json, report.md and Figs. 7-9 (PNG, and HTML for the 3-D ones) into OUTPUT.
+    Writes results.csv, findings.json, report.md, Figs. 7-9 (PNG) and report.html (the report with every figure,
+    the 3-D ones interactive; opens offline) into OUTPUT.
     """
     from handeval.analysis.paper import RESOLUTIONS
     from handeval.analysis.paper_run import run_paper
@@ -61,4 +62,4 @@ def paper_command(
     with executor, store_session(result_store):
         run = run_paper(folder, resolution=resolution, executor=executor, store=result_store, progress=progress)
     stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in run.timings.items())
-    typer.echo(f"wrote {folder}/report.md, results.csv and figures ({stages})")
+    typer.echo(f"wrote {folder}/report.html, report.md, results.csv and figures ({stages})")

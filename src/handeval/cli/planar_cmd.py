@@ -24,9 +24,11 @@ def planar_command(
     levels: Optional[int] = typer.Option(None, "--levels", help="Actuator-force levels instead of the resolution's."),
     threads: int = typer.Option(1, "--threads", help="Simulation threads (0: every CPU)."),
 ) -> None:
-    """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view and the data (netCDF, CSV)."""
+    """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view, report.md and report.html
+    (one offline page) and the data (netCDF, CSV)."""
     from handeval.analysis.planar import RESOLUTIONS, planar_analysis, save_planar
     from handeval.analysis.planar_plot import fig5_html, fig5_png
+    from handeval.analysis.planar_report import write_planar_report
     from handeval.analysis.planar_settle import CoupledSettings
 
     if resolution not in RESOLUTIONS:
@@ -50,6 +52,7 @@ def planar_command(
     paths = save_planar(analysis, folder)
     png = fig5_png(analysis, folder / "planar_fig5.png")
     html = fig5_html(analysis, folder / "planar_fig5.html")
+    reports = write_planar_report(analysis, folder, list(paths.values()))
     summary = analysis.summary()
     typer.echo(
         f"acquisition region: {summary['count']} of {summary['n_elements']} triangles, "
@@ -57,5 +60,5 @@ def planar_command(
         f"{summary['travel_limit_points']} points at the travel limit; "
         + ", ".join(f"{count} {name}" for name, count in summary["status_counts"].items() if count)
     )
-    for path in (png, html, *paths.values()):
+    for path in (*reports, png, html, *paths.values()):
         typer.echo(f"wrote {path}")

@@ -52,7 +52,7 @@ def study_command(
 ) -> None:
     """Run STUDY_FILE: one finger field per finger design and radius, superposed for every layout.
 
-    Writes results.csv, report.md and volume_by_parameter.png into OUTPUT.
+    Writes results.csv, report.md, volume_by_parameter.png and report.html (all in one page) into OUTPUT.
     """
     from handeval.design.errors import DesignError
     from handeval.report.study_report import write_study_outputs

@@ -1,4 +1,5 @@
-"""The cross-validation report of :func:`handeval.methods.compare.compare_methods`: Markdown and PNG figures.
+"""The cross-validation report of :func:`handeval.methods.compare.compare_methods`: Markdown and PNG figures,
+and the regions as an interactive 3-D figure (:func:`regions_figure`, for ``report.html``).
 
 Every number in ``report.md`` is formatted by :func:`fmt` from
 ``summary.json`` (written beside it with the data files by
@@ -147,6 +148,34 @@ def _draw_regions(ax, case) -> None:
         ax.scatter(c[mask, 0], c[mask, 2], s=12, c=colour, label=f"{label} ({int(mask.sum())})")
     ax.set_xlabel("element centroid x (mm)")
     ax.set_ylabel("z above the palm (mm)")
+
+
+def regions_figure(comparison):
+    """The two regions in 3-D, one interactive plotly scene per friction case: the element centroids (mm) of
+    :func:`_draw_regions`, by which method acquires them."""
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    n = len(comparison.cases)
+    fig = make_subplots(rows=1, cols=n, specs=[[{"type": "scene"}] * n],
+                        subplot_titles=[f"mu = {case.friction:g}" for case in comparison.cases])  # fmt: skip
+    colours = {"neither": "#bbbbbb", "both": "#2ca02c", "method 3 only": "#ff7f0e", "method 1 only": "#1f77b4"}
+    for k, case in enumerate(comparison.cases):
+        r = case.regions
+        c = r.centroids * 1e3
+        groups = (
+            (r.compared & ~r.method1 & ~r.method3, "neither"),
+            (r.method1 & r.method3, "both"),
+            (r.method3 & ~r.method1, "method 3 only"),
+            (r.method1 & ~r.method3, "method 1 only"),
+        )
+        for mask, label in groups:
+            fig.add_trace(go.Scatter3d(x=c[mask, 0], y=c[mask, 1], z=c[mask, 2], mode="markers", legendgroup=label,
+                                       name=f"{label}", showlegend=k == 0, opacity=0.35 if label == "neither" else 0.9,
+                                       marker=dict(size=3, color=colours[label])), row=1, col=k + 1)  # fmt: skip
+    fig.update_scenes(xaxis_title="x [mm]", yaxis_title="y [mm]", zaxis_title="z above the palm [mm]", aspectmode="data")
+    fig.update_layout(height=550)
+    return fig
 
 
 def _draw_pullout(ax, case) -> None:

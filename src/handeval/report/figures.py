@@ -1,8 +1,10 @@
 """Figures of Analysis II: Fig. 7 (force fields), Fig. 8 (acquisition regions), Fig. 9 (volume curves).
 
-PNG files through matplotlib (Agg); the 3-D figures also as interactive HTML
-through plotly (loaded from a CDN when the file is opened). Lengths are shown
-in mm, forces in N, volumes in cm^3.
+PNG files through matplotlib (Agg); the 3-D figures also as interactive plotly
+figures (:func:`fig7_figure`, :func:`fig8_figure`), embedded in ``report.html``
+(:mod:`handeval.report.html`, plotly.js from the output folder). Fingers are drawn at rest, each phalanx as a line
+(cylinders) or as a box (box phalanges). Lengths are shown in mm, forces in N,
+volumes in cm^3.
 """
 
 from __future__ import annotations
@@ -35,13 +37,82 @@ def _subsample(index: np.ndarray, limit: int) -> np.ndarray:
     return index[np.linspace(0, len(index) - 1, limit).astype(int)]
 
 
-def finger_rest_segments(design: Any, transforms: Sequence[Any]) -> list[np.ndarray]:
-    """Each finger's straight rest pose as a (2, 3) segment, m, in the frame the transforms map to."""
+# The 12 edges and 6 faces (as two triangles each) of a box given by :func:`finger_rest_parts`' corner order.
+BOX_EDGES = ((0, 1), (1, 3), (3, 2), (2, 0), (4, 5), (5, 7), (7, 6), (6, 4), (0, 4), (1, 5), (2, 6), (3, 7))
+BOX_FACES = (
+    (0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1),
+    (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3),
+)  # fmt: skip
+FINGER_COLOUR = "black"
+# The interactive scenes' starting view point (plotly's default, 1.25 on each axis, crops the tall fingers).
+CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
+BOX_FACE_RGBA = (0.35, 0.35, 0.35, 0.55)
+
+
+def finger_rest_parts(design: Any, transforms: Sequence[Any]) -> list[np.ndarray]:
+    """Each phalanx of each finger at its rest angle, m, in the frame the transforms map to.
+
+    A round phalanx (cylinder, capsule) is its axis, a (2, 3) segment; a box
+    phalanx is its 8 corners, (8, 3): corner ``4 * a + 2 * b + c`` is at the
+    start (a = 0) or end (a = 1) of the phalanx, the palm side (b = 0, -x of
+    the finger frame) or the back, and -y (c = 0) or +y.
+    """
     out = []
     for transform in transforms:
-        local = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, design.finger.length]])
-        out.append(transform.apply(local))
+        start, angle = np.zeros(3), 0.0
+        for phalanx, joint in zip(design.finger.phalanges, design.finger.joints):
+            angle += joint.rest
+            axis = np.array([math.sin(angle), 0.0, math.cos(angle)])  # along the phalanx (finger frame)
+            end = start + phalanx.length * axis
+            if phalanx.shape == "box":
+                normal = np.array([math.cos(angle), 0.0, -math.sin(angle)]) * phalanx.half_depth  # closing direction
+                side = np.array([0.0, phalanx.half_width, 0.0])
+                corners = [p + b * normal + c * side for p in (start, end) for b in (-1, 1) for c in (-1, 1)]
+                out.append(transform.apply(np.array(corners)))
+            else:
+                out.append(transform.apply(np.array([start, end])))
+            start = end
     return out
+
+
+def _draw_parts_mpl(ax: Any, parts: Sequence[np.ndarray]) -> None:
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    for part in parts:
+        mm = part * 1e3
+        if len(mm) == 2:
+            ax.plot(*mm.T, color=FINGER_COLOUR, linewidth=3)
+        else:
+            ax.add_collection3d(Poly3DCollection(mm[np.array(BOX_FACES)], facecolor=BOX_FACE_RGBA,
+                                                 edgecolor=FINGER_COLOUR, linewidth=0.6))  # fmt: skip
+
+
+def _parts_traces(parts: Sequence[np.ndarray]) -> list[Any]:
+    """plotly traces of the finger parts: one line trace for the round phalanges, one mesh for the boxes."""
+    import plotly.graph_objects as go
+
+    lines: list[list[float | None]] = [[], [], []]
+    edges: list[list[float | None]] = [[], [], []]
+    boxes = [p * 1e3 for p in parts if len(p) == 8]
+    for part in parts:
+        mm = part * 1e3
+        pairs = [(0, 1)] if len(mm) == 2 else BOX_EDGES
+        target = lines if len(mm) == 2 else edges
+        for a, b in pairs:
+            for k in range(3):
+                target[k] += [mm[a, k], mm[b, k], None]
+    traces = []
+    if lines[0]:
+        traces.append(go.Scatter3d(x=lines[0], y=lines[1], z=lines[2], mode="lines", line=dict(color=FINGER_COLOUR, width=8),
+                                   showlegend=False, hoverinfo="skip"))  # fmt: skip
+    if boxes:
+        verts = np.concatenate(boxes)
+        faces = np.concatenate([np.array(BOX_FACES) + 8 * k for k in range(len(boxes))])
+        traces.append(go.Mesh3d(x=verts[:, 0], y=verts[:, 1], z=verts[:, 2], i=faces[:, 0], j=faces[:, 1], k=faces[:, 2],
+                                color="dimgray", opacity=0.6, flatshading=True, showlegend=False, hoverinfo="skip"))  # fmt: skip
+        traces.append(go.Scatter3d(x=edges[0], y=edges[1], z=edges[2], mode="lines", line=dict(color=FINGER_COLOUR, width=3),
+                                   showlegend=False, hoverinfo="skip"))  # fmt: skip
+    return traces
 
 
 def quiver_panel(points: np.ndarray, force: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
@@ -53,17 +124,19 @@ def quiver_panel(points: np.ndarray, force: np.ndarray, mask: np.ndarray) -> dic
 
 
 def fig7(out_dir: Path, panels: Sequence[tuple[str, dict[str, np.ndarray], list[np.ndarray]]], spacing_mm: float) -> list[Path]:
-    """Fig. 7: 3-D quivers. ``panels``: (title, :func:`quiver_panel` output, finger segments in m)."""
+    """Fig. 7: 3-D quivers as ``fig7_force_fields.png`` (matplotlib); interactive: :func:`fig7_figure`.
+
+    ``panels``: (title, :func:`quiver_panel` output, :func:`finger_rest_parts` in m).
+    """
     plt = _pyplot()
     fig = plt.figure(figsize=(6.0 * len(panels), 5.5))
-    for k, (title, q, segments) in enumerate(panels):
+    for k, (title, q, parts) in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), k + 1, projection="3d")
         if len(q["xyz"]):
             length = 0.9 * spacing_mm
             colors = plt.cm.viridis(q["mag"] / max(q["mag"].max(), 1e-12))
             ax.quiver(*q["xyz"].T, *(q["dir"] * length).T, colors=colors, linewidth=0.6, arrow_length_ratio=0.3)
-        for seg in segments:
-            ax.plot(*(seg * 1e3).T, color="k", linewidth=3)
+        _draw_parts_mpl(ax, parts)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
@@ -72,27 +145,29 @@ def fig7(out_dir: Path, panels: Sequence[tuple[str, dict[str, np.ndarray], list[
     png = out_dir / "fig7_force_fields.png"
     fig.savefig(png, dpi=110)
     plt.close(fig)
+    return [png]
 
+
+def fig7_figure(panels: Sequence[tuple[str, dict[str, np.ndarray], list[np.ndarray]]], spacing_mm: float) -> Any:
+    """Fig. 7 as an interactive plotly figure (cones coloured by |F|, one 3-D scene per panel)."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
     pfig = make_subplots(rows=1, cols=len(panels), specs=[[{"type": "scene"}] * len(panels)],
                          subplot_titles=[p[0] for p in panels])
-    for k, (title, q, segments) in enumerate(panels):
+    for k, (title, q, parts) in enumerate(panels):
         if len(q["xyz"]):
             pfig.add_trace(go.Cone(x=q["xyz"][:, 0], y=q["xyz"][:, 1], z=q["xyz"][:, 2],
                                    u=q["dir"][:, 0] * q["mag"], v=q["dir"][:, 1] * q["mag"], w=q["dir"][:, 2] * q["mag"],
                                    sizemode="absolute", sizeref=max(q["mag"].max(), 1e-12) / spacing_mm,
                                    colorscale="Viridis", colorbar=dict(title="|F| [N]", x=(k + 1) / len(panels) - 0.02),
                                    name=title), row=1, col=k + 1)
-        for seg in segments:
-            s = seg * 1e3
-            pfig.add_trace(go.Scatter3d(x=s[:, 0], y=s[:, 1], z=s[:, 2], mode="lines",
-                                        line=dict(color="black", width=8), showlegend=False), row=1, col=k + 1)
-    pfig.update_scenes(xaxis_title="x [mm]", yaxis_title="y [mm]", zaxis_title="z [mm]", aspectmode="data")
-    html = out_dir / "fig7_force_fields.html"
-    pfig.write_html(html, include_plotlyjs="cdn")
-    return [png, html]
+        for trace in _parts_traces(parts):
+            pfig.add_trace(trace, row=1, col=k + 1)
+    pfig.update_scenes(xaxis_title="x [mm]", yaxis_title="y [mm]", zaxis_title="z [mm]", aspectmode="data",
+                       camera_eye=CAMERA_EYE)
+    pfig.update_layout(height=600)
+    return pfig
 
 
 def boundary_faces(region: Any) -> np.ndarray:
@@ -110,23 +185,26 @@ def boundary_faces(region: Any) -> np.ndarray:
     return np.concatenate(faces) if faces else np.zeros((0, 3, 3))
 
 
+def _grid_shape(n: int) -> tuple[int, int]:
+    cols = min(n, 3)
+    return math.ceil(n / cols), cols
+
+
 def fig8(out_dir: Path, panels: Sequence[tuple[str, Any, list[np.ndarray]]]) -> list[Path]:
-    """Fig. 8: the acquisition regions (boundary surfaces). ``panels``: (title, Region, finger segments in m)."""
+    """Fig. 8: the acquisition regions (boundary surfaces) as ``fig8_regions.png`` (matplotlib); interactive:
+    :func:`fig8_figure`. ``panels``: (title, Region, :func:`finger_rest_parts` in m)."""
     plt = _pyplot()
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    n = len(panels)
-    cols = min(n, 3)
-    rows = math.ceil(n / cols)
+    rows, cols = _grid_shape(len(panels))
     fig = plt.figure(figsize=(5.0 * cols, 4.6 * rows))
-    for k, (title, region, segments) in enumerate(panels):
+    for k, (title, region, parts) in enumerate(panels):
         ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
         faces = boundary_faces(region) * 1e3
         if len(faces):
             ax.add_collection3d(Poly3DCollection(faces, facecolor=(0.2, 0.5, 0.85, 0.35), edgecolor=(0.1, 0.2, 0.4, 0.3),
                                                  linewidth=0.2))
-        for seg in segments:
-            ax.plot(*(seg * 1e3).T, color="k", linewidth=3)
+        _draw_parts_mpl(ax, parts)
         pts = region.triangulation.points * 1e3
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         ax.set_xlim(lo[0], hi[0])
@@ -140,13 +218,18 @@ def fig8(out_dir: Path, panels: Sequence[tuple[str, Any, list[np.ndarray]]]) -> 
     png = out_dir / "fig8_regions.png"
     fig.savefig(png, dpi=110)
     plt.close(fig)
+    return [png]
 
+
+def fig8_figure(panels: Sequence[tuple[str, Any, list[np.ndarray]]]) -> Any:
+    """Fig. 8 as an interactive plotly figure (region boundary meshes, one 3-D scene per panel)."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
+    rows, cols = _grid_shape(len(panels))
     pfig = make_subplots(rows=rows, cols=cols, specs=[[{"type": "scene"}] * cols] * rows,
                          subplot_titles=[p[0] for p in panels])
-    for k, (title, region, segments) in enumerate(panels):
+    for k, (title, region, parts) in enumerate(panels):
         r, c = divmod(k, cols)
         faces = boundary_faces(region) * 1e3
         if len(faces):
@@ -154,14 +237,12 @@ def fig8(out_dir: Path, panels: Sequence[tuple[str, Any, list[np.ndarray]]]) -> 
             idx = np.arange(len(verts)).reshape(-1, 3)
             pfig.add_trace(go.Mesh3d(x=verts[:, 0], y=verts[:, 1], z=verts[:, 2], i=idx[:, 0], j=idx[:, 1], k=idx[:, 2],
                                      color="royalblue", opacity=0.5, name=title), row=r + 1, col=c + 1)
-        for seg in segments:
-            s = seg * 1e3
-            pfig.add_trace(go.Scatter3d(x=s[:, 0], y=s[:, 1], z=s[:, 2], mode="lines",
-                                        line=dict(color="black", width=8), showlegend=False), row=r + 1, col=c + 1)
-    pfig.update_scenes(xaxis_title="x [mm]", yaxis_title="y [mm]", zaxis_title="z [mm]", aspectmode="data")
-    html = out_dir / "fig8_regions.html"
-    pfig.write_html(html, include_plotlyjs="cdn")
-    return [png, html]
+        for trace in _parts_traces(parts):
+            pfig.add_trace(trace, row=r + 1, col=c + 1)
+    pfig.update_scenes(xaxis_title="x [mm]", yaxis_title="y [mm]", zaxis_title="z [mm]", aspectmode="data",
+                       camera_eye=CAMERA_EYE)
+    pfig.update_layout(height=480 * rows)
+    return pfig
 
 
 def fig9(out_dir: Path, rows: Sequence[dict[str, Any]], best_s_mm: dict[float, float], series: str = "cylinder") -> list[Path]:

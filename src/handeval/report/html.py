@@ -148,9 +148,11 @@ def write_html_report(
     if not re.match(r"\s*#\s", markdown or ""):
         parts.append(f"<h1>{html.escape(title)}</h1>")
     toc = _contents(body, bool(items))
-    if toc:
-        parts.append(toc)
-    parts.append(body)
+    if toc and body.startswith("<h1"):  # the contents under the page's heading
+        end = body.index("</h1>") + len("</h1>")
+        parts += [body[:end], toc, body[end:]]
+    else:
+        parts += [toc, body] if toc else [body]
     if items:
         parts.append('<h2 id="figures">Figures</h2>')
         for k, item in enumerate(items):

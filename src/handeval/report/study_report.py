@@ -12,8 +12,10 @@ from handeval.report.table import write_csv
 
 
 def write_study_outputs(out_dir: str | Path, result: Any) -> list[Path]:
-    """Write ``results.csv``, ``volume_by_parameter.png`` and ``report.md`` of a :class:`StudyResult`."""
+    """Write ``results.csv``, ``volume_by_parameter.png``, ``report.md`` and ``report.html`` (the report and its
+    figure in one offline page) of a :class:`StudyResult`."""
     from handeval.report.figures import parameter_curves
+    from handeval.report.html import ReportFigure, write_html_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -55,6 +57,9 @@ def write_study_outputs(out_dir: str | Path, result: Any) -> list[Path]:
     report = out / "report.md"
     report.write_text("\n".join(lines) + "\n")
     files.append(report)
+    files.append(write_html_report(out, title=f"Study {result.study.name}", markdown=report.read_text(),
+                                   figures=[ReportFigure(p, "Acquisition volume against each varied parameter.")
+                                            for p in files if p.suffix == ".png"]))  # fmt: skip
     return files
 
 
