@@ -212,5 +212,6 @@ def fig5_figure(analysis: PlanarAnalysis):
         yaxis_title="z (mm), palm at z = 0",
         yaxis=dict(scaleanchor="x", scaleratio=1),
         template="plotly_white",
+        legend=dict(orientation="h", yanchor="top", y=-0.12),  # below the plot, clear of the colour bar
     )
     return fig

@@ -44,6 +44,9 @@ BOX_FACES = (
     (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3),
 )  # fmt: skip
 FINGER_COLOUR = "black"
+# The largest force's cone in Fig. 7's interactive view: this many hand-grid spacings long (plotly's
+# absolute sizemode draws a cone |F| * sizeref data units long).
+CONE_LENGTH = 0.9
 # The interactive scenes' starting view point (plotly's default, 1.25 on each axis, crops the tall fingers).
 CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
 BOX_FACE_RGBA = (0.35, 0.35, 0.35, 0.55)
@@ -159,7 +162,7 @@ def fig7_figure(panels: Sequence[tuple[str, dict[str, np.ndarray], list[np.ndarr
         if len(q["xyz"]):
             pfig.add_trace(go.Cone(x=q["xyz"][:, 0], y=q["xyz"][:, 1], z=q["xyz"][:, 2],
                                    u=q["dir"][:, 0] * q["mag"], v=q["dir"][:, 1] * q["mag"], w=q["dir"][:, 2] * q["mag"],
-                                   sizemode="absolute", sizeref=max(q["mag"].max(), 1e-12) / spacing_mm,
+                                   sizemode="absolute", sizeref=CONE_LENGTH * spacing_mm / max(q["mag"].max(), 1e-12),
                                    colorscale="Viridis", colorbar=dict(title="|F| [N]", x=(k + 1) / len(panels) - 0.02),
                                    name=title), row=1, col=k + 1)
         for trace in _parts_traces(parts):
