@@ -99,10 +99,11 @@ class Browser:
     def __enter__(self) -> "Browser":
         from playwright.sync_api import sync_playwright
 
+        executable = chromium_path()  # before anything starts: no browser, no test
         self._profile = tempfile.mkdtemp(prefix="handeval-chromium-")
         self._pw = sync_playwright().start()
         self._context = self._pw.chromium.launch_persistent_context(
-            self._profile, executable_path=chromium_path(), headless=True, args=list(CHROMIUM_FLAGS),
+            self._profile, executable_path=executable, headless=True, args=list(CHROMIUM_FLAGS),
             viewport=VIEWPORT, device_scale_factor=1, offline=True,
         )  # fmt: skip
         return self

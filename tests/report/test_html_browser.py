@@ -66,3 +66,13 @@ def test_the_check_catches_remote_requests_and_errors(tmp_path, browser):
 
 def test_the_browser_is_the_system_chromium():
     assert chromium_path().endswith("chromium")
+
+
+def test_without_chromium_the_page_checks_fail(monkeypatch, tmp_path):
+    import pytest
+
+    from browser_pages import Browser
+
+    monkeypatch.setenv("PATH", str(tmp_path))  # no chromium on it
+    with pytest.raises(RuntimeError, match="no `chromium` on PATH"):
+        Browser().__enter__()
