@@ -7,7 +7,7 @@ numbers as ``planar_summary.json``), never typed.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
 from handeval.analysis.planar import PlanarAnalysis
 
@@ -19,8 +19,8 @@ def planar_markdown(summary: dict, data_files: Sequence[Path]) -> str:
     lines = [
         f"# Analysis I: planar coupled hand `{summary['design']}`, disc r = {radius_mm:g} mm",
         "",
-        f"{summary['n_points']} object positions in the hand's (x, z) plane, actuator force "
-        f"{summary['actuator_force_N']:g} N at the last level.",
+        (f"{summary['n_points']} object positions in the hand's (x, z) plane, actuator force "
+         f"{summary['actuator_force_N']:g} N at the last level."),
         "",
         "## Acquisition region",
         "",

@@ -20,7 +20,8 @@ import dataclasses
 import html
 import re
 from pathlib import Path
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 #: The file name of plotly.js inside an output folder.
 PLOTLY_JS = "plotly.min.js"
