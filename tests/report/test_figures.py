@@ -7,7 +7,7 @@ import pytest
 
 from handeval import load_design
 from handeval.design.layout import RigidTransform, finger_transforms
-from handeval.report.figures import BOX_EDGES, finger_rest_parts, fig8_figure
+from handeval.report.figures import BOX_EDGES, BOX_QUADS, fig8_figure, finger_rest_parts
 from tolerances import KINEMATICS_ATOL_M
 
 
@@ -25,6 +25,8 @@ def test_box_phalanges_are_boxes_of_their_size(examples_dir):
         edges = [np.linalg.norm(corners[a] - corners[b]) for a, b in BOX_EDGES]  # 4 edges of each size
         np.testing.assert_allclose(sorted(edges), sorted([phalanx.width] * 4 + [phalanx.depth] * 4 + [phalanx.length] * 4),
                                    atol=KINEMATICS_ATOL_M)  # fmt: skip
+        for quad in BOX_QUADS:  # each face: four corners in one plane of the (axis-aligned) box
+            assert np.sum(np.ptp(corners[list(quad)], axis=0) < KINEMATICS_ATOL_M) == 1
     hand = finger_rest_parts(design, finger_transforms(design))
     assert len(hand) == 3 * len(design.finger.phalanges)
 

@@ -37,12 +37,10 @@ def _subsample(index: np.ndarray, limit: int) -> np.ndarray:
     return index[np.linspace(0, len(index) - 1, limit).astype(int)]
 
 
-# The 12 edges and 6 faces (as two triangles each) of a box given by :func:`finger_rest_parts`' corner order.
+# The 12 edges, the 6 faces and those faces as two triangles each of a box given by :func:`finger_rest_parts`' corner order.
 BOX_EDGES = ((0, 1), (1, 3), (3, 2), (2, 0), (4, 5), (5, 7), (7, 6), (6, 4), (0, 4), (1, 5), (2, 6), (3, 7))
-BOX_FACES = (
-    (0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1),
-    (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3),
-)  # fmt: skip
+BOX_QUADS = ((0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3))
+BOX_FACES = tuple(t for a, b, c, d in BOX_QUADS for t in ((a, b, c), (a, c, d)))
 FINGER_COLOUR = "black"
 # The largest force's cone in Fig. 7's interactive view: this many hand-grid spacings long (plotly's
 # absolute sizemode draws a cone |F| * sizeref data units long).
@@ -86,7 +84,7 @@ def _draw_parts_mpl(ax: Any, parts: Sequence[np.ndarray]) -> None:
         if len(mm) == 2:
             ax.plot(*mm.T, color=FINGER_COLOUR, linewidth=3)
         else:
-            ax.add_collection3d(Poly3DCollection(mm[np.array(BOX_FACES)], facecolor=BOX_FACE_RGBA,
+            ax.add_collection3d(Poly3DCollection(mm[np.array(BOX_QUADS)], facecolor=BOX_FACE_RGBA,
                                                  edgecolor=FINGER_COLOUR, linewidth=0.6))  # fmt: skip
 
 
