@@ -11,7 +11,8 @@ import xarray as xr
 from handeval.analysis.paper import paper_hand, paper_study
 from handeval.design import DesignError, load_design
 from handeval.study.runner import field_specs, finger_grid_axes, hand_point_set, mirror_field
-from handeval.study.sweep import finger_key, load_study, parse_values, set_value, study_from_dict
+from handeval.study.field_chunks import finger_design
+from handeval.study.sweep import load_study, parse_values, set_value, study_from_dict
 
 
 def test_paper_hand_in_code_is_the_shipped_example(examples_dir):
@@ -48,10 +49,13 @@ def test_parameter_paths_set_any_scalar_with_units(paper_design):
     assert [p.angle for p in d.fingers] == [0.0, math.radians(100), -math.radians(100)]
     assert all(p.spacing == 0.03 for p in d.fingers)
     # a spring changes the finger field; the layout and the palm's size do not
-    assert finger_key(set_value(paper_design, "finger.joints[0].stiffness", 0.2)) != finger_key(paper_design)
-    assert finger_key(set_value(paper_design, "layout.spacing", 0.06)) == finger_key(paper_design)
-    assert finger_key(set_value(paper_design, "palm.radius", 0.2)) == finger_key(paper_design)
-    assert finger_key(set_value(paper_design, "palm.base_height", 0.02)) != finger_key(paper_design)
+    def finger(design):
+        return finger_design(design).to_toml()
+
+    assert finger(set_value(paper_design, "finger.joints[0].stiffness", 0.2)) != finger(paper_design)
+    assert finger(set_value(paper_design, "layout.spacing", 0.06)) == finger(paper_design)
+    assert finger(set_value(paper_design, "palm.radius", 0.2)) == finger(paper_design)
+    assert finger(set_value(paper_design, "palm.base_height", 0.02)) != finger(paper_design)
 
 
 @pytest.mark.parametrize(

@@ -78,22 +78,3 @@ def test_a_failing_point_is_flagged_and_the_rest_is_computed(tmp_path):
     good = force_field(common.design(), finger=0, object_radius=common.RADIUS, points=points[4:8],
                        tendon_levels=common.LEVELS, settle=common.settle())
     assert np.array_equal(field.force.values[4:8], good.force.values)
-
-
-def test_a_failing_point_of_a_study_chunk_is_flagged_and_the_rest_kept():
-    # The chunks of `handeval paper` and `handeval study` (handeval.study.runner) keep what one failing
-    # point cannot spoil, as the session's chunks do: only that point is flagged.
-    from handeval.study.runner import FIELD_VARIABLES, TASK_FAILED_STATUS, FieldChunk, compute_field_chunk
-
-    points = common.points()[:8].copy()
-    points[5] = np.nan
-    design_toml = common.design().to_toml()
-    dataset = compute_field_chunk(FieldChunk(design_toml, common.RADIUS, points, common.LEVELS))
-    status = dataset["status"].values
-    assert list(dataset.data_vars) == list(FIELD_VARIABLES)
-    assert (status[5] == TASK_FAILED_STATUS).all() and (dataset["force"].values[5] == 0).all()
-    assert (status[np.arange(8) != 5] != TASK_FAILED_STATUS).all()
-    assert '"point": 5' in dataset.attrs["study_errors"]
-    good = compute_field_chunk(FieldChunk(design_toml, common.RADIUS, points[:5], common.LEVELS))
-    assert np.array_equal(dataset["force"].values[:5], good["force"].values)
-    assert np.array_equal(dataset["status"].values[:5], good["status"].values)

@@ -13,6 +13,12 @@ derived from the number of workers: the chunking is part of the keys). Each
 chunk is a pure function of its inputs, so the assembled field is
 bit-identical to one :func:`handeval.force_field` call on all points, whatever
 executes it.
+
+These are the only finger-field chunks: ``open_study(...).finger_field`` and
+the field stage of ``handeval paper`` and ``handeval study``
+(:func:`handeval.study.runner.run_fields`) build the same :class:`FieldChunk`
+with the same :func:`chunk_key`, so a finger asked for by both is simulated
+once.
 """
 
 from __future__ import annotations
@@ -30,6 +36,8 @@ from handeval.study.hashing import cache_key
 from handeval.study.stage import ENGINE_ERROR, Task
 
 # Points per chunk: seconds of work for a default field, small enough to lose little on a kill.
+# Each chunk pays the engine's fixed costs once (the shared free closing, the run's last reruns):
+# the quick paper run's fields took 12.7 s with 512 points per chunk, 14.9 s with 256, 12.3 s with 1,024.
 CHUNK_POINTS = 512
 
 # Settle settings that change how a field is computed but never its values (not keyed, not stored).
@@ -106,34 +114,44 @@ def field_chunk_tasks(
 
     if not (isinstance(chunk_points, int) and chunk_points >= 1):
         raise DesignError("chunk_points", chunk_points, "a positive number of points per chunk")
-    part = finger_design(design)
-    part_toml = part.to_toml()
+    part_toml = finger_design(design).to_toml()
     positions = _points(points)
     levels = np.asarray(tension_levels(design, tendon_levels), dtype=float)
     engine = engine or FIELD_ENGINE
     settle = dataclasses.replace(settle or SettleSettings(), nthread=0, batch_size=SettleSettings().batch_size)
     tasks = []
     for start in range(0, len(positions), chunk_points):
-        chunk = np.ascontiguousarray(positions[start : start + chunk_points])
-        key = cache_key(
-            KIND,
-            finger=part,
-            object_radius=float(object_radius),
-            points=chunk,
-            levels=levels,
-            engine=engine,
-            settle=_keyed_settle(settle),
+        chunk = FieldChunk(
+            part_toml, float(object_radius), np.ascontiguousarray(positions[start : start + chunk_points]), levels,
+            engine, settle,
         )
         tasks.append(
             Task(
-                key=key,
+                key=chunk_key(chunk),
                 fn=compute_field_chunk,
-                arg=FieldChunk(part_toml, float(object_radius), chunk, levels, engine, settle),
-                points=len(chunk),
-                label=f"finger field r={object_radius * 1e3:g} mm, points {start}..{start + len(chunk) - 1}",
+                arg=chunk,
+                points=len(chunk.points),
+                label=f"finger field r={object_radius * 1e3:g} mm, points {start}..{start + len(chunk.points) - 1}",
             )
         )
     return tasks
+
+
+def chunk_key(chunk: FieldChunk) -> str:
+    """The cache key of a field chunk: everything in it but the settle settings that never change a value.
+
+    The one key of a finger-field chunk, whichever path asks for it (``open_study(...).finger_field``,
+    ``handeval paper``, ``handeval study``).
+    """
+    return cache_key(
+        KIND,
+        finger=chunk.design_toml,
+        object_radius=chunk.object_radius,
+        points=np.ascontiguousarray(chunk.points),
+        levels=np.asarray(chunk.levels, dtype=float),
+        engine=chunk.engine,
+        settle=_keyed_settle(chunk.settle),
+    )
 
 
 def compute_field_chunk(chunk: FieldChunk) -> Any:

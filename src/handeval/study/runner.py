@@ -3,10 +3,10 @@
 Stages (each timed in :attr:`StudyResult.timings`, seconds):
 
 ``fields``
-    For every distinct finger design (:func:`handeval.study.sweep.finger_key`)
+    For every distinct finger design (:func:`handeval.study.field_chunks.finger_design`)
     and object radius, the single-finger field on a grid over the finger's
     workspace (:func:`handeval.region.superpose.finger_workspace_bounds`), in
-    chunks of points, through the executor. With ``grid.mirror`` only
+    chunks of points (:mod:`handeval.study.field_chunks`), through the executor. With ``grid.mirror`` only
     ``y >= 0`` is simulated and the rest is its mirror image (see
     :func:`mirror_field`), after a check on a few mirrored points that the
     engine is symmetric there (otherwise the whole grid is simulated).
@@ -26,15 +26,13 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
-import json
 import math
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from handeval.design.errors import DesignError
-from handeval.design.toml_format import design_from_toml
 from handeval.design.types import HandDesign
 from handeval.region.superpose import (
     FingerFieldInterpolator,
@@ -46,14 +44,9 @@ from handeval.region.superpose import (
     grid_points_from_axes,
     superpose,
 )
-from handeval.study.field_chunks import merged_study_errors, robust_field_dataset
-from handeval.study.stage import ENGINE_ERROR
-from handeval.study.sweep import Case, Study, finger_key, paper_layout_of
-
-# Points per field task: about a second of simulation each (docs/interfaces.md: tasks last seconds).
-# Each chunk pays the engine's fixed costs once (the shared free closing, the run's last reruns):
-# the quick run's fields took 12.7 s with 512 points per chunk, 14.9 s with 256, 12.3 s with 1,024.
-FIELD_CHUNK_POINTS = 512
+from handeval.study.field_chunks import CHUNK_POINTS, assemble_field, compute_field_chunk, field_chunk_tasks, finger_design
+from handeval.study.stage import ENGINE_ERROR, run_stage
+from handeval.study.sweep import Case, Study, paper_layout_of
 
 # Points mirrored and simulated as a check that the field is symmetric under y -> -y.
 MIRROR_CHECK_POINTS = 24
@@ -68,7 +61,7 @@ COORDINATE_QUANTUM_M = 1e-9
 # Tendon levels of the ramp up to the actuator force (the field layer's default is 8).
 DEFAULT_TENDON_LEVELS = 8
 
-# The variables of a field that the later stages use (a failed chunk is rebuilt with these only).
+# The variables of a field that the later stages use (kept of each assembled field).
 FIELD_VARIABLES = ("points", "force", "moment", "tension", "contact_count", "status")
 
 # Status of the points of a chunk whose task failed (handeval.study.stage.ENGINE_ERROR).
@@ -82,9 +75,10 @@ class FieldSpec:
     Attributes
     ----------
     key : str
-        ``finger_key(design)`` and the radius: what the field depends on.
-    design_toml : str
-        The design (TOML text) the finger model is built from.
+        What the field depends on besides its points: the
+        :func:`~handeval.study.field_chunks.finger_design` as TOML and the radius (:func:`field_key`).
+    design : HandDesign
+        The design the field is computed for (only its finger part matters).
     radius : float
         Object radius, m.
     points : (n, 3) float
@@ -95,21 +89,23 @@ class FieldSpec:
     """
 
     key: str
-    design_toml: str
+    design: HandDesign
     radius: float
     points: np.ndarray
     mirrored: bool
     tendon_levels: int
 
+    def tasks(self, points: np.ndarray | None = None, chunk_points: int = CHUNK_POINTS) -> list[Any]:
+        """The field chunk tasks of ``points`` (default: the spec's own) for this finger and radius."""
+        return field_chunk_tasks(
+            self.design, object_radius=self.radius, points=self.points if points is None else points,
+            tendon_levels=self.tendon_levels, chunk_points=chunk_points,
+        )
 
-@dataclasses.dataclass(frozen=True)
-class FieldChunk:
-    """A field task: some points of one field."""
 
-    design_toml: str
-    radius: float
-    points: np.ndarray
-    tendon_levels: int
+def field_key(design: HandDesign, radius: float) -> str:
+    """The identity of a design's single-finger field at ``radius`` (m), as TOML text with the radius."""
+    return f"{finger_design(design).to_toml()}\n# object_radius = {radius!r} m\n"
 
 
 @dataclasses.dataclass
@@ -226,37 +222,6 @@ def hand_point_set(study: Study) -> np.ndarray:
 # -- the field stage -------------------------------------------------------------
 
 
-def compute_field_chunk(chunk: FieldChunk) -> Any:
-    """The single-finger field at one chunk of points: the :data:`FIELD_VARIABLES` of its Dataset.
-
-    A pure function of ``chunk``. Only what the later stages read is kept (and
-    stored): that also keeps the chunk within what netCDF files can hold. A
-    point whose simulation raises or gives a non-finite force is flagged
-    (status :data:`TASK_FAILED_STATUS`, zero force, listed in the
-    ``study_errors`` attribute) and the chunk's other points are kept
-    (:func:`handeval.study.field_chunks.robust_field_dataset`).
-    """
-    from handeval.field import SettleSettings, force_field
-    from handeval.study.worker import task_threads
-
-    design = design_from_toml(chunk.design_toml)
-    # The executor decides how many threads MuJoCo's batch may use in this process (never changes a result).
-    settle = SettleSettings(nthread=task_threads())
-
-    def compute(points: np.ndarray) -> Any:
-        field = force_field(
-            design, object_radius=chunk.radius, points=points, finger=0, tendon_levels=chunk.tendon_levels, settle=settle
-        )
-        return field_dataset(field)[list(FIELD_VARIABLES)]
-
-    dataset, errors = robust_field_dataset(chunk.points, compute)
-    # netCDF holds no booleans: store flags as 0/1 (as the field layer does for its engine settings)
-    dataset.attrs = {k: int(v) if isinstance(v, (bool, np.bool_)) else v for k, v in dataset.attrs.items()}
-    if errors:
-        dataset.attrs["study_errors"] = json.dumps(errors)
-    return dataset
-
-
 def mirror_field(dataset: Any) -> Any:
     """A field over ``y >= 0`` completed by its mirror image in the finger's x-z plane.
 
@@ -289,18 +254,18 @@ def _mirror_check_points(points: np.ndarray, count: int) -> np.ndarray:
     return upper[::step][:count]
 
 
-def mirror_check_chunk(spec: FieldSpec) -> FieldChunk | None:
-    """The chunk that checks a half field's symmetry: a sample of its y > 0 points, mirrored to -y."""
-    sample = _mirror_check_points(spec.points, MIRROR_CHECK_POINTS)
-    if len(sample) == 0:
-        return None
-    return FieldChunk(spec.design_toml, spec.radius, sample * [1.0, -1.0, 1.0], spec.tendon_levels)
+def mirror_check_points(spec: FieldSpec) -> np.ndarray:
+    """The points that check a half field's symmetry: a sample of its y > 0 points, mirrored to -y, m."""
+    return _mirror_check_points(spec.points, MIRROR_CHECK_POINTS) * [1.0, -1.0, 1.0]
 
 
 def mirror_symmetric(half: Any, mirrored: Any) -> bool:
-    """Whether the simulated mirrored sample matches the half field: same statuses, forces within :data:`MIRROR_CHECK_ATOL_N`."""
+    """Whether the simulated mirrored sample matches the half field: same statuses, forces within :data:`MIRROR_CHECK_ATOL_N`.
+
+    ``mirrored`` is the sample's field (a Dataset); None (its task failed) is not a match.
+    """
     if mirrored is None:
-        return True
+        return False
     sample = mirrored["points"].values * [1.0, -1.0, 1.0]
     base = field_dataset(half).isel(point=_point_index(field_dataset(half)["points"].values, sample))
     if np.any(mirrored["status"].values >= TASK_FAILED_STATUS):
@@ -320,22 +285,21 @@ def _point_index(points: np.ndarray, query: np.ndarray) -> np.ndarray:
 
 
 def field_specs(study: Study, tendon_levels: int = DEFAULT_TENDON_LEVELS) -> tuple[list[FieldSpec], dict[tuple[int, float], str], list[Case]]:
-    """The distinct fields a study needs, and which one each (case, radius) uses."""
+    """The distinct fields a study needs, and which one (:func:`field_key`) each (case, radius) uses."""
     cases = study.cases()
     radius_of_series = {s.name: s.object_radii for s in study.series}
     z0 = min(study.radii)
     specs: dict[str, FieldSpec] = {}
     keys: dict[tuple[int, float], str] = {}
     for i, case in enumerate(cases):
-        base = finger_key(case.design)
         for radius in radius_of_series[case.series]:
-            key = f"{base}\n# object_radius = {radius!r} m\n"
+            key = field_key(case.design, radius)
             keys[(i, radius)] = key
             if key not in specs:
                 axes = finger_grid_axes(
                     case.design, radius, study.grid.finger_spacing, z_anchor=z0, mirror=study.grid.mirror
                 )
-                specs[key] = FieldSpec(key, base, radius, grid_points_from_axes(axes), study.grid.mirror, tendon_levels)
+                specs[key] = FieldSpec(key, case.design, radius, grid_points_from_axes(axes), study.grid.mirror, tendon_levels)
     return list(specs.values()), keys, cases
 
 
@@ -343,138 +307,78 @@ def run_fields(
     specs: Sequence[FieldSpec],
     executor: Any,
     *,
-    chunk_points: int = FIELD_CHUNK_POINTS,
+    chunk_points: int = CHUNK_POINTS,
     store: Any = None,
     progress: Any = None,
     summaries: list[dict[str, Any]] | None = None,
 ) -> tuple[dict[str, Any], dict[str, bool]]:
     """Compute every field (chunked, through ``executor``); mirror the half fields back.
 
-    With a ``store``, each stage's summary (a dict) is appended to ``summaries``.
+    The chunks are :mod:`handeval.study.field_chunks` tasks, the same as
+    ``open_study(...).finger_field`` asks for with the same points. With a
+    ``store``, each stage's summary (a dict) is appended to ``summaries``.
 
     Returns
     -------
-    fields : dict of key to Dataset (full fields)
+    fields : dict of key to Dataset (full fields, the :data:`FIELD_VARIABLES`)
     mirror_checked : dict of key to bool
     """
-
-    chunks: list[FieldChunk] = []
-    owner: list[int] = []
+    tasks: list[Any] = []
+    spans: list[tuple[int, int]] = []
     check_index: dict[int, int] = {}
     for k, spec in enumerate(specs):
-        for start in range(0, len(spec.points), chunk_points):
-            chunks.append(FieldChunk(spec.design_toml, spec.radius, spec.points[start : start + chunk_points], spec.tendon_levels))
-            owner.append(k)
-        check = mirror_check_chunk(spec) if spec.mirrored else None
-        if check is not None:  # computed (and stored) with the rest, so a rerun simulates nothing
-            check_index[k] = len(chunks)
-            chunks.append(check)
-            owner.append(-1)
+        own = spec.tasks(chunk_points=chunk_points)
+        spans.append((len(tasks), len(tasks) + len(own)))
+        tasks += own
+        check = mirror_check_points(spec) if spec.mirrored else np.empty((0, 3))
+        if len(check):  # computed (and stored) with the rest, so a rerun simulates nothing
+            check_index[k] = len(tasks)
+            tasks += spec.tasks(check, chunk_points=len(check))
     summaries = [] if summaries is None else summaries
-    results = _map_with_store(executor, chunks, store, progress, summaries)
-    parts: dict[int, list[Any]] = {}
-    for k, result in zip(owner, results):
-        if k >= 0:
-            parts.setdefault(k, []).append(result)
+    results = _map_with_store(executor, tasks, store, progress, summaries)
     fields: dict[str, Any] = {}
     checked: dict[str, bool] = {}
     for k, spec in enumerate(specs):
-        half = _concat_chunks(parts[k])
-        if not spec.mirrored:
-            fields[spec.key] = half
-            continue
-        symmetric = mirror_symmetric(half, results[check_index[k]] if k in check_index else None)
-        checked[spec.key] = symmetric
-        if symmetric:
-            fields[spec.key] = mirror_field(half)
-        else:
+        start, stop = spans[k]
+        parts, part_tasks = results[start:stop], tasks[start:stop]
+        if spec.mirrored:
+            half = assemble_field(parts, part_tasks).dataset
+            symmetric = k not in check_index or mirror_symmetric(half, results[check_index[k]])
+            checked[spec.key] = symmetric
+            if symmetric:
+                fields[spec.key] = mirror_field(half[list(FIELD_VARIABLES)])
+                continue
             lower = spec.points[spec.points[:, 1] > COORDINATE_QUANTUM_M] * [1.0, -1.0, 1.0]
-            extra = [FieldChunk(spec.design_toml, spec.radius, lower[s : s + chunk_points], spec.tendon_levels)
-                     for s in range(0, len(lower), chunk_points)]
-            rest = list(_map_with_store(executor, extra, store, progress, summaries))
-            fields[spec.key] = _concat_chunks([half, *rest])
+            extra = spec.tasks(lower, chunk_points=chunk_points)
+            parts, part_tasks = [*parts, *_map_with_store(executor, extra, store, progress, summaries)], [*part_tasks, *extra]
+        fields[spec.key] = assemble_field(parts, part_tasks).dataset[list(FIELD_VARIABLES)]
     return fields, checked
 
 
-def _concat_chunks(parts: Sequence[Any]) -> Any:
-    """Consecutive field Datasets as one, along ``point``; their ``study_errors`` merged (indices over all)."""
-    import xarray as xr
-
-    whole = xr.concat(parts, dim="point", data_vars="minimal", coords="minimal", compat="override",
-                      combine_attrs="override") if len(parts) > 1 else parts[0].copy()
-    errors = merged_study_errors(parts)
-    whole.attrs.pop("study_errors", None)
-    if errors:  # the points that were flagged because their simulation failed, and why
-        whole.attrs["study_errors"] = json.dumps(errors)
-    return whole
-
-
-def failed_chunk(chunk: FieldChunk, template: Any) -> Any:
-    """A stand-in for a chunk whose task failed: zero forces, status :data:`TASK_FAILED_STATUS` (not usable)."""
-    import xarray as xr
-
-    n, levels = len(chunk.points), template.sizes["level"]
-    return xr.Dataset(
-        {
-            "points": (("point", "axis"), np.asarray(chunk.points, dtype=float)),
-            "force": (("point", "level", "axis"), np.zeros((n, levels, 3))),
-            "moment": (("point", "level", "axis"), np.zeros((n, levels, 3))),
-            "tension": template["tension"],
-            "contact_count": (("point", "level"), np.zeros((n, levels), dtype=np.int32)),
-            "status": (("point", "level"), np.full((n, levels), TASK_FAILED_STATUS, dtype=np.int8)),
-        },
-        coords={"axis": template["axis"].values},
-        attrs=dict(template.attrs),
-    )
-
-
-def _map_with_store(executor: Any, chunks: list[FieldChunk], store: Any, progress: Any, summaries: list[Any]) -> list[Any]:
-    """Field chunks in order: through :func:`handeval.study.stage.run_stage` with a store, else the executor.
+def _map_with_store(executor: Any, tasks: list[Any], store: Any, progress: Any, summaries: list[Any]) -> list[Any]:
+    """Field chunk results in task order: through :func:`handeval.study.stage.run_stage` with a store, else the executor.
 
     With a store, stored chunks are taken from it, the others computed and
     committed as they complete (so a killed study resumes), and the stage's
-    summary (computed, cached, flagged points) is appended to ``summaries``. A chunk whose task failed becomes a
-    :func:`failed_chunk`.
+    summary (computed, cached, flagged points) is appended to ``summaries``;
+    a chunk whose task failed is None (:func:`~handeval.study.field_chunks.assemble_field` flags its points).
     """
     if store is not None:
-        from handeval.study.stage import Task, run_stage
-
-        tasks = [Task(chunk_key(c), compute_field_chunk, c, points=len(c.points), label=f"r={c.radius * 1e3:g} mm")
-                 for c in chunks]
         # Record the keys before computing them, so `handeval store gc` keeps what this study uses.
         keys = sorted(task.key for task in tasks)
         record = hashlib.sha256("\n".join(keys).encode()).hexdigest()[:16]
         store.set_study_keys(f"finger-fields-{record}", keys)
         results, summary = run_stage("finger fields", tasks, store=store, executor=executor, progress=progress)
         summaries.append(summary.to_dict())
-    else:
-        results = []
-        with progress.stage("finger fields", sum(len(c.points) for c in chunks)) if progress is not None \
-                else contextlib.nullcontext() as bar:
-            for chunk, result in zip(chunks, executor.map(compute_field_chunk, chunks)):
-                results.append(result)
-                if bar is not None:
-                    bar.advance(len(chunk.points))
-    template = next((r for r in results if r is not None), None)
-    if template is None:
-        raise DesignError("finger fields", f"{len(chunks)} failed tasks", "at least one field chunk that computes")
-    return [r[list(FIELD_VARIABLES)] if r is not None else failed_chunk(c, template) for c, r in zip(chunks, results)]
-
-
-def chunk_key(chunk: FieldChunk) -> str:
-    """Content key of a field chunk: the design, radius, points, levels and the engine defaults."""
-    from handeval.field import FIELD_ENGINE, SettleSettings
-    from handeval.study.hashing import cache_key
-
-    return cache_key(
-        "finger-field-chunk",
-        design=chunk.design_toml,
-        radius=chunk.radius,
-        points=np.ascontiguousarray(chunk.points),
-        tendon_levels=chunk.tendon_levels,
-        engine=FIELD_ENGINE,
-        settle=SettleSettings(),
-    )
+        return results
+    results = []
+    with progress.stage("finger fields", sum(t.points for t in tasks)) if progress is not None \
+            else contextlib.nullcontext() as bar:
+        for task, result in zip(tasks, executor.map(compute_field_chunk, [t.arg for t in tasks])):
+            results.append(result)
+            if bar is not None:
+                bar.advance(task.points)
+    return results
 
 
 # -- the layout stage ------------------------------------------------------------
@@ -654,7 +558,6 @@ def _run_layouts(executor: Any, context: LayoutContext, jobs: list[LayoutJob], p
 
 __all__ = [
     "FieldSpec",
-    "FieldChunk",
     "StudyResult",
     "LayoutJob",
     "LayoutContext",
@@ -664,8 +567,8 @@ __all__ = [
     "hand_point_set",
     "finger_grid_axes",
     "mirror_field",
-    "mirror_check_chunk",
-    "compute_field_chunk",
+    "mirror_check_points",
+    "field_key",
     "evaluate_layout",
     "superpose_and_region",
     "layout_row",

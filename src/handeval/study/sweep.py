@@ -44,7 +44,7 @@ from typing import Any
 from handeval.design.errors import DesignError
 from handeval.design.layout import paper_layout
 from handeval.design.toml_format import load_design
-from handeval.design.types import FingerPlacement, HandDesign
+from handeval.design.types import HandDesign
 from handeval.design.units import parse_list, parse_scalar
 
 # The dimension of every scalar attribute a parameter path may end in.
@@ -425,22 +425,6 @@ def load_study(path: str | Path) -> Study:
     return study_from_dict(read_toml_file(path, "study file"), path.parent, default_name=path.stem)
 
 
-def finger_key(design: HandDesign) -> str:
-    """What determines a design's single-finger field (besides the radius and points), as TOML text.
-
-    The layout and the palm's radius do not matter to it: the single-finger
-    model stands on a large plate at ``-palm.base_height``.
-    """
-    neutral = dataclasses.replace(
-        design,
-        name="finger",
-        fingers=(FingerPlacement(0.0, 0.0),),
-        palm=dataclasses.replace(design.palm, radius=1.0),
-        object_radii=(),
-    )
-    return neutral.to_toml()
-
-
 __all__ = [
     "Parameter",
     "Case",
@@ -452,6 +436,5 @@ __all__ = [
     "paper_layout_of",
     "load_study",
     "study_from_dict",
-    "finger_key",
     "parse_values",
 ]
