@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import shutil
 
 import common
 import pytest
@@ -47,3 +48,59 @@ def test_the_session_finds_every_field_chunk_a_study_computed(first_run):
     stored = result.fields[spec.key]
     half = stored.isel(point=slice(0, len(spec.points)))
     assert field.dataset["force"].identical(half["force"]) and field.dataset["status"].identical(half["status"])
+
+
+def run_again(store_dir, study=None):
+    return run_study(study or tiny_study(), executor=SerialExecutor(threads=1), store=ResultStore.open(store_dir),
+                     tendon_levels=LEVELS)
+
+
+def test_the_first_run_computed_every_point_and_layout(first_run):
+    _, result = first_run
+    (spec,), _, _ = field_specs(tiny_study(), LEVELS)
+    assert result.counters["layouts_computed"] == len(result.rows) == 2
+    assert result.counters["layouts_cached"] == 0
+    assert result.counters["points_computed"] > len(spec.points)  # the half grid and the mirror check
+    assert result.counters["points_cached"] == 0
+
+
+def test_a_finished_study_run_again_computes_nothing(first_run):
+    store_dir, result = first_run
+    again = run_again(store_dir)
+    assert again.counters["points_computed"] == 0 and again.counters["layouts_computed"] == 0
+    assert again.counters["layouts_cached"] == 2 and again.counters["points_cached"] == result.counters["points_computed"]
+    assert [s["unit"] for s in again.stage_summaries] == ["points", "layouts"]
+    assert again.rows == result.rows
+
+
+def test_a_region_setting_recomputes_the_regions_and_reuses_every_field_chunk(first_run, tmp_path):
+    store_dir, result = first_run
+    copy = tmp_path / "store"
+    shutil.copytree(store_dir, copy)
+    # The tendon level of the region: a region setting (with the goal, the sink, slide and lookahead ones).
+    other = run_again(copy, tiny_study(level=0))
+    assert other.counters["points_computed"] == 0
+    assert other.counters["points_cached"] == result.counters["points_computed"]
+    assert other.counters["layouts_computed"] == 2
+    for index, row in enumerate(other.rows):  # each row is the region at the new setting
+        _, region = other.layout(index, 0.04)
+        assert (row["count"], row["excluded_elements"]) == (region.count, region.n_excluded)
+
+
+def test_a_rerun_after_deleting_one_layout_chunk_computes_exactly_that_layout(first_run, tmp_path):
+    store_dir, result = first_run
+    copy = tmp_path / "store"
+    shutil.copytree(store_dir, copy)
+    store = ResultStore.open(copy)
+    layouts = [r for r in store.records() if r.stage == "superposition + regions"]
+    assert len(layouts) == 2
+    gone = layouts[0]
+    for path in (copy / "chunks").rglob(f"{gone.key}.*"):
+        path.unlink()
+    again = run_again(copy)
+    assert again.counters["points_computed"] == 0
+    assert again.counters["layouts_computed"] == 1 and again.counters["layouts_cached"] == 1
+    (layout_stage,) = [s for s in again.stage_summaries if s["unit"] == "layouts"]
+    assert layout_stage["chunks_computed"] == 1
+    assert ResultStore.open(copy).record(gone.key) is not None
+    assert again.rows == result.rows

@@ -164,10 +164,10 @@ def write_paper_report(
     for stage, seconds in timings.items():
         add(f"| {stage} | {_f(seconds, 2)} |")
     add("")
+    from handeval.study.stage import stage_sentence
+
     for stage in meta.get("field_stages", []):
-        flags = ", ".join(f"{k} {v}" for k, v in sorted(stage["flagged"].items())) or "none"
-        add(f"Stage `{stage['name']}` ({stage['executor']}): {stage['points_computed']} points simulated, "
-            f"{stage['points_cached']} taken from the store, {stage['chunks_failed']} failed chunks; flagged points: {flags}.")
+        add(stage_sentence(stage))
         add("")
     mirror = meta.get("mirror", {})
     if mirror:

@@ -43,12 +43,10 @@ def write_study_outputs(out_dir: str | Path, result: Any) -> list[Path]:
         lines.append("| " + " | ".join(_cell(row[k]) for k in keys) + " |")
     lines += ["", "## Wall time per stage", "", "| stage | seconds |", "| --- | --- |"]
     lines += [f"| {name} | {seconds:.2f} |" for name, seconds in timings.items()]
+    from handeval.study.stage import stage_sentence
+
     for stage in result.stage_summaries:
-        flags = ", ".join(f"{k} {v}" for k, v in sorted(stage["flagged"].items())) or "none"
-        lines.append("")
-        lines.append(f"Stage `{stage['name']}` ({stage['executor']}): {stage['points_computed']} points simulated, "
-                     f"{stage['points_cached']} taken from the store, {stage['chunks_failed']} failed chunks; "
-                     f"flagged points: {flags}.")
+        lines += ["", stage_sentence(stage)]
     flagged = [r for r in rows if r["flags"]]
     lines += ["", f"Flagged rows: {len(flagged)} of {len(rows)} (finger-contact: fingers touch at rest; "
               "failed-points / outside-points: hand points excluded because a simulation failed or lay off the field)."]

@@ -15,7 +15,9 @@ Stages (each timed in :attr:`StudyResult.timings`, seconds):
 ``layouts``
     Per case (design) and radius: superposition, the acquisition region on the
     shared triangulation, and a row of the results table. Tasks go through the
-    executor with the fields and the triangulation as their shared input.
+    executor with the fields and the triangulation as their shared input, and
+    through the store like the field chunks (:mod:`handeval.study.layout_results`):
+    a finished study run again computes nothing (:attr:`StudyResult.counters`).
 
 Tasks are module-level functions of picklable inputs and results come back in
 task order, so a serial, local-process or Dask executor gives the same table.
@@ -28,7 +30,7 @@ import dataclasses
 import hashlib
 import math
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -45,7 +47,8 @@ from handeval.region.superpose import (
     superpose,
 )
 from handeval.study.field_chunks import CHUNK_POINTS, assemble_field, compute_field_chunk, field_chunk_tasks, finger_design
-from handeval.study.stage import ENGINE_ERROR, run_stage
+from handeval.study.layout_results import layout_key, points_identity
+from handeval.study.stage import ENGINE_ERROR, Task, run_stage
 from handeval.study.sweep import Case, Study, paper_layout_of
 
 # Points mirrored and simulated as a check that the field is symmetric under y -> -y.
@@ -131,8 +134,15 @@ class StudyResult:
         Per field key: True when the field was mirrored after a symmetry check
         that passed, False when the check failed and the full grid was simulated.
     stage_summaries : list of dict
-        With a store: the field stage's summaries (points computed and cached,
-        flagged points by reason), :meth:`handeval.study.stage.StageSummary.to_dict`.
+        With a store: the field stages' summaries (points simulated and taken
+        from the store, flagged points by reason) and the layout stage's
+        (``unit`` "layouts": its points are layouts),
+        :meth:`handeval.study.stage.StageSummary.to_dict`.
+    counters : dict of str to int
+        What this run computed: ``points_computed`` (simulations),
+        ``points_cached``, ``layouts_computed`` (superposition plus region),
+        ``layouts_cached``. A finished study run again computes 0 points and
+        0 layouts. Without a store everything is computed.
     """
 
     study: Study
@@ -145,6 +155,7 @@ class StudyResult:
     timings: dict[str, float]
     mirror_checked: dict[str, bool]
     stage_summaries: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    counters: dict[str, int] = dataclasses.field(default_factory=dict)
 
     def layout(self, case_index: int, radius: float) -> tuple[SuperposedField, Any]:
         """Superposed field and region of one (case, radius), recomputed from the stored field."""
@@ -311,12 +322,17 @@ def run_fields(
     store: Any = None,
     progress: Any = None,
     summaries: list[dict[str, Any]] | None = None,
+    identities: dict[str, dict[str, list[str]]] | None = None,
 ) -> tuple[dict[str, Any], dict[str, bool]]:
     """Compute every field (chunked, through ``executor``); mirror the half fields back.
 
     The chunks are :mod:`handeval.study.field_chunks` tasks, the same as
     ``open_study(...).finger_field`` asks for with the same points. With a
     ``store``, each stage's summary (a dict) is appended to ``summaries``.
+    ``identities``, if given, receives per field key ``{"chunks": [...],
+    "failed": [...]}``: the keys of the chunks the field was made of (its
+    mirror check included) and of those that failed, what the field's layouts
+    are keyed on (:func:`handeval.study.layout_results.layout_key`).
 
     Returns
     -------
@@ -341,17 +357,25 @@ def run_fields(
     for k, spec in enumerate(specs):
         start, stop = spans[k]
         parts, part_tasks = results[start:stop], tasks[start:stop]
+        used = [(t, r) for t, r in zip(part_tasks, parts)]
+        if k in check_index:
+            used.append((tasks[check_index[k]], results[check_index[k]]))
         if spec.mirrored:
             half = assemble_field(parts, part_tasks).dataset
             symmetric = k not in check_index or mirror_symmetric(half, results[check_index[k]])
             checked[spec.key] = symmetric
             if symmetric:
                 fields[spec.key] = mirror_field(half[list(FIELD_VARIABLES)])
-                continue
-            lower = spec.points[spec.points[:, 1] > COORDINATE_QUANTUM_M] * [1.0, -1.0, 1.0]
-            extra = spec.tasks(lower, chunk_points=chunk_points)
-            parts, part_tasks = [*parts, *_map_with_store(executor, extra, store, progress, summaries)], [*part_tasks, *extra]
-        fields[spec.key] = assemble_field(parts, part_tasks).dataset[list(FIELD_VARIABLES)]
+            else:
+                lower = spec.points[spec.points[:, 1] > COORDINATE_QUANTUM_M] * [1.0, -1.0, 1.0]
+                extra = spec.tasks(lower, chunk_points=chunk_points)
+                rest = _map_with_store(executor, extra, store, progress, summaries)
+                used += list(zip(extra, rest))
+                parts, part_tasks = [*parts, *rest], [*part_tasks, *extra]
+        if spec.key not in fields:
+            fields[spec.key] = assemble_field(parts, part_tasks).dataset[list(FIELD_VARIABLES)]
+        if identities is not None:
+            identities[spec.key] = {"chunks": [t.key for t, _ in used], "failed": [t.key for t, r in used if r is None]}
     return fields, checked
 
 
@@ -462,6 +486,50 @@ def fingers_touch(design: HandDesign) -> bool:
     return bool(fingers_touch_at_rest(model, design))
 
 
+# The entry of a stored layout result that says whether the fingers touch at rest.
+FINGERS_TOUCH = "fingers_touch"
+
+# Flag of a row whose layout task failed (its counts are -1, its volumes NaN).
+LAYOUT_FAILED_FLAG = "layout-failed"
+
+
+def layout_task(context: LayoutContext, job: LayoutJob) -> Any:
+    """A task of the layout stage: :func:`evaluate_layout` and :func:`fingers_touch`, as a Dataset (stored).
+
+    See :func:`handeval.study.layout_results.summary_dataset`; the touch test is
+    built once per design in each worker.
+    """
+    from handeval.study.layout_results import summary_dataset
+    from handeval.study.worker import cached
+
+    summary = evaluate_layout(context, job)
+    digest = hashlib.sha256(job.design.to_toml().encode()).hexdigest()
+    touching = cached(f"fingers-touch:{digest}", lambda: fingers_touch(job.design))
+    return summary_dataset({**summary, FINGERS_TOUCH: touching})
+
+
+def region_settings(study: Study) -> dict[str, Any]:
+    """Every setting a layout's region depends on besides its field, design, radius and hand points.
+
+    The tendon level, the goal (``[grid] goal``), and the sink, slide and
+    lookahead settings :func:`superpose_and_region` passes to
+    :func:`handeval.region.acquisition_region`. A layout's cache key holds
+    this dict (:func:`handeval.study.layout_results.layout_key`): a new
+    setting is one entry here.
+    """
+    from handeval.region.acquisition import SINK_RTOL
+    from handeval.region.successor import LOOKAHEAD
+
+    return {
+        "level": study.grid.level,
+        "goal": getattr(study.grid, "goal", "paper"),  # the paper's disc until GridSpec has a goal (issue 11)
+        "sink_rtol": SINK_RTOL,
+        "sink_atol": None,
+        "slide": True,
+        "lookahead": LOOKAHEAD,
+    }
+
+
 def layout_row(study: Study, case: Case, radius: float, summary: dict[str, Any], touching: bool) -> dict[str, Any]:
     """One row of the results table (units in the column names)."""
     layout = paper_layout_of(case.design)
@@ -510,7 +578,7 @@ def run_study(
     executor : handeval.study executor or None
         Default :class:`handeval.study.executors.SerialExecutor`.
     store : ResultStore or None
-        Finger-field chunks are looked up and committed there.
+        Finger-field chunks and layout results are looked up and committed there.
     progress : handeval.study.progress.Progress or None
     tendon_levels : int
         Levels of the tendon ramp of each field.
@@ -523,8 +591,11 @@ def run_study(
 
     start = time.perf_counter()
     specs, keys, cases = field_specs(study, tendon_levels)
-    field_summaries: list[dict[str, Any]] = []
-    fields, checked = run_fields(specs, executor, store=store, progress=progress, summaries=field_summaries)
+    stage_summaries: list[dict[str, Any]] = []
+    identities: dict[str, dict[str, list[str]]] = {}
+    fields, checked = run_fields(
+        specs, executor, store=store, progress=progress, summaries=stage_summaries, identities=identities
+    )
     timings["fields"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -533,27 +604,93 @@ def run_study(
     timings["triangulation"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    context = LayoutContext.build(hand_points, triangulation, fields, study.grid.level)
     radius_of_series = {s.name: s.object_radii for s in study.series}
     jobs = [
         LayoutJob(i, case.design, keys[(i, r)], r) for i, case in enumerate(cases) for r in radius_of_series[case.series]
     ]
-    summaries = _run_layouts(executor, context, jobs, progress)
-    touching = {i: fingers_touch(case.design) for i, case in enumerate(cases)}
-    rows = [layout_row(study, cases[j.case_index], j.radius, s, touching[j.case_index]) for j, s in zip(jobs, summaries)]
+    hand_id = points_identity(hand_points)
+    settings = region_settings(study)
+    tasks = [
+        Task(layout_key(field=identities[j.field_key], design=j.design, radius=j.radius, hand_points=hand_id, region=settings),
+             layout_task, j, points=1, label=_layout_label(cases[j.case_index], j.radius))
+        for j in jobs
+    ]
+
+    def context() -> LayoutContext:
+        return LayoutContext.build(hand_points, triangulation, fields, study.grid.level)
+
+    outcomes = _run_layouts(executor, tasks, context, progress, store, stage_summaries)
+    rows = _layout_rows(study, cases, jobs, outcomes)
     timings["layouts"] = time.perf_counter() - start
-    return StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, field_summaries)
+    counters = _counters(stage_summaries, store, sum(len(s.points) for s in specs), len(tasks))
+    return StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, stage_summaries,
+                       counters)
 
 
-def _run_layouts(executor: Any, context: LayoutContext, jobs: list[LayoutJob], progress: Any) -> list[dict[str, Any]]:
-    if progress is None:
-        return list(executor.map(evaluate_layout, jobs, shared=context))
-    out = []
-    with progress.stage("superposition + regions", len(jobs), unit="layouts") as bar:
-        for summary in executor.map(evaluate_layout, jobs, shared=context):
-            out.append(summary)
-            bar.advance(1)
+def _layout_label(case: Case, radius: float) -> str:
+    layout = paper_layout_of(case.design)
+    where = f"theta {math.degrees(layout[0]):g} deg, s {layout[1] * 1e3:g} mm" if layout else str(dict(case.values))
+    return f"layout {case.series}, {where}, r={radius * 1e3:g} mm"
+
+
+def _run_layouts(executor: Any, tasks: list[Any], context: Callable[[], LayoutContext], progress: Any, store: Any,
+                 summaries: list[dict[str, Any]]) -> list[Any]:
+    """The layout stage's results (Datasets, None for a failed task), through the store when there is one."""
+    from handeval.study.executors import Failure
+
+    name = "superposition + regions"
+    if store is not None:
+        keys = sorted(task.key for task in tasks)
+        record = hashlib.sha256("\n".join(keys).encode()).hexdigest()[:16]
+        store.set_study_keys(f"layouts-{record}", keys)  # the gc roots, before computing
+        results, summary = run_stage(name, tasks, store=store, executor=executor, progress=progress,
+                                     shared_factory=context, unit="layouts")
+        summaries.append(summary.to_dict())
+        return results
+    out: list[Any] = [None] * len(tasks)
+    with progress.stage(name, len(tasks), unit="layouts") if progress is not None else contextlib.nullcontext() as bar:
+        for index, outcome in executor.run(layout_task, [t.arg for t in tasks], shared=context()):
+            out[index] = None if isinstance(outcome, Failure) else outcome
+            if bar is not None:
+                bar.advance(1)
     return out
+
+
+def _layout_rows(study: Study, cases: list[Case], jobs: list[LayoutJob], outcomes: list[Any]) -> list[dict[str, Any]]:
+    """The results table from the layout results; a failed layout gets a flagged row (counts -1, volumes NaN)."""
+    from handeval.study.layout_results import summary_from_dataset
+
+    summaries = [summary_from_dataset(o) if o is not None else None for o in outcomes]
+    template = next((s for s in summaries if s is not None), None)
+    if template is None:
+        raise DesignError("layouts", f"{len(jobs)} failed tasks", "at least one layout that computes")
+    rows = []
+    for job, summary in zip(jobs, summaries):
+        failed = summary is None
+        if failed:
+            summary = {k: math.nan if isinstance(v, float) else "" if isinstance(v, str) else False if isinstance(v, bool)
+                       else -1 for k, v in template.items()}
+        summary = dict(summary)
+        touching = bool(summary.pop(FINGERS_TOUCH))
+        row = layout_row(study, cases[job.case_index], job.radius, summary, touching)
+        if failed:
+            row["flags"] = ";".join(filter(None, [row["flags"], LAYOUT_FAILED_FLAG]))
+        rows.append(row)
+    return rows
+
+
+def _counters(summaries: list[dict[str, Any]], store: Any, points: int, layouts: int) -> dict[str, int]:
+    """Points simulated and layouts computed by this run, and those taken from the store."""
+    if store is None:
+        return {"points_computed": points, "points_cached": 0, "layouts_computed": layouts, "layouts_cached": 0}
+    fields = [s for s in summaries if s["unit"] == "points"]
+    layout = [s for s in summaries if s["unit"] == "layouts"]
+    return {
+        "points_computed": sum(s["points_computed"] for s in fields),
+        "points_cached": sum(s["points_cached"] for s in fields),
+        "layouts_computed": sum(s["points_computed"] for s in layout),
+        "layouts_cached": sum(s["points_cached"] for s in layout),
+    }
 
 
 __all__ = [
@@ -570,6 +707,8 @@ __all__ = [
     "mirror_check_points",
     "field_key",
     "evaluate_layout",
+    "layout_task",
+    "region_settings",
     "superpose_and_region",
     "layout_row",
 ]

@@ -64,6 +64,9 @@ class StageSummary:
     Attributes
     ----------
     name, executor : str
+    unit : str
+        What its tasks' ``points`` count: ``"points"`` (simulations) or, for
+        the layout stage, ``"layouts"``.
     wall_s : float
         Wall time of the stage, s.
     chunks, chunks_computed, chunks_cached, chunks_failed, chunks_repaired : int
@@ -81,6 +84,7 @@ class StageSummary:
 
     name: str
     executor: str = ""
+    unit: str = "points"
     wall_s: float = 0.0
     chunks: int = 0
     chunks_computed: int = 0
@@ -112,9 +116,24 @@ class StageSummary:
     def line(self) -> str:
         flags = ", ".join(f"{k} {v}" for k, v in sorted(self.flagged.items())) or "none"
         return (
-            f"{self.name}: {self.wall_s:.1f} s, {self.points_computed} points computed, "
+            f"{self.name}: {self.wall_s:.1f} s, {self.points_computed} {self.unit} computed, "
             f"{self.points_cached} from cache, flagged: {flags}"
         )
+
+
+def stage_sentence(stage: dict[str, Any]) -> str:
+    """One sentence for a report about a stage summary (:meth:`StageSummary.to_dict`).
+
+    ``"Stage `finger fields` (serial (1 worker)): 0 points simulated, 4096
+    taken from the store, 0 failed chunks; flagged points: none."``; for the
+    layout stage, "layouts computed" and "failed layouts".
+    """
+    flags = ", ".join(f"{k} {v}" for k, v in sorted(stage["flagged"].items())) or "none"
+    if stage.get("unit", "points") == "layouts":
+        return (f"Stage `{stage['name']}` ({stage['executor']}): {stage['points_computed']} layouts computed, "
+                f"{stage['points_cached']} taken from the store, {stage['chunks_failed']} failed layouts.")
+    return (f"Stage `{stage['name']}` ({stage['executor']}): {stage['points_computed']} points simulated, "
+            f"{stage['points_cached']} taken from the store, {stage['chunks_failed']} failed chunks; flagged points: {flags}.")
 
 
 def count_flags(dataset: Any) -> dict[str, int]:
@@ -172,6 +191,8 @@ def run_stage(
     executor: Executor,
     progress: Progress | None = None,
     shared: Any = _NO_SHARED,
+    shared_factory: Callable[[], Any] | None = None,
+    unit: str = "points",
 ) -> tuple[list[Any], StageSummary]:
     """Run a stage's tasks, taking what the store has, and return ``(results, summary)``.
 
@@ -184,6 +205,12 @@ def run_stage(
     store, executor, progress
     shared : object, optional
         Input common to every task (sent once per worker): tasks get ``fn(shared, arg)``.
+    shared_factory : callable, optional
+        Instead of ``shared``: builds the shared input, called once and only
+        when some task is not in the store (a rerun that finds every result
+        builds nothing).
+    unit : str
+        What a task's ``points`` count (progress and summary), default ``"points"``.
 
     Returns
     -------
@@ -195,7 +222,7 @@ def run_stage(
     """
     start = time.perf_counter()
     progress = progress or Progress("quiet")
-    summary = StageSummary(name=name, executor=executor.describe(), chunks=len(tasks))
+    summary = StageSummary(name=name, executor=executor.describe(), unit=unit, chunks=len(tasks))
     summary.points = int(sum(t.points for t in tasks))
     repaired_before = store.stats.repaired
     first_of: dict[str, int] = {}
@@ -219,13 +246,16 @@ def run_stage(
     cached_points = int(sum(tasks[first_of[k]].points for k in by_key))
     summary.chunks_cached = len(by_key)
     summary.points_cached = cached_points
-    with progress.stage(name, sum(tasks[i].points for i in first_of.values())) as bar:
+    with progress.stage(name, sum(tasks[i].points for i in first_of.values()), unit=unit) as bar:
         if cached_points:
             bar.advance(cached_points, cached=True)
         items = [(tasks[i].fn, tasks[i].arg) for i in todo]
-        runner = _call if shared is _NO_SHARED else _call_shared
-        run_kwargs = {} if shared is _NO_SHARED else {"shared": shared}
-        for j, outcome in executor.run(runner, items, **run_kwargs):
+        if items and shared_factory is not None:
+            shared = shared_factory()
+        runner = _call if shared is _NO_SHARED and shared_factory is None else _call_shared
+        run_kwargs = {} if runner is _call else {"shared": shared}
+        outcomes = executor.run(runner, items, **run_kwargs) if items else iter(())
+        for j, outcome in outcomes:
             task = tasks[todo[j]]
             if isinstance(outcome, Failure):
                 _fail(summary, store, name, task, outcome)
