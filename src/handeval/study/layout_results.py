@@ -32,8 +32,8 @@ KIND = "layout-region"
 # for a full rectilinear grid, Qhull otherwise): the mesh is a function of the points and this.
 TRIANGULATION_METHOD = "auto"
 
-# Attribute listing the summary entries stored as 0/1 (netCDF holds no booleans).
-BOOLEANS_ATTR = "booleans"
+# The attribute that holds a stored layout summary (JSON).
+SUMMARY_ATTR = "layout_summary"
 
 
 def points_identity(points: Any) -> Any:
@@ -71,31 +71,28 @@ def layout_key(*, field: dict[str, list[str]], design: Any, radius: float, hand_
 def summary_dataset(summary: dict[str, Any]) -> Any:
     """A layout's summary (a flat dict of numbers, booleans and strings) as an :class:`xarray.Dataset`.
 
-    Each entry becomes a 0-d variable of its own type (booleans as int8,
-    listed in the ``booleans`` attribute), so :func:`summary_from_dataset`
-    gives back the same dict, bit for bit.
+    The dict is one JSON attribute (floats written with ``repr``, NaN
+    included), so :func:`summary_from_dataset` gives back the same values, bit
+    for bit; one attribute rather than a variable per entry keeps a stored
+    layout a few kB that loads in milliseconds.
     """
+    import json
+
     import numpy as np
     import xarray as xr
 
-    booleans = sorted(k for k, v in summary.items() if isinstance(v, (bool, np.bool_)))
-    variables = {}
+    plain: dict[str, Any] = {}
     for name, value in summary.items():
-        if name in booleans:
-            value = np.int8(value)
-        elif not isinstance(value, (int, float, str, np.integer, np.floating)):
+        if isinstance(value, np.generic):
+            value = value.item()
+        if not isinstance(value, (bool, int, float, str)):
             raise TypeError(f"layout summary entry {name!r}: a number, boolean or string, not {type(value).__name__}")
-        variables[name] = ((), value)
-    return xr.Dataset(variables, attrs={BOOLEANS_ATTR: ",".join(booleans)})
+        plain[str(name)] = value
+    return xr.Dataset(attrs={SUMMARY_ATTR: json.dumps(plain)})
 
 
 def summary_from_dataset(dataset: Any) -> dict[str, Any]:
-    """The summary dict :func:`summary_dataset` stored (Python ints, floats, bools and strings)."""
-    booleans = set(filter(None, str(dataset.attrs.get(BOOLEANS_ATTR, "")).split(",")))
-    out: dict[str, Any] = {}
-    for name, variable in dataset.data_vars.items():
-        value = variable.values.item()
-        if isinstance(value, bytes):
-            value = value.decode()
-        out[str(name)] = bool(value) if name in booleans else value
-    return out
+    """The summary dict :func:`summary_dataset` stored."""
+    import json
+
+    return dict(json.loads(dataset.attrs[SUMMARY_ATTR]))
