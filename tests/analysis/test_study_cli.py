@@ -23,7 +23,8 @@ def test_the_example_study_runs_and_a_rerun_computes_nothing(tmp_path, examples_
 
     assert run_app(["study", str(examples_dir / "paper_analysis2.toml"), "-o", str(out), *args]) == 0
     assert (out / "results.csv").read_text() == first  # the same numbers, from the stored fields
-    assert "0 points simulated" in (out / "report.md").read_text()
+    report = (out / "report.md").read_text()
+    assert "0 points simulated" in report and " 0 layouts computed, 64 taken from the store" in report
 
 
 def test_a_bad_study_file_is_one_line_and_exit_2(tmp_path, capsys, examples_dir):

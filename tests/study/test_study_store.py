@@ -104,3 +104,18 @@ def test_a_rerun_after_deleting_one_layout_chunk_computes_exactly_that_layout(fi
     assert layout_stage["chunks_computed"] == 1
     assert ResultStore.open(copy).record(gone.key) is not None
     assert again.rows == result.rows
+
+
+def test_a_failed_layout_is_a_flagged_row_and_the_others_are_kept(first_run):
+    from handeval.study.runner import LAYOUT_FAILED_FLAG, LayoutJob, _layout_rows
+
+    store_dir, result = first_run
+    store = ResultStore.open(store_dir)
+    (first,) = [r for r in store.records() if r.stage == "superposition + regions" and "theta 100 deg" in r.label]
+    _, dataset = store.lookup(first.key)
+    study = tiny_study()
+    jobs = [LayoutJob(i, case.design, result.field_keys[(i, 0.04)], 0.04) for i, case in enumerate(result.cases)]
+    rows = _layout_rows(study, result.cases, jobs, [dataset, None])  # the second layout's task failed
+    assert rows[0] == result.rows[0]
+    assert rows[1]["flags"] == LAYOUT_FAILED_FLAG and rows[1]["count"] == -1 and rows[1]["volume_cm3"] != rows[1]["volume_cm3"]
+    assert rows[1]["theta_deg"] == result.rows[1]["theta_deg"]

@@ -259,6 +259,7 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
         },
         "mirror": {field_label(k): v for k, v in result.mirror_checked.items()},
         "field_stages": result.stage_summaries,
+        "counters": result.counters,
         "fig8_s_mm": panels["fig8_s_mm"],
         "fig8_radius_mm": panels["fig8_radius_mm"],
         "fig7_radius_mm": panels["fig7_radius_mm"],

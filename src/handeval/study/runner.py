@@ -665,12 +665,11 @@ def _layout_rows(study: Study, cases: list[Case], jobs: list[LayoutJob], outcome
     if template is None:
         raise DesignError("layouts", f"{len(jobs)} failed tasks", "at least one layout that computes")
     rows = []
-    for job, summary in zip(jobs, summaries):
-        failed = summary is None
-        if failed:
-            summary = {k: math.nan if isinstance(v, float) else "" if isinstance(v, str) else False if isinstance(v, bool)
-                       else -1 for k, v in template.items()}
-        summary = dict(summary)
+    missing = {k: math.nan if isinstance(v, float) else "" if isinstance(v, str) else False if isinstance(v, bool) else -1
+               for k, v in template.items()}
+    for job, stored in zip(jobs, summaries):
+        failed = stored is None
+        summary = dict(missing if stored is None else stored)
         touching = bool(summary.pop(FINGERS_TOUCH))
         row = layout_row(study, cases[job.case_index], job.radius, summary, touching)
         if failed:
