@@ -73,17 +73,21 @@ def test_a_finished_study_run_again_computes_nothing(first_run):
     assert again.rows == result.rows
 
 
-def test_a_region_setting_recomputes_the_regions_and_reuses_every_field_chunk(first_run, tmp_path):
+@pytest.mark.parametrize("setting", [{"goal": "paper"}, {"level": 0}], ids=["goal", "level"])
+def test_changing_the_goal_or_a_region_setting_recomputes_the_regions_and_reuses_every_field_chunk(
+    first_run, tmp_path, setting
+):
     store_dir, result = first_run
+    assert result.study.grid.goal == "stable"
     copy = tmp_path / "store"
     shutil.copytree(store_dir, copy)
-    # The tendon level of the region: a region setting (with the goal, the sink, slide and lookahead ones).
-    other = run_again(copy, tiny_study(level=0))
+    other = run_again(copy, tiny_study(**setting))
     assert other.counters["points_computed"] == 0
     assert other.counters["points_cached"] == result.counters["points_computed"]
-    assert other.counters["layouts_computed"] == 2
-    for index, row in enumerate(other.rows):  # each row is the region at the new setting
+    assert other.counters["layouts_computed"] == 2 and other.counters["layouts_cached"] == 0
+    for index, row in enumerate(other.rows):  # each row is the region under the new setting
         _, region = other.layout(index, 0.04)
+        assert row["goal"] == other.study.grid.goal
         assert (row["count"], row["excluded_elements"]) == (region.count, region.n_excluded)
 
 
