@@ -306,7 +306,7 @@ def acquisition_region(
     if stable:
         rests = find_rests(
             tri, succ, exits, path_end, excluded, ef, threshold, center, normal, seat_height=goal.object_radius,
-            clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction,
+            clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction, point_force=f,
         )
         goal_el = rests.goal_elements()
         reach = rests.in_stable_rest()

@@ -72,6 +72,10 @@ class Rests:
     stable_fraction : (k,) float
         Volume fraction of the rest's ring that flows into it (NaN for rests
         that leave, and for rests with no ring).
+    inward_share : (k,) float
+        Of the palm-level vertices of a rest's end elements where the force
+        along the palm is above the sink threshold, the share where it points
+        towards the rest (NaN where not computed; 1 when none has such a force).
     stable : (k,) bool
         At the palm, not leaving, and ``stable_fraction >= threshold``.
     basin_volume : (k,) float, m^3 (m^2 in 2-D)
@@ -88,6 +92,7 @@ class Rests:
     free: np.ndarray
     at_palm: np.ndarray
     stable_fraction: np.ndarray
+    inward_share: np.ndarray
     stable: np.ndarray
     basin_volume: np.ndarray
     height: np.ndarray
@@ -190,6 +195,7 @@ def find_rests(
     seat_height: float,
     clearance: float,
     stable_fraction: float,
+    point_force: np.ndarray | None = None,
 ) -> Rests:
     """Group the ends of all paths into rests and test each for stability (module docstring).
 
@@ -215,7 +221,12 @@ def find_rests(
     clearance : float, m
         A rest is at the palm when it lies at most this far from ``seat_height``.
     stable_fraction : float
-        Volume fraction of the ring that must flow into a stable rest.
+        Volume fraction of the ring that must flow into a stable rest, and
+        share of the rest's palm-level vertices whose force along the palm
+        points towards it.
+    point_force : (n, d) float, N, optional
+        The field at the points (the vertex forces the element forces are means
+        of); without it the inward test is skipped.
     """
     m = tri.n_elements
     dp1 = tri.simplices.shape[1]
@@ -295,7 +306,12 @@ def find_rests(
         flowing_in = np.bincount(rows[inside], weights=vol[cols[inside]], minlength=k)
         with np.errstate(invalid="ignore", divide="ignore"):
             fraction = np.where(at_palm & (total > 0), flowing_in / total, np.nan)
-    stable = at_palm & (np.nan_to_num(fraction, nan=0.0) >= stable_fraction)
+    inward = np.full(k, np.nan)
+    if at_palm.any() and point_force is not None:
+        inward = _inward_share(tri, place, rest, at_palm, position, point_force, palm_center, palm_normal,
+                               seat_height, clearance, threshold)
+    converging = np.nan_to_num(inward, nan=1.0) >= stable_fraction
+    stable = at_palm & (np.nan_to_num(fraction, nan=0.0) >= stable_fraction) & converging
     end_element = np.full(m, -1, dtype=np.int64)
     end_element[valid] = place[comp[valid]]
     return Rests(
@@ -307,6 +323,7 @@ def find_rests(
         free=free,
         at_palm=at_palm,
         stable_fraction=fraction,
+        inward_share=inward,
         stable=stable,
         basin_volume=basin_volume,
         height=height,
@@ -314,6 +331,43 @@ def find_rests(
         _palm_center=palm_center,
         _palm_normal=palm_normal,
     )
+
+
+def _inward_share(
+    tri: Triangulation, place: np.ndarray, rest: np.ndarray, at_palm: np.ndarray, position: np.ndarray,
+    point_force: np.ndarray, palm_center: np.ndarray, palm_normal: np.ndarray, seat_height: float,
+    clearance: float, threshold: float,
+) -> np.ndarray:
+    """Per rest at the palm: the share of its palm-level vertices whose force along the palm points to it.
+
+    Where the force along the palm is negligible and the paths around converge,
+    the vertices around a seat push the object towards it. A rest where paths
+    only stall (pressed into a corner of walls, e.g. positions the object
+    cannot occupy at the grid's resolution) has a force along the palm that
+    points the same way at every vertex, half of them away from it.
+    """
+    k = len(position)
+    out = np.full(k, np.nan)
+    cand = np.flatnonzero(at_palm[rest])
+    pairs = np.unique(np.column_stack([np.repeat(rest[cand], tri.simplices.shape[1]), tri.simplices[place[cand]].ravel()]),
+                      axis=0)
+    r, v = pairs[:, 0], pairs[:, 1]
+    rel = tri.points[v] - palm_center
+    height = rel @ palm_normal
+    low = np.abs(height - seat_height) <= clearance
+    offset = (tri.points[v] - position[r]) - ((tri.points[v] - position[r]) @ palm_normal)[:, None] * palm_normal
+    f = point_force[v]
+    along = f - (f @ palm_normal)[:, None] * palm_normal
+    strong = np.linalg.norm(along, axis=1) > threshold
+    away = np.linalg.norm(offset, axis=1) > 1e-9
+    counted = low & strong & away
+    inward = counted & (np.einsum("ij,ij->i", along, offset) < 0)
+    n_counted = np.bincount(r[counted], minlength=k)
+    n_inward = np.bincount(r[inward], minlength=k)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(n_counted > 0, n_inward / np.maximum(n_counted, 1), 1.0)
+    out[at_palm] = share[at_palm]
+    return out
 
 
 def _where_text(position: np.ndarray, height: float, palm_center: np.ndarray, palm_normal: np.ndarray) -> str:

@@ -253,6 +253,7 @@ def _follow(
             if blocked.any():
                 np.copyto(floor, np.inf, where=blocked)
             face, step = _leaving_face(grad, v0, x, neg_rate, floor)
+            _prefer_walls_at_start(face, step, grad, v0, x, neg_rate, floor, face_code, el, dp1)
             stalled = ~np.isfinite(step)  # no direction left that leaves the element
             if stalled.any():
                 held[own[active & stalled]] = True
@@ -416,6 +417,39 @@ def _leaving_face(
         before &= t[:, k] != best
         face += before
     return face, best
+
+
+#: A barycentric coordinate at most this is on its face (round-off of points computed on faces).
+ON_FACE_LAMBDA = 1e-10
+
+
+def _prefer_walls_at_start(
+    face: np.ndarray, step: np.ndarray, grad: np.ndarray, v0: np.ndarray, x: np.ndarray, neg_rate: np.ndarray,
+    floor: np.ndarray, face_code: np.ndarray, el: np.ndarray, dp1: int,
+) -> None:
+    """Where a ray leaves at once through several faces (``x`` on their common edge), take a wall among them.
+
+    An object sliding along the palm enters the next element on an edge that
+    lies on the palm. Its force presses into the palm and may also fall across
+    the face it came in through, both at distance 0; taking that face would
+    count as sliding back (both elements pushing onto their common face) and,
+    with the palm met next, stall the object in the element's corner although
+    the force along the palm moves it on. The wall comes first: the force is
+    projected onto the palm, and the object slides on. Rewrites ``face`` in place.
+    """
+    # The rows whose ray leaves within round-off of where it is (the chosen face's coordinate ~ 0).
+    lam_all = np.einsum("ekj,ej->ek", grad, x - v0)
+    lam_all[:, 0] += 1.0
+    rows = np.flatnonzero(np.take_along_axis(lam_all, face[:, None], axis=1)[:, 0] <= ON_FACE_LAMBDA)
+    if not len(rows):
+        return
+    lam = lam_all[rows]
+    # Faces the ray leaves through at once: on the face with a falling coordinate.
+    at_once = (lam <= ON_FACE_LAMBDA) & (floor[rows] == 0.0) & (neg_rate[rows] > 0.0)
+    walls = (face_code[el[rows, None] * dp1 + np.arange(dp1)] & 1).astype(bool)
+    pick = at_once & walls
+    has = pick.any(axis=1)
+    face[rows[has]] = np.argmax(pick[has], axis=1)
 
 
 def _distance_to_face(tri: Triangulation, el: np.ndarray, x: np.ndarray, f: np.ndarray, face: np.ndarray) -> np.ndarray:
