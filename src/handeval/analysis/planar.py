@@ -34,13 +34,8 @@ from handeval.field.engine import STATUS_NAMES
 from handeval.model.settings import EngineSettings
 from handeval.region import PalmGoal, Region, acquisition_region
 from handeval.region.superpose import grid_axis, grid_points_from_axes
+from handeval.analysis.planar_resolutions import RESOLUTIONS as RESOLUTIONS
 
-# Grid spacing (m) and actuator-force levels of each named resolution.
-RESOLUTIONS: dict[str, tuple[float, int]] = {
-    "test": (0.02, 2),  # a few dozen points: CI
-    "coarse": (0.01, 3),
-    "paper": (0.005, 4),
-}
 # Statuses whose force is data (converged, step-capped, no-contact).
 VALID_STATUS_MAX = 2
 

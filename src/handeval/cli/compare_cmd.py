@@ -6,8 +6,8 @@ from pathlib import Path
 
 import typer
 
+from handeval.cli import options as opt
 from handeval.cli.app import app, output_path, quantity_option
-from handeval.design import load_design
 from handeval.design.errors import DesignError
 
 
@@ -19,21 +19,33 @@ def compare_command(
     resolution: str = typer.Option("quick", "--resolution", help="test (CI, seconds), quick (minutes) or full."),
     friction: float = typer.Option(0.5, "--friction", help="Coulomb coefficient of the second case (the first is frictionless)."),
     medium: str = typer.Option("water", "--medium", help="Methods 1 and 2: water, water-gravity, air, air-no-gravity."),
+    quiet: bool = opt.QUIET,
 ) -> None:
     """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (Markdown and PNG) to -o."""
-    from handeval.methods.compare import compare_methods, resolve_resolution
-    from handeval.methods.compare_report import write_report
-    from handeval.methods.medium import resolve_medium
+    import math
 
-    design = load_design(design_file)
+    from handeval.methods.medium import MEDIA
+
+    # Every argument is checked before anything is computed or shown.
     object_radius = quantity_option(radius, "length", "--radius")
     if not object_radius > 0:
         raise DesignError("--radius", radius, "a positive radius, e.g. 40mm")
+    if not (math.isfinite(friction) and friction >= 0):
+        raise DesignError("--friction", friction, "a non-negative Coulomb coefficient")
+    if medium not in MEDIA:
+        raise DesignError("--medium", medium, f"one of {', '.join(MEDIA)}")
+    from handeval.methods.compare import RESOLUTIONS, compare_methods, resolve_resolution
+
+    if resolution not in RESOLUTIONS:
+        raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     res = resolve_resolution(resolution)
-    resolve_medium(medium)
+    from handeval.design import load_design
+    from handeval.methods.compare_report import write_report
+
+    design = load_design(design_file)
     comparison = compare_methods(
         design, object_radius=object_radius, resolution=res, friction=friction, medium=medium,
-        progress=lambda line: typer.echo(line, err=True),
+        progress=None if quiet else (lambda line: typer.echo(line, err=True)),
     )  # fmt: skip
     path = write_report(comparison, output_path(output, folder=True))
     typer.echo(f"wrote {path}")

@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import typer
 
 from handeval.cli.app import UsageError, app, output_path, quantity_option
+from handeval.design.errors import DesignError
 
 
 def _progress_bar(total: int):
@@ -21,6 +21,8 @@ def _progress_bar(total: int):
 
 def _check_against_statics(field, design, count: int, seed: int) -> None:
     """Re-solve ``count`` random points with the exact statics and print the force errors."""
+    import numpy as np
+
     from handeval.statics import solve_points
 
     ds = field.dataset
@@ -63,18 +65,30 @@ def field_command(
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
     """Compute the force field of DESIGN_FILE on a fixed sphere (the paper's method 3)."""
-    from handeval.design import load_design
-    from handeval.field import SettleSettings, force_field, grid_points, load_points
+    from handeval.cli.model_cmd import check_finger_option
 
+    # Every argument is checked before anything heavy is imported or shown.
     if (grid is None) == (points_file is None):
         raise UsageError("give exactly one of --grid and --points")
     if check < 0:
         raise UsageError(f"--check: got {check}, expected a non-negative number of points")
     if check and finger is None:
         raise UsageError("--check needs --finger: the exact statics solves one finger")
+    if levels < 1:
+        raise DesignError("--levels", levels, "at least one level")
+    if threads < 0:
+        raise DesignError("--threads", threads, "0 (every CPU) or a positive thread count")
     object_radius = quantity_option(radius, "length", "--radius")
-    design = load_design(design_file)
+    if not object_radius > 0:
+        raise DesignError("--radius", radius, "a positive radius, e.g. 40mm")
+    from handeval.design import load_design
+    from handeval.field.grid import grid_points, load_points
+
     points = grid_points(grid) if grid is not None else load_points(points_file)  # type: ignore[arg-type]
+    design = load_design(design_file)
+    check_finger_option(design, finger)
+    from handeval.field import SettleSettings, force_field
+
     settle = SettleSettings(nthread=threads)
     if quiet:
         field = force_field(

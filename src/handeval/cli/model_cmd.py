@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
 
 from handeval.cli.app import app, output_path, quantity_option
-from handeval.design import HandDesign, load_design
 from handeval.design.errors import DesignError
 from handeval.design.units import parse_list
-from handeval.model import ObjectSpec, default_object_position, model_xml
+
+if TYPE_CHECKING:
+    from handeval.design import HandDesign
+    from handeval.model import ObjectSpec
 
 OBJECT_RADIUS_HELP = "Add a sphere of this radius, e.g. 40mm."
 OBJECT_POSITION_HELP = (
@@ -28,6 +30,8 @@ def object_from_options(
     finger: Optional[int],
 ) -> Optional[ObjectSpec]:
     """The object the ``--object-*`` options describe, or None without ``--object-radius``."""
+    from handeval.model import ObjectSpec, default_object_position
+
     if object_radius is None:
         if object_position is not None or free:
             raise DesignError("--object-radius", None, "a radius when --object-position or --free is given")
@@ -63,6 +67,9 @@ def model_command(
     ),
 ) -> None:
     """Write the MuJoCo model (MJCF) of DESIGN_FILE; view it with `python -m mujoco.viewer --mjcf FILE`."""
+    from handeval.design import load_design
+    from handeval.model import model_xml
+
     design = load_design(design_file)
     check_finger_option(design, finger)
     obj = object_from_options(design, object_radius, object_position, free, finger)

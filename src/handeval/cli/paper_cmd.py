@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from handeval.study import cli_options as opt
+from handeval.cli import options as opt
 from handeval.cli.app import app, output_path
 
 
@@ -51,11 +51,14 @@ def paper_command(
     Writes results.csv, findings.json, report.md and Figs. 7-9 (PNG, and HTML for the 3-D ones) into OUTPUT.
     """
     from handeval.analysis.paper import RESOLUTIONS
-    from handeval.analysis.paper_run import run_paper
     from handeval.design.errors import DesignError
+    from handeval.study.executors import check_executor_options
 
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
+    check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
+    from handeval.analysis.paper_run import run_paper
+
     folder = output_path(output, folder=True)
     executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):

@@ -7,8 +7,8 @@ from typing import Optional
 
 import typer
 
+from handeval.cli import options as opt
 from handeval.cli.app import app, output_path, quantity_option
-from handeval.design import load_design
 from handeval.design.errors import DesignError
 
 
@@ -23,12 +23,12 @@ def planar_command(
     spacing: Optional[str] = typer.Option(None, "--spacing", help="Grid spacing instead of the resolution's, e.g. 7.5mm."),
     levels: Optional[int] = typer.Option(None, "--levels", help="Actuator-force levels instead of the resolution's."),
     threads: int = typer.Option(1, "--threads", help="Simulation threads (0: every CPU)."),
+    quiet: bool = opt.QUIET,
 ) -> None:
     """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view and the data (netCDF, CSV)."""
-    from handeval.analysis.planar import RESOLUTIONS, planar_analysis, save_planar
-    from handeval.analysis.planar_plot import fig5_html, fig5_png
-    from handeval.analysis.planar_settle import CoupledSettings
+    from handeval.analysis.planar_resolutions import RESOLUTIONS
 
+    # Every argument is checked before anything is computed or shown.
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     if threads < 0:
@@ -43,9 +43,26 @@ def planar_command(
     object_radius = None if radius is None else quantity_option(radius, "length", "--radius")
     if object_radius is not None and not object_radius > 0:
         raise DesignError("--radius", radius, "a positive length")
+    from handeval.design import load_design
+
     design = load_design(design_file)
+    from handeval.analysis.planar import planar_analysis, save_planar
+    from handeval.analysis.planar_plot import fig5_html, fig5_png
+    from handeval.analysis.planar_model import check_planar_design
+    from handeval.analysis.planar_settle import CoupledSettings
+
+    check_planar_design(design)
+    if object_radius is None and not design.object_radii:
+        raise DesignError("--radius", None, "a disc radius (object_radii in the design, or --radius)")
+
+    def say(text: str) -> None:
+        if not quiet:
+            typer.echo(f"handeval: planar: {text}", err=True)
+
     settings = CoupledSettings(levels=levels or default_levels, nthread=threads)
+    say(f"field at {grid * 1e3:g} mm spacing, {settings.levels} levels, then the acquisition region")
     analysis = planar_analysis(design, object_radius=object_radius, spacing=grid, settings=settings)
+    say("writing the data and Fig. 5")
     folder = output_path(output, folder=True)
     paths = save_planar(analysis, folder)
     png = fig5_png(analysis, folder / "planar_fig5.png")

@@ -9,7 +9,6 @@ import typer
 
 from handeval.cli.app import app
 from handeval.cli.model_cmd import OBJECT_POSITION_HELP, OBJECT_RADIUS_HELP, check_finger_option, object_from_options
-from handeval.design import load_design
 from handeval.design.errors import DesignError
 
 
@@ -31,7 +30,7 @@ def render_command(
     ),
 ) -> None:
     """Write a picture of DESIGN_FILE: MuJoCo offscreen (MUJOCO_GL=egl or osmesa) or a matplotlib drawing."""
-    from handeval.model.render import BACKENDS, POSES, RenderUnavailable, render_design
+    from handeval.model.render_options import BACKENDS, POSES
 
     if pose not in POSES:
         raise DesignError("--pose", pose, f"one of {', '.join(POSES)}")
@@ -40,6 +39,9 @@ def render_command(
     for name, value in (("--width", width), ("--height", height)):
         if not 16 <= value <= 8192:
             raise DesignError(name, value, "a size between 16 and 8192 pixels")
+    from handeval.design import load_design
+    from handeval.model.render import RenderUnavailable, render_design
+
     design = load_design(design_file)
     check_finger_option(design, finger)
     obj = object_from_options(design, object_radius, object_position, False, finger)

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from handeval.study import cli_options as opt
+from handeval.cli import options as opt
 from handeval.cli.app import app, output_path
 from handeval.cli.paper_cmd import store_session, study_execution
 
@@ -55,13 +55,16 @@ def study_command(
     Writes results.csv, report.md and volume_by_parameter.png into OUTPUT.
     """
     from handeval.design.errors import DesignError
-    from handeval.report.study_report import write_study_outputs
-    from handeval.study.runner import run_study
+    from handeval.study.executors import check_executor_options
     from handeval.study.sweep import load_study
 
     if tendon_levels < 1:
         raise DesignError("--tendon-levels", tendon_levels, "at least one level")
+    check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
     study = with_overrides(load_study(study_file), finger_spacing, hand_spacing, radii)
+    from handeval.report.study_report import write_study_outputs
+    from handeval.study.runner import run_study
+
     folder = output_path(output, folder=True)
     executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):

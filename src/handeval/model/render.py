@@ -33,11 +33,9 @@ import numpy as np
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.model.build import ObjectSpec, build_model
+from handeval.model.render_options import BACKENDS as BACKENDS, GL_BACKENDS as GL_BACKENDS, POSES as POSES
 
 Pose = Literal["rest", "closed"]
-POSES: tuple[str, ...] = ("rest", "closed")
-BACKENDS: tuple[str, ...] = ("auto", "mujoco", "matplotlib")
-GL_BACKENDS: tuple[str, ...] = ("egl", "osmesa")
 
 # Seconds a child renderer may take (import mujoco, create a GL context, render).
 GL_RENDER_TIMEOUT_S = 120.0

@@ -382,6 +382,24 @@ class DaskExecutor(Executor):
             self._cluster = None
 
 
+def check_executor_options(
+    *, workers: int | None = None, scheduler: str | None = None, cluster: str | os.PathLike[str] | None = None
+) -> None:
+    """Reject bad ``--workers``, ``--scheduler``, ``--cluster`` values (:class:`DesignError`) before anything starts.
+
+    A cluster file is read and checked here too (see
+    :func:`handeval.study.cluster.read_cluster_config`); a cluster object is taken as it is.
+    """
+    if scheduler is not None and cluster is not None:
+        raise DesignError("--scheduler", scheduler, "either --scheduler or --cluster, not both")
+    if workers is not None and workers < 1:
+        raise DesignError("--workers", workers, "at least 1")
+    if isinstance(cluster, (str, os.PathLike)):
+        from handeval.study.cluster import read_cluster_config
+
+        read_cluster_config(cluster)
+
+
 def make_executor(
     *,
     workers: int | None = None,
@@ -395,14 +413,11 @@ def make_executor(
     serially (MuJoCo using every CPU) and anything else runs local processes
     (default: one per CPU).
     """
-    if scheduler is not None and cluster is not None:
-        raise DesignError("--scheduler", scheduler, "either --scheduler or --cluster, not both")
+    check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
     if scheduler is not None:
         return DaskExecutor(scheduler)
     if cluster is not None:
         return DaskExecutor(cluster=cluster)
-    if workers is not None and workers < 1:
-        raise DesignError("--workers", workers, "at least 1")
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n == 1:
         return SerialExecutor()

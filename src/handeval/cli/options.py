@@ -1,8 +1,8 @@
-"""The execution options every study command shares (``handeval study``, ``handeval paper``).
+"""The options the long commands share (``paper``, ``study``, ``compare``, ``planar``, ``field``).
 
 Use them as parameter defaults of a typer command and pass the values on::
 
-    from handeval.study import cli_options as opt
+    from handeval.cli import options as opt
 
     def study_command(..., workers: Optional[int] = opt.WORKERS, scheduler: Optional[str] = opt.SCHEDULER,
                       cluster: Optional[Path] = opt.CLUSTER, quiet: bool = opt.QUIET):
