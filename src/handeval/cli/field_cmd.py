@@ -7,16 +7,27 @@ from typing import Optional
 
 import typer
 
+from handeval.cli import options as opt
 from handeval.cli.app import UsageError, app, output_path, quantity_option
 from handeval.design.errors import DesignError
 
 
-def _progress_bar(total: int):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+def _field_in_chunks(design, store_dir: Optional[Path], progress, *, executor_options: dict, **field_options):
+    """One finger's field computed in chunks through an executor and a store (a temporary one without ``store_dir``).
 
-    return Progress(
-        TextColumn("field"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), transient=False
-    )
+    Bit-identical to :func:`handeval.force_field` with ``finger`` (every finger
+    of a design is the same finger); see :meth:`handeval.study.StudySession.finger_field`.
+    """
+    import contextlib
+    import tempfile
+
+    from handeval.study.session import open_study
+
+    with contextlib.ExitStack() as stack:
+        if store_dir is None:
+            store_dir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="handeval-field-")))
+        study = stack.enter_context(open_study(store_dir, name="field", progress=progress, **executor_options))
+        return study.finger_field(design, stage="field", **field_options)
 
 
 def _check_against_statics(field, design, count: int, seed: int) -> None:
@@ -62,7 +73,13 @@ def field_command(
     check: int = typer.Option(0, "--check", help="Re-solve this many random points with the exact statics."),
     seed: int = typer.Option(0, "--seed", help="Seed for the --check sample."),
     threads: int = typer.Option(0, "--threads", help="Batch threads (0: every CPU)."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    workers: Optional[int] = opt.WORKERS,
+    scheduler: Optional[str] = opt.SCHEDULER,
+    cluster: Optional[Path] = opt.CLUSTER,
+    store_dir: Optional[Path] = typer.Option(
+        None, "--store-dir", help="With --workers, --scheduler or --cluster: keep the field's chunks here (reuse, resume; default: a temporary store)."
+    ),
+    quiet: bool = opt.QUIET,
 ) -> None:
     """Compute the force field of DESIGN_FILE on a fixed sphere (the paper's method 3)."""
     from handeval.cli.model_cmd import check_finger_option
@@ -78,6 +95,11 @@ def field_command(
         raise DesignError("--levels", levels, "at least one level")
     if threads < 0:
         raise DesignError("--threads", threads, "0 (every CPU) or a positive thread count")
+    in_chunks = workers is not None or scheduler is not None or cluster is not None
+    if in_chunks and finger is None:
+        raise UsageError("--workers, --scheduler and --cluster need --finger: a single finger's field runs in chunks")
+    if store_dir is not None and not in_chunks:
+        raise UsageError("--store-dir needs --workers, --scheduler or --cluster")
     object_radius = quantity_option(radius, "length", "--radius")
     if not object_radius > 0:
         raise DesignError("--radius", radius, "a positive radius, e.g. 40mm")
@@ -87,16 +109,22 @@ def field_command(
     points = grid_points(grid) if grid is not None else load_points(points_file)  # type: ignore[arg-type]
     design = load_design(design_file)
     check_finger_option(design, finger)
+    if in_chunks:
+        from handeval.study.executors import check_executor_options
+
+        check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
     from handeval.field import SettleSettings, force_field
+    from handeval.study.progress import Progress
 
     settle = SettleSettings(nthread=threads)
-    if quiet:
-        field = force_field(
-            design, object_radius=object_radius, points=points, tendon_levels=levels, finger=finger, settle=settle
-        )
+    progress = Progress.from_env(quiet=quiet)
+    if in_chunks:
+        field = _field_in_chunks(
+            design, store_dir, progress, object_radius=object_radius, points=points, tendon_levels=levels, settle=settle,
+            executor_options={"workers": workers, "scheduler": scheduler, "cluster": cluster},
+        )  # fmt: skip
     else:
-        with _progress_bar(len(points)) as bar:
-            task = bar.add_task("field", total=len(points))
+        with progress.stage("field", len(points)) as bar:
             field = force_field(
                 design,
                 object_radius=object_radius,
@@ -104,7 +132,7 @@ def field_command(
                 tendon_levels=levels,
                 finger=finger,
                 settle=settle,
-                progress=lambda done: bar.advance(task, done),
+                progress=bar.advance,
             )
     field.save(output_path(output))
     from handeval.field import STATUS_NAMES
