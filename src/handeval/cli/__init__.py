@@ -11,6 +11,8 @@ import sys
 
 from handeval.cli.app import app, run_app
 
+__all__ = ["app", "main", "run_app"]
+
 # Command modules register themselves on `app` when imported.
 from handeval.cli import model_cmd as _model_cmd  # noqa: F401,E402
 from handeval.cli import field_cmd as _field_cmd  # noqa: F401,E402

@@ -40,7 +40,7 @@ def object_from_options(
     if not radius > 0:
         raise DesignError("--object-radius", object_radius, "a positive radius, e.g. 40mm")
     if object_position is None:
-        position = default_object_position(design, radius, finger=finger)
+        position: tuple[float, ...] = default_object_position(design, radius, finger=finger)
     else:
         position = parse_list(object_position, "length", "--object-position")
         if len(position) != 3:

@@ -8,6 +8,7 @@ quantities carry explicit units and are converted by :mod:`handeval.design.units
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,7 @@ from handeval.design.types import (
     Palm,
     Phalanx,
 )
-from handeval.design.units import format_quantity, parse_list, parse_quantity, parse_scalar
+from handeval.design.units import format_quantity, parse_list, parse_scalar
 
 
 class _Table:
@@ -290,7 +291,7 @@ def read_toml_file(path: str | Path, what: str) -> dict[str, Any]:
         raise DesignError(what, str(path), f"valid TOML ({error})") from None
 
 
-def load_design(path: str | Path) -> HandDesign:
+def load_design(path: str | os.PathLike[str]) -> HandDesign:
     """Load and validate a hand design from a TOML file.
 
     Parameters

@@ -128,6 +128,7 @@ class Scheduler:
                 self.progress(1)
             self._plan(p, 0)
         elif task.kind == _CHECK:
+            assert task.out is not None  # a follow-up has its own results
             lv = task.level
             result.steps[p, lv] += task.out.steps[0, lv]
             if task.out.status[0, lv] == NO_CONTACT:
@@ -147,6 +148,7 @@ class Scheduler:
                 self._rerun(p, lv, task.iteration)
         else:
             lv, redo = task.level, task.out
+            assert redo is not None
             for name in ("force", "moment", "contact_count", "status", "qpos", "max_depth"):
                 getattr(result, name)[p, lv:] = getattr(redo, name)[0, lv:]
             result.steps[p, lv:] += redo.steps[0, lv:]
@@ -203,20 +205,18 @@ class Scheduler:
         pending = list(main_points[::-1])
         simulated = 0
 
-        def next_task() -> Task | None:
+        def next_task() -> Task:
             if self.follow_ups:
                 return self.follow_ups.pop(0)
-            if pending:
-                p = int(pending.pop())
-                lv = 0 if entry is None else int(entry.level[p])
-                return Task(_MAIN, p, lv, self.n_levels, model.opt.timestep, settings.max_steps)
-            return None
+            p = int(pending.pop())  # fill asks for no more tasks than there are
+            lv = 0 if entry is None else int(entry.level[p])
+            return Task(_MAIN, p, lv, self.n_levels, model.opt.timestep, settings.max_steps)
 
         def fill(slots) -> None:
             slots = np.asarray(slots, dtype=int)[: len(self.follow_ups) + len(pending)]  # as many as there are tasks
             if not len(slots):
                 return
-            new = [next_task() for _ in slots]  # never None: there are as many tasks as slots
+            new = [next_task() for _ in slots]  # there are as many tasks as slots
             for s, task in zip(slots, new):
                 tasks[s] = task
             p = np.array([t.point for t in new])
@@ -224,6 +224,7 @@ class Scheduler:
             level[slots], stop[slots], cap[slots] = [t.level for t in new], [t.stop for t in new], [t.max_steps for t in new]
             entered = np.array([t.kind == _MAIN and entry is not None for t in new])
             if entered.any():
+                assert entry is not None
                 batch.state[slots[entered]] = entry.states[entry.call[p[entered]]]
                 steps[slots[entered]], depth[slots[entered]] = entry.steps[p[entered]], entry.depth[p[entered]]
             fresh_slots = slots[~entered]
@@ -245,7 +246,7 @@ class Scheduler:
             p = point[ids]
             before = qpos[ids].copy()
             if trace is not None:
-                call = TracedCall(int(level[0]), int(steps[0]), float(depth[0]), batch.state[0].copy(), before[0], None)
+                call = TracedCall(int(level[0]), int(steps[0]), float(depth[0]), batch.state[0].copy(), before[0], before[:0])  # poses: after the call
                 trace.append(call)
             out = batch.rollout(k, record=("sensordata", "qvel", "qpos"), ids=ids)
             simulated += k * len(ids)
@@ -336,7 +337,7 @@ class Scheduler:
                 if settings.retries > 0 and self.trace is None:
                     # a first run that hits the cap is rerun from that level: its later levels would be discarded
                     capped_main = np.flatnonzero(capped[done] & (kind[slots] == _MAIN) & ~finished)
-                    for i in capped_main:
+                    for i in capped_main.tolist():
                         count = self.result.contact_count[rows[i], : lv[i]]
                         if not ((count[:-1] > 0) & (count[1:] == 0)).any():  # no release before: this is its first trouble
                             finished[i] = True

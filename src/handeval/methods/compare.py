@@ -21,14 +21,18 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
-from handeval.methods.direct import ACQUIRED, FAILED, OUTCOME_NAMES, RunSettings
-from handeval.methods.pullout import PullSettings
+from handeval.methods.direct import ACQUIRED, FAILED, OUTCOME_NAMES, DirectTestResult, RunSettings
+from handeval.methods.pullout import PullOutResult, PullSettings
+
+if TYPE_CHECKING:
+    from handeval.field.dataset import ForceField
+    from handeval.methods.superposition import SuperpositionError
 
 #: Height bands for "where": the lower half of the grid (near the palm) and the upper half.
 HEIGHT_BANDS = ("near the palm", "upper half")
@@ -329,10 +333,10 @@ class FrictionCase:
     """Method 1 and method 3 at one Coulomb coefficient, and method 2 beside them."""
 
     friction: float
-    direct: object  # DirectTestResult
-    field: object  # ForceField (whole hand)
+    direct: DirectTestResult
+    field: ForceField  # whole hand
     regions: RegionComparison
-    pullout: object  # PullOutResult
+    pullout: PullOutResult
     restoring: RestoringForces
 
 
@@ -346,8 +350,8 @@ class Comparison:
     medium: str
     points: np.ndarray
     cases: list[FrictionCase]
-    finger_field: object  # ForceField (finger 0)
-    superposition: object  # SuperpositionError
+    finger_field: ForceField  # finger 0
+    superposition: SuperpositionError
     fingers_touch_at_rest: bool
     seconds: dict
 

@@ -217,7 +217,7 @@ def report_markdown(summary: dict) -> str:
     for case in s["cases"]:
         flags = {k: v for k, v in case["method1_flags"].items() if v}
         lines.append(f"- mu = {fmt(case['friction'])}: " + ", ".join(f"{k} {v}" for k, v in case["method1_outcomes"].items())
-                     + (f"; flags: " + ", ".join(f"{k} {v}" for k, v in flags.items()) if flags else ""))  # fmt: skip
+                     + ("; flags: " + ", ".join(f"{k} {v}" for k, v in flags.items()) if flags else ""))  # fmt: skip
     lines += ["", "Method 3 status per point at full actuation (whole hand):", ""]
     for case in s["cases"]:
         lines.append(f"- mu = {fmt(case['friction'])}: "
@@ -236,7 +236,7 @@ def report_markdown(summary: dict) -> str:
                          fmt(p["method3_max_restoring_N"]), fmt(p["method3_at_mm"])])  # fmt: skip
     lines += _table(["mu", "#", "direction", "pull-out (N)", "status", "flags", "method 3 restoring (N)", "at (mm)"], rows)
     lines += ["", "![pull-out](pullout.png)", ""]
-    lines += [f"Force-displacement curves: " + ", ".join(f"[mu = {fmt(c['friction'])}](pullout_curves_mu{c['friction']:g}.png)" for c in s["cases"]), ""]
+    lines += ["Force-displacement curves: " + ", ".join(f"[mu = {fmt(c['friction'])}](pullout_curves_mu{c['friction']:g}.png)" for c in s["cases"]), ""]
     lines += ["Findings:", ""]
     for case in s["cases"]:
         lines += [f"- {text}" for text in pullout_findings(case)]

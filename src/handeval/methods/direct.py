@@ -22,7 +22,6 @@ Outcome of each start (:data:`OUTCOME_NAMES`):
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -32,6 +31,7 @@ import numpy as np
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.methods import motion
+from handeval.methods.motion import SettleCriteria
 from handeval.methods.freebody import FreeObjectModel, build_free_object_model
 from handeval.region.goal import PalmGoal
 from handeval.methods.medium import Medium, resolve_medium
@@ -232,7 +232,7 @@ class Monitor:
     def motion(self, ids: np.ndarray, duration: float, criteria: motion.SettleCriteria) -> motion.WindowMotion:
         return motion.window_motion(self.object_hist[ids], self.joint_hist[ids], duration, criteria)
 
-    def unsettled_flags(self, ids: np.ndarray, duration: float, criteria: motion.SettleCriteria) -> np.ndarray:
+    def unsettled_flags(self, ids: np.ndarray, duration: float, criteria: SettleCriteria) -> np.ndarray:
         """(len(ids),) int32 flags of simulations that stopped unsettled: step-capped, and creep or limit cycle."""
         moving = self.motion(ids, duration, criteria)
         out = np.full(len(ids), motion.FLAG_STEP_CAPPED, dtype=np.int32)

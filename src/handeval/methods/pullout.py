@@ -315,7 +315,7 @@ def pullout_test(
     norms = np.linalg.norm(directions, axis=1)
     if not np.all(norms > 0):
         raise DesignError("directions", "a zero vector", "non-zero direction vectors")
-    directions = directions / norms[:, None]
+    directions = np.asarray(directions / norms[:, None])
     check_friction(friction)
     medium = resolve_medium(medium)
     pull = pull or PullSettings()
@@ -380,7 +380,6 @@ def pullout_test(
     batch.state[:] = grasp.state[0]
     monitor = Monitor(fm, m, window_chunks)
     xfrc = batch.bind("xfrc_applied")
-    qpos = batch.bind("qpos")
     max_chunks = max(window_chunks + 1, math.ceil(pull.level_time / chunk_time))
     curve_force = np.full((m, k), np.nan)
     curve_pos = np.full((m, k, 3), np.nan)

@@ -83,10 +83,13 @@ def _add_phalanx_geom(
     half = 0.5 * phalanx.length
     kwargs = dict(default=default, name=name, pos=[0.0, 0.0, half], density=design.density)
     if phalanx.shape == "cylinder":
+        assert phalanx.diameter is not None  # Phalanx validates the sizes of its shape
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.5 * phalanx.diameter, half, 0], **kwargs)
     elif phalanx.shape == "capsule":
+        assert phalanx.diameter is not None
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.5 * phalanx.diameter, half, 0], **kwargs)
     else:
+        assert phalanx.depth is not None and phalanx.width is not None
         body.add_geom(
             type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.5 * phalanx.depth, 0.5 * phalanx.width, half], **kwargs
         )

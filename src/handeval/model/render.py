@@ -99,8 +99,8 @@ def default_view(model: mujoco.MjModel, data: mujoco.MjData, *, single_finger: b
     centre = 0.5 * (low + high)
     extent = float(np.max(high - low))
     if single_finger:
-        return View(tuple(centre), 1.9 * extent, azimuth=90.0, elevation=-12.0)  # type: ignore[arg-type]
-    return View(tuple(centre), 2.0 * extent, azimuth=135.0, elevation=-30.0)  # type: ignore[arg-type]
+        return View(tuple(centre), 1.9 * extent, azimuth=90.0, elevation=-12.0)
+    return View(tuple(centre), 2.0 * extent, azimuth=135.0, elevation=-30.0)
 
 
 def _gl_candidates() -> list[str]:
@@ -209,7 +209,7 @@ def _transform(points: np.ndarray, rotation: np.ndarray, translation: np.ndarray
     return points @ rotation.T + translation
 
 
-def _draw_geoms(ax, model: mujoco.MjModel, data: mujoco.MjData, clip: tuple[np.ndarray, np.ndarray]) -> None:  # type: ignore[no-untyped-def]
+def _draw_geoms(ax, model: mujoco.MjModel, data: mujoco.MjData, clip: tuple[np.ndarray, np.ndarray]) -> None:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     for g in range(model.ngeom):

@@ -285,14 +285,17 @@ def rest_overlap(finger: FingerDesign, local_points: np.ndarray, object_radius: 
         across_y = rel[:, 1]
         length = phalanx.length
         if phalanx.shape == "box":
+            assert phalanx.depth is not None and phalanx.width is not None  # Phalanx validates its sizes
             dx = np.maximum(np.abs(across_x) - 0.5 * phalanx.depth, 0.0)
             dy = np.maximum(np.abs(across_y) - 0.5 * phalanx.width, 0.0)
             dz = np.maximum(np.abs(along - 0.5 * length) - 0.5 * length, 0.0)
             distance = np.sqrt(dx**2 + dy**2 + dz**2)
         elif phalanx.shape == "capsule":
+            assert phalanx.diameter is not None
             t = np.clip(along, 0.0, length)
             distance = np.maximum(np.linalg.norm(rel - t[:, None] * axis_z, axis=1) - 0.5 * phalanx.diameter, 0.0)
         else:
+            assert phalanx.diameter is not None
             radial = np.maximum(np.hypot(across_x, across_y) - 0.5 * phalanx.diameter, 0.0)
             axial = np.maximum(np.abs(along - 0.5 * length) - 0.5 * length, 0.0)
             distance = np.hypot(radial, axial)

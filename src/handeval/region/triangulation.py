@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
@@ -300,7 +301,8 @@ class Triangulation:
             verts = self.points[self.simplices]  # (m, d+1, d)
             centroids = verts.mean(axis=1)
             edges = verts[:, 1:, :] - verts[:, :1, :]  # (m, d, d), rows = edges
-        self.centroids = centroids
+        assert centroids is not None  # computed above, or given with a Kuhn grid's edges
+        self.centroids: np.ndarray = centroids
         shape_volume = np.abs(np.linalg.det(edges)) / math.factorial(d)
         self.volumes = shape_volume if shape_of is None else shape_volume[shape_of]
         mean_volume = float(self.volumes.mean())
@@ -318,7 +320,7 @@ class Triangulation:
         self.shape_of = shape_of
         self.bary_grad = grads if shape_of is None else np.take(grads, shape_of, axis=0)
         self._flat_data: dict | None = None
-        self._tree = None
+        self._tree: Any = None  # scipy.spatial.cKDTree of the centroids, built on demand
         #: Per-triangulation memo of goal elements (see PalmGoal.elements).
         self.cache: dict = {}
 

@@ -68,8 +68,9 @@ def best_spacings(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> d
             spacings_all = spacings
         if mean[best] > 0 and np.array_equal(spacings, spacings_all):
             normalised.append(mean / mean[best])
-    overall = None
+    overall: dict[str, Any] | None = None
     if normalised:
+        assert spacings_all is not None  # set with the first normalised radius
         score = np.mean(normalised, axis=0)
         overall = {"best_s_mm": float(spacings_all[int(np.argmax(score))]),
                    "score": {float(s): float(v) for s, v in zip(spacings_all, score)}}
@@ -81,7 +82,7 @@ def best_spacings(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> d
 def orientation_effect(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> dict[str, Any]:
     """Finding 2: spread of the volume over theta at each radius's best spacing."""
     best = best_spacings(rows, series)["per_radius"]
-    per_radius = {}
+    per_radius: dict[Any, dict[str, Any]] = {}
     for radius, info in best.items():
         thetas, spacings, volume = volume_grid(rows, series, radius)
         if math.isnan(info["best_s_mm"]):

@@ -62,7 +62,6 @@ def solve_qp(
     max_changes : cap on active-set changes; on reaching it the current
         (nearly optimal) point is returned.
     """
-    n = len(g)
     m = len(b)
     if guess:
         solved = _solve_on_active_set(H, g, A, b, guess)

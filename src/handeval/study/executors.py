@@ -291,6 +291,7 @@ class DaskExecutor(Executor):
     """
 
     name = "dask"
+    _client: Any  # a distributed.Client; None once closed
 
     def __init__(
         self,

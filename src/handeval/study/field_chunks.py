@@ -181,6 +181,7 @@ def robust_field_dataset(points: np.ndarray, compute: Callable[[np.ndarray], Any
     Dataset and the errors (a list of ``{"point": index, "error": text}``);
     :class:`RuntimeError` if every point raises.
     """
+    errors: list[dict[str, Any]]
     try:
         dataset, errors = compute(points), []
     except Exception:

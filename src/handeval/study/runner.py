@@ -29,7 +29,7 @@ import hashlib
 import json
 import math
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -160,7 +160,7 @@ class StudyResult:
 # -- grids ---------------------------------------------------------------------
 
 
-def quantized(values: np.ndarray) -> np.ndarray:
+def quantized(values: np.ndarray | float) -> np.ndarray:
     """Coordinates rounded to :data:`COORDINATE_QUANTUM_M` (for matching points of grids)."""
     return np.round(np.asarray(values) / COORDINATE_QUANTUM_M) * COORDINATE_QUANTUM_M
 
@@ -204,7 +204,7 @@ def hand_point_set(study: Study) -> np.ndarray:
     top = grid.hand_top if grid.hand_top is not None else max(
         d.finger.length + d.palm.base_height for d in designs
     ) + max(study.radii)
-    axes = (grid_axis(-half, half, grid.hand_spacing, 0.0), grid_axis(-half, half, grid.hand_spacing, 0.0),
+    axes: tuple[np.ndarray, ...] = (grid_axis(-half, half, grid.hand_spacing, 0.0), grid_axis(-half, half, grid.hand_spacing, 0.0),
             grid_axis(z0, top, grid.hand_spacing, z0))
     axes = tuple(quantized(a) for a in axes)
     if grid.hand_points == "grid":

@@ -298,7 +298,7 @@ def set_value(design: HandDesign, path: str, value: float, *, validate: bool = T
 
 def _set(obj: Any, segments: list[str], value: float, path: str) -> Any:
     match = _SEGMENT.match(segments[0])
-    if match is None or not dataclasses.is_dataclass(obj):
+    if match is None or not dataclasses.is_dataclass(obj) or isinstance(obj, type):
         raise DesignError(path, segments[0], "a parameter path of field names and [index] (see docs/studies.md)")
     name, index = match.group("name"), match.group("index")
     names = {f.name for f in dataclasses.fields(obj)}
@@ -310,7 +310,7 @@ def _set(obj: Any, segments: list[str], value: float, path: str) -> Any:
         if not rest:
             if not isinstance(current, (int, float)) or isinstance(current, bool):
                 raise DesignError(path, name, "a path that ends in a scalar field")
-            new = value
+            new: Any = value
         else:
             new = _set(current, rest, value, path)
     else:

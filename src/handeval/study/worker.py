@@ -39,7 +39,7 @@ def cached(key: str, factory: Callable[[], T]) -> T:
         if key in _cache:
             _cache.move_to_end(key)
             _counters["hits"] += 1
-            return _cache[key]  # type: ignore[no-any-return]
+            return _cache[key]
     value = factory()
     with _lock:
         _counters["built"] += 1
