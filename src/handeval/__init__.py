@@ -25,6 +25,8 @@ if TYPE_CHECKING:
     from handeval.model import build_model as build_model
     from handeval.model import model_xml as model_xml
     from handeval.region import PalmGoal as PalmGoal
+    from handeval.region import StableGoal as StableGoal
+    from handeval.region import goal_for as goal_for
     from handeval.region import Region as Region
     from handeval.region import Triangulation as Triangulation
     from handeval.region import acquisition_region as acquisition_region
@@ -48,6 +50,8 @@ _EXPORTS = {
     "build_model": "handeval.model",
     "model_xml": "handeval.model",
     "PalmGoal": "handeval.region",
+    "StableGoal": "handeval.region",
+    "goal_for": "handeval.region",
     "Region": "handeval.region",
     "Triangulation": "handeval.region",
     "acquisition_region": "handeval.region",

@@ -23,6 +23,7 @@ LAZY_PACKAGES = (
     "handeval.design",
     "handeval.model",
     "handeval.field",
+    "handeval.region",
     "handeval.methods",
     "handeval.study",
     "handeval.analysis",

@@ -19,6 +19,7 @@ def compare_command(
     resolution: str = typer.Option("quick", "--resolution", help="test (CI, seconds), quick (minutes) or full."),
     friction: float = typer.Option(0.5, "--friction", help="Coulomb coefficient of the second case (the first is frictionless)."),
     medium: str = typer.Option("water", "--medium", help="Methods 1 and 2: water, water-gravity, air, air-no-gravity."),
+    goal: str = typer.Option("stable", "--goal", help="Method 3's goal: stable (default) or paper (the paper's disc)."),
     quiet: bool = opt.QUIET,
 ) -> None:
     """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (Markdown and PNG) to -o."""
@@ -34,6 +35,8 @@ def compare_command(
         raise DesignError("--friction", friction, "a non-negative Coulomb coefficient")
     if medium not in MEDIA:
         raise DesignError("--medium", medium, f"one of {', '.join(MEDIA)}")
+    if goal not in ("stable", "paper"):
+        raise DesignError("--goal", goal, "stable or paper")
     from handeval.methods.compare import RESOLUTIONS, compare_methods, resolve_resolution
 
     if resolution not in RESOLUTIONS:
@@ -44,7 +47,7 @@ def compare_command(
 
     design = load_design(design_file)
     comparison = compare_methods(
-        design, object_radius=object_radius, resolution=res, friction=friction, medium=medium,
+        design, object_radius=object_radius, resolution=res, friction=friction, medium=medium, goal=goal,
         progress=None if quiet else (lambda line: typer.echo(line, err=True)),
     )  # fmt: skip
     path = write_report(comparison, output_path(output, folder=True))
