@@ -59,6 +59,7 @@ BAD = [
     # (command line before -o, the option the error must name)
     (["paper", "--resolution", "bogus", *WORKERS, *QUIET], "--resolution"),
     (["paper", "--workers", "0", *QUIET], "--workers"),
+    (["paper", "--goal", "anywhere", *WORKERS, *QUIET], "--goal"),
     (["paper", "--scheduler", "tcp://127.0.0.1:1", "--cluster", SLURM, *QUIET], "--scheduler"),
     (["study", STUDY, "--radii", "40", *WORKERS, *QUIET], "--radii"),
     (["study", STUDY, "--tendon-levels", "0", *WORKERS, *QUIET], "--tendon-levels"),
@@ -66,8 +67,10 @@ BAD = [
     (["compare", PAPER, "--radius", "40mm", "--medium", "oil", *QUIET], "--medium"),
     (["compare", PAPER, "--radius", "40mm", "--resolution", "bogus", *QUIET], "--resolution"),
     (["compare", PAPER, "--radius", "40mm", "--friction", "-1", *QUIET], "--friction"),
+    (["compare", PAPER, "--radius", "40mm", "--goal", "anywhere", *QUIET], "--goal"),
     (["planar", PLANAR, "--resolution", "bogus", *QUIET], "--resolution"),
     (["planar", PLANAR, "--spacing", "5", *QUIET], "--spacing"),
+    (["planar", PLANAR, "--goal", "anywhere", *QUIET], "--goal"),
     (["planar", PAPER, "--resolution", "test", *QUIET], "actuator.transmission"),  # not the planar coupled hand
     (["field", PAPER, "--radius", "40", "--grid", GRID], "--radius"),  # the case, with the progress display on
     (["field", PAPER, "--radius", "40mm", "--grid", "x=0:10mm"], "grid"),
