@@ -1,4 +1,4 @@
-"""A quick command line (issue 15): nothing heavy is imported to parse arguments, lazy public names all work.
+"""A quick command line (issue 15): parsing arguments imports nothing heavy (nor NumPy); lazy public names all work.
 
 Structural checks, not timed tests: the time itself is measured by ``bench/cli.py``.
 """
@@ -17,6 +17,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = str(ROOT / "examples" / "paper_hand.toml")
 HEAVY = ("mujoco", "xarray", "matplotlib", "plotly", "scipy")
+# Not heavy by the issue's measure, but a bad argument needs it no more than --help does.
+NUMPY = ("numpy",)
 # Every package whose public names load on first use (handeval._lazy).
 LAZY_PACKAGES = (
     "handeval",
@@ -31,11 +33,11 @@ LAZY_PACKAGES = (
 
 
 def _loaded_after(code: str) -> dict:
-    """Run ``code`` in a fresh interpreter; return its result and which HEAVY modules it imported."""
+    """Run ``code`` in a fresh interpreter; return its result and which HEAVY modules (and NumPy) it imported."""
     script = (
         "import json, sys\n"
         f"{code}\n"
-        f"print(json.dumps({{'result': result, 'loaded': [m for m in {HEAVY!r} if m in sys.modules]}}))\n"
+        f"print(json.dumps({{'result': result, 'loaded': [m for m in {HEAVY + NUMPY!r} if m in sys.modules]}}))\n"
     )
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert done.returncode == 0, done.stderr
@@ -60,9 +62,13 @@ def test_import_handeval_imports_no_heavy_module():
         ["field", PAPER, "--radius", "40", "--grid", "x=0:10:10mm,y=0mm,z=0:10:10mm"],  # no unit
         ["paper", "--resolution", "bogus"],
         ["compare", PAPER, "--radius", "40mm", "--medium", "oil"],
+        ["compare", PAPER, "--radius", "40mm", "--resolution", "bogus"],
+        ["study", str(ROOT / "examples" / "paper_analysis2.toml"), "--radii", "40"],  # no unit
+        ["planar", PAPER, "--goal", "anywhere"],
         ["render", PAPER, "--pose", "upside-down"],
     ],
-    ids=["field-help", "paper-help", "field-radius", "paper-resolution", "compare-medium", "render-pose"],
+    ids=["field-help", "paper-help", "field-radius", "paper-resolution", "compare-medium", "compare-resolution",
+         "study-radii", "planar-goal", "render-pose"],
 )
 def test_arguments_are_parsed_and_rejected_without_heavy_modules(argv):
     out = _loaded_after(f"from handeval.cli import run_app\nresult = run_app({argv!r})")

@@ -9,6 +9,7 @@ import pytest
 import typer
 
 from handeval.cli import app, run_app
+from handeval.cli import options as opt
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = str(ROOT / "examples" / "paper_hand.toml")
@@ -51,6 +52,17 @@ def test_long_commands_share_output_and_quiet(command):
 @pytest.mark.parametrize("command", EXECUTOR_COMMANDS)
 def test_executor_commands_share_workers_scheduler_cluster(command):
     assert {"--workers", "--scheduler", "--cluster", "--store-dir"} <= _options((command,))
+
+
+def test_the_names_the_cli_checks_first_are_the_api_names():
+    """The CLI checks --resolution and --goal before it imports the modules that define them: the same names."""
+    from handeval.analysis.paper import RESOLUTIONS as PAPER_RESOLUTIONS
+    from handeval.methods.compare import RESOLUTIONS as COMPARE_RESOLUTIONS
+    from handeval.region import GOAL_NAMES
+
+    assert opt.PAPER_RESOLUTIONS == tuple(PAPER_RESOLUTIONS)
+    assert opt.COMPARE_RESOLUTIONS == tuple(COMPARE_RESOLUTIONS)
+    assert opt.GOALS == tuple(GOAL_NAMES)
 
 
 QUIET = ["--quiet"]

@@ -35,12 +35,10 @@ def compare_command(
         raise DesignError("--friction", friction, "a non-negative Coulomb coefficient")
     if medium not in MEDIA:
         raise DesignError("--medium", medium, f"one of {', '.join(MEDIA)}")
-    if goal not in ("stable", "paper"):
-        raise DesignError("--goal", goal, "stable or paper")
-    from handeval.methods.compare import RESOLUTIONS, compare_methods, resolve_resolution
+    opt.check_choice("--goal", goal, opt.GOALS)
+    opt.check_choice("--resolution", resolution, opt.COMPARE_RESOLUTIONS)
+    from handeval.methods.compare import compare_methods, resolve_resolution
 
-    if resolution not in RESOLUTIONS:
-        raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     res = resolve_resolution(resolution)
     from handeval.design import load_design
     from handeval.methods.compare_report import write_report

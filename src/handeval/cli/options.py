@@ -32,3 +32,17 @@ STORE_DIR = typer.Option(None, "--store-dir", help="The store's folder (default:
 def session_options(workers: int | None, scheduler: str | None, cluster: Path | None, quiet: bool) -> dict[str, Any]:
     """Keyword arguments of :func:`handeval.study.open_study` from the shared options."""
     return {"workers": workers, "scheduler": scheduler, "cluster": cluster, "quiet": quiet}
+
+# Names the CLI checks before it imports the (heavy) modules that define them;
+# tests/cli/test_shared_options.py checks they are exactly those modules' names.
+PAPER_RESOLUTIONS = ("test", "quick", "fine")  # handeval.analysis.paper.RESOLUTIONS
+COMPARE_RESOLUTIONS = ("test", "quick", "full")  # handeval.methods.compare.RESOLUTIONS
+GOALS = ("stable", "paper")  # handeval.region.GOAL_NAMES
+
+
+def check_choice(option: str, value: str, choices: tuple[str, ...]) -> None:
+    """Reject ``value`` of ``option`` unless it is one of ``choices`` (:class:`DesignError`: one line, exit 2)."""
+    if value not in choices:
+        from handeval.design.errors import DesignError
+
+        raise DesignError(option, value, f"one of {', '.join(choices)}")

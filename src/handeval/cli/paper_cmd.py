@@ -53,14 +53,10 @@ def paper_command(
 
     Writes results.csv, findings.json, report.md and Figs. 7-9 (PNG, and HTML for the 3-D ones) into OUTPUT.
     """
-    from handeval.analysis.paper import RESOLUTIONS
-    from handeval.design.errors import DesignError
+    opt.check_choice("--resolution", resolution, opt.PAPER_RESOLUTIONS)
+    opt.check_choice("--goal", goal, opt.GOALS)
     from handeval.study.executors import check_executor_options
 
-    if resolution not in RESOLUTIONS:
-        raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
-    if goal not in ("stable", "paper"):
-        raise DesignError("--goal", goal, "stable or paper")
     check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
     from handeval.analysis.paper_run import run_paper
 

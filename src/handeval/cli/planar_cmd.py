@@ -36,8 +36,7 @@ def planar_command(
         raise DesignError("--threads", threads, "0 (every CPU) or a positive thread count")
     if levels is not None and levels < 1:
         raise DesignError("--levels", levels, "at least one level")
-    if goal not in ("stable", "paper"):
-        raise DesignError("--goal", goal, "stable or paper")
+    opt.check_choice("--goal", goal, opt.GOALS)
     grid, default_levels = RESOLUTIONS[resolution]
     if spacing is not None:
         grid = quantity_option(spacing, "length", "--spacing")

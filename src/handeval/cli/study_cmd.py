@@ -12,26 +12,37 @@ from handeval.cli.app import app, output_path
 from handeval.cli.paper_cmd import store_session, study_execution
 
 
-def with_overrides(study, finger_spacing: Optional[str], hand_spacing: Optional[str], radii: Optional[str]):
-    """``study`` with the grid spacings and radii the command line overrides (quantities with units)."""
-    import dataclasses
-
+def parse_overrides(finger_spacing: Optional[str], hand_spacing: Optional[str], radii: Optional[str]) -> dict:
+    """The grid spacings (m) and radii (tuple, m) the command line overrides, checked; None where not given."""
     from handeval.design.errors import DesignError
     from handeval.design.units import parse_list, parse_scalar
 
-    grid = study.grid
+    overrides: dict = {"finger_spacing": None, "hand_spacing": None, "radii": None}
     for option, text, name in (("--finger-spacing", finger_spacing, "finger_spacing"), ("--hand-spacing", hand_spacing, "hand_spacing")):
         if text is not None:
             value = parse_scalar(text, "length", option)
             if not value > 0:
                 raise DesignError(option, text, "a positive length")
-            grid = grid.replace(**{name: value})
-    series = study.series
+            overrides[name] = value
     if radii is not None:
         values = parse_list(radii, "length", "--radii")
         if not all(v > 0 for v in values):
             raise DesignError("--radii", radii, "positive radii")
-        series = tuple(dataclasses.replace(s, object_radii=values) for s in series)
+        overrides["radii"] = values
+    return overrides
+
+
+def with_overrides(study, overrides: dict):
+    """``study`` with the grid spacings and radii of :func:`parse_overrides` (None: the study file's)."""
+    import dataclasses
+
+    grid = study.grid
+    for name in ("finger_spacing", "hand_spacing"):
+        if overrides[name] is not None:
+            grid = grid.replace(**{name: overrides[name]})
+    series = study.series
+    if overrides["radii"] is not None:
+        series = tuple(dataclasses.replace(s, object_radii=overrides["radii"]) for s in series)
     return dataclasses.replace(study, grid=grid, series=series)
 
 
@@ -55,13 +66,16 @@ def study_command(
     Writes results.csv, report.md and volume_by_parameter.png into OUTPUT.
     """
     from handeval.design.errors import DesignError
-    from handeval.study.executors import check_executor_options
-    from handeval.study.sweep import load_study
 
     if tendon_levels < 1:
         raise DesignError("--tendon-levels", tendon_levels, "at least one level")
+    overrides = parse_overrides(finger_spacing, hand_spacing, radii)
+    from handeval.study.executors import check_executor_options
+
     check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
-    study = with_overrides(load_study(study_file), finger_spacing, hand_spacing, radii)
+    from handeval.study.sweep import load_study
+
+    study = with_overrides(load_study(study_file), overrides)
     from handeval.report.study_report import write_study_outputs
     from handeval.study.runner import run_study
 
