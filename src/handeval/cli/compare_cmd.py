@@ -22,7 +22,7 @@ def compare_command(
     goal: str = typer.Option("stable", "--goal", help="Method 3's goal: stable (default) or paper (the paper's disc)."),
     quiet: bool = opt.QUIET,
 ) -> None:
-    """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (Markdown and PNG) to -o."""
+    """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (report.md, PNG figures, report.html) to -o."""
     import math
 
     from handeval.methods.medium import MEDIA
@@ -41,12 +41,17 @@ def compare_command(
 
     res = resolve_resolution(resolution)
     from handeval.design import load_design
-    from handeval.methods.compare_report import write_report
+    from handeval.methods.compare_report import regions_figure, write_report
+    from handeval.report.html import ReportFigure, write_html_report
 
     design = load_design(design_file)
     comparison = compare_methods(
         design, object_radius=object_radius, resolution=res, friction=friction, medium=medium, goal=goal,
         progress=None if quiet else (lambda line: typer.echo(line, err=True)),
     )  # fmt: skip
-    path = write_report(comparison, output_path(output, folder=True))
-    typer.echo(f"wrote {path}")
+    folder = output_path(output, folder=True)
+    path = write_report(comparison, folder)
+    page = write_html_report(folder, title=f"Cross-validation of method 3: {design.name}", markdown=path.read_text(),
+                             figures=[ReportFigure(regions_figure(comparison), "Element centroids by the method that "
+                                                   "acquires them, in 3-D (the x-z projection is regions.png).")])  # fmt: skip
+    typer.echo(f"wrote {path}, {page}")

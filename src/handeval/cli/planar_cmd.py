@@ -26,7 +26,8 @@ def planar_command(
     goal: str = typer.Option("stable", "--goal", help="stable (default: a stable rest against the palm) or paper (the paper's goal)."),
     quiet: bool = opt.QUIET,
 ) -> None:
-    """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view and the data (netCDF, CSV)."""
+    """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view, report.md and report.html
+    (one offline page) and the data (netCDF, CSV)."""
     from handeval.analysis.planar_resolutions import RESOLUTIONS
 
     # Every argument is checked before anything is computed or shown.
@@ -51,6 +52,7 @@ def planar_command(
     from handeval.analysis.planar import planar_analysis, save_planar
     from handeval.analysis.planar_plot import fig5_html, fig5_png
     from handeval.analysis.planar_model import check_planar_design
+    from handeval.analysis.planar_report import write_planar_report
     from handeval.analysis.planar_settle import CoupledSettings
 
     check_planar_design(design)
@@ -64,11 +66,12 @@ def planar_command(
     settings = CoupledSettings(levels=levels or default_levels, nthread=threads)
     say(f"field at {grid * 1e3:g} mm spacing, {settings.levels} levels, then the acquisition region")
     analysis = planar_analysis(design, object_radius=object_radius, spacing=grid, settings=settings, goal=goal)
-    say("writing the data and Fig. 5")
+    say("writing the data, Fig. 5 and the report")
     folder = output_path(output, folder=True)
     paths = save_planar(analysis, folder)
     png = fig5_png(analysis, folder / "planar_fig5.png")
     html = fig5_html(analysis, folder / "planar_fig5.html")
+    reports = write_planar_report(analysis, folder, list(paths.values()))
     summary = analysis.summary()
     typer.echo(
         f"acquisition region: {summary['count']} of {summary['n_elements']} triangles, "
@@ -77,5 +80,5 @@ def planar_command(
         f"{summary['travel_limit_points']} points at the travel limit; "
         + ", ".join(f"{count} {name}" for name, count in summary["status_counts"].items() if count)
     )
-    for path in (png, html, *paths.values()):
+    for path in (*reports, png, html, *paths.values()):
         typer.echo(f"wrote {path}")
