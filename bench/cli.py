@@ -7,8 +7,9 @@ Usage::
 
 Each case runs in a fresh interpreter (``python -m handeval.cli``, what the
 ``handeval`` console script runs). Prints the median and the best wall time of
-each, and each against ``python -c "import numpy"`` (target: ``--help`` and an
-argument error in at most 0.4 s). ``--src DIR`` times another checkout's
+each, its median CPU time (user + system: close to the wall time an idle
+machine would show, on a shared one), and both against ``python -c "import
+numpy"`` (target: ``--help`` and an argument error in at most 0.4 s). ``--src DIR`` times another checkout's
 ``src`` (e.g. the code before a change) the same way.
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -43,13 +45,19 @@ CASES = {
 }
 
 
-def wall_time(command: list[str], expected: int) -> float:
-    start = time.perf_counter()
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed(command: list[str], expected: int) -> tuple[float, float]:
+    """Wall time and CPU time (user + system) of one run, s; CPU time hardly depends on the machine's load."""
+    cpu, start = _children_cpu(), time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, _children_cpu() - cpu
     if done.returncode != expected:
         raise SystemExit(f"{command}: exit {done.returncode}, expected {expected}\n{done.stderr}")
-    return elapsed
+    return elapsed, cpu
 
 
 def main() -> None:
@@ -59,20 +67,27 @@ def main() -> None:
     args = parser.parse_args()
     if args.src is not None:
         os.environ["PYTHONPATH"] = os.pathsep.join([str(args.src.resolve()), os.environ.get("PYTHONPATH", "")])
-    times: dict[str, list[float]] = {name: [] for name in CASES}
+    wall: dict[str, list[float]] = {name: [] for name in CASES}
+    cpu: dict[str, list[float]] = {name: [] for name in CASES}
     for _ in range(args.runs):  # interleaved, so a load change hits every case alike
         for name, (command, expected) in CASES.items():
-            times[name].append(wall_time(command, expected))
-    numpy_median = statistics.median(times['python -c "import numpy"'])
+            w, c = timed(command, expected)
+            wall[name].append(w)
+            cpu[name].append(c)
+    numpy_wall = statistics.median(wall['python -c "import numpy"'])
+    numpy_cpu = statistics.median(cpu['python -c "import numpy"'])
     print(f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
           f"load average {os.getloadavg()[0]:.2f}, {args.runs} runs each, src {args.src or 'as installed / PYTHONPATH'}")
-    print(f"{'case':<42} {'median':>8} {'best':>8} {'/ numpy':>8}")
-    for name, values in times.items():
-        median = statistics.median(values)
-        print(f"{name:<42} {median:7.3f}s {min(values):7.3f}s {median / numpy_median:8.2f}")
-    worst = max(statistics.median(times[name]) for name in CASES if name.startswith("handeval"))
-    print(f"slowest handeval case: median {worst:.3f} s (target <= {TARGET_S} s): {'met' if worst <= TARGET_S else 'NOT met'}")
-
+    print(f"{'case':<42} {'wall median':>11} {'best':>7} {'/ numpy':>8} {'CPU median':>11} {'/ numpy':>8}")
+    for name in CASES:
+        w, c = statistics.median(wall[name]), statistics.median(cpu[name])
+        print(f"{name:<42} {w:10.3f}s {min(wall[name]):6.3f}s {w / numpy_wall:8.2f} {c:10.3f}s {c / numpy_cpu:8.2f}")
+    handeval_cases = [name for name in CASES if name.startswith("handeval")]
+    worst_wall = max(statistics.median(wall[name]) for name in handeval_cases)
+    worst_cpu = max(statistics.median(cpu[name]) for name in handeval_cases)
+    print(f"slowest handeval case: wall median {worst_wall:.3f} s, CPU median {worst_cpu:.3f} s "
+          f"(target <= {TARGET_S} s: {'met' if worst_wall <= TARGET_S else 'NOT met'} by wall time, "
+          f"{'met' if worst_cpu <= TARGET_S else 'NOT met'} by CPU time)")
 
 if __name__ == "__main__":
     main()
