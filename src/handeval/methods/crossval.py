@@ -164,10 +164,11 @@ def ramp_region(forces: np.ndarray, valid: np.ndarray, radius: float, tri) -> np
     for level in range(forces.shape[1]):
         ok = valid[:, level]
         region = acquisition_region(None, np.where(ok[:, None], forces[:, level], 0.0), goal, valid=ok, triangulation=tri)
+        assert region.rests is not None  # a stable goal's region has its rests
         end = region.rests.end_element
         moved = end[at]
         at = np.where(moved >= 0, moved, at)  # an excluded element keeps the object where it was
-    assert region is not None
+    assert region is not None and region.rests is not None
     label = region.rests.label[at]
     stable = np.zeros(region.rests.n_rests + 1, dtype=bool)
     stable[:-1] = region.rests.stable
@@ -250,6 +251,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
         if goal == "stable":
             method1, compared = cmp.method1, cmp.compared
     ramp = ramp_region(forces, valid, case.radius, tri)
+    assert compared is not None  # set under the stable goal
     out["readings"]["stable-ramp"] = _reading(method1, ramp & compared, compared, tri, case, grid)
     out["seconds"] = {k: round(v, 2) for k, v in seconds.items()}
     return out

@@ -33,11 +33,9 @@ import numpy as np
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.model.build import ObjectSpec, build_model
+from handeval.model.render_options import BACKENDS as BACKENDS, GL_BACKENDS as GL_BACKENDS, POSES as POSES
 
 Pose = Literal["rest", "closed"]
-POSES: tuple[str, ...] = ("rest", "closed")
-BACKENDS: tuple[str, ...] = ("auto", "mujoco", "matplotlib")
-GL_BACKENDS: tuple[str, ...] = ("egl", "osmesa")
 
 # Seconds a child renderer may take (import mujoco, create a GL context, render).
 GL_RENDER_TIMEOUT_S = 120.0
@@ -101,8 +99,8 @@ def default_view(model: mujoco.MjModel, data: mujoco.MjData, *, single_finger: b
     centre = 0.5 * (low + high)
     extent = float(np.max(high - low))
     if single_finger:
-        return View(tuple(centre), 1.9 * extent, azimuth=90.0, elevation=-12.0)  # type: ignore[arg-type]
-    return View(tuple(centre), 2.0 * extent, azimuth=135.0, elevation=-30.0)  # type: ignore[arg-type]
+        return View(tuple(centre), 1.9 * extent, azimuth=90.0, elevation=-12.0)
+    return View(tuple(centre), 2.0 * extent, azimuth=135.0, elevation=-30.0)
 
 
 def _gl_candidates() -> list[str]:
@@ -211,7 +209,7 @@ def _transform(points: np.ndarray, rotation: np.ndarray, translation: np.ndarray
     return points @ rotation.T + translation
 
 
-def _draw_geoms(ax, model: mujoco.MjModel, data: mujoco.MjData, clip: tuple[np.ndarray, np.ndarray]) -> None:  # type: ignore[no-untyped-def]
+def _draw_geoms(ax, model: mujoco.MjModel, data: mujoco.MjData, clip: tuple[np.ndarray, np.ndarray]) -> None:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     for g in range(model.ngeom):

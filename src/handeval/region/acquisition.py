@@ -303,7 +303,7 @@ def acquisition_region(
     )
 
     rests = None
-    if stable:
+    if isinstance(goal, StableGoal):
         rests = find_rests(
             tri, succ, exits, path_end, excluded, ef, threshold, center, normal, seat_height=goal.object_radius,
             clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction, point_force=f,

@@ -108,7 +108,7 @@ def successors(
     *,
     stop: np.ndarray | None = None,
     lookahead: int = 1,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Successor of every element: where its centroid's streamline is after ``lookahead`` element crossings.
 
     Parameters
