@@ -33,6 +33,9 @@ from handeval.model.settings import EngineSettings
 
 DEFAULT_LEVELS = 8
 
+# How a whole-hand field is computed (force_field's hand_engine): see handeval.field.hand.
+HAND_ENGINES = ("decomposed", "coupled")
+
 # The engine options force fields are computed with unless the caller passes others:
 # the discrete-time integrator (implicit in position, stable with stiff contacts and
 # limits at large steps) and refsafe off (docs/field-format.md, "Accuracy").
@@ -101,6 +104,7 @@ def force_field(
     engine: EngineSettings | None = None,
     settle: SettleSettings | None = None,
     progress: Callable[[int], None] | None = None,
+    hand_engine: str = "decomposed",
 ) -> ForceField:
     """The resultant contact force on a fixed sphere at each point, for each tendon level.
 
@@ -125,6 +129,12 @@ def force_field(
         Default :class:`SettleSettings`.
     progress : callable or None
         Called with the number of points finished, as they finish.
+    hand_engine : {"decomposed", "coupled"}
+        For a whole-hand field: ``"decomposed"`` settles every finger alone on
+        the single-finger model and simulates the hand whole only at points
+        where fingers meet (:mod:`handeval.field.hand`; the field's ``coupled``
+        variable says which); ``"coupled"`` simulates the hand whole at every
+        point. Ignored with ``finger``.
 
     Returns
     -------
@@ -140,13 +150,23 @@ def force_field(
             "an independent transmission for a whole-hand field (a coupled tension depends on the pose: "
             "see handeval.field.engine.settle_levels)",
         )
+    if hand_engine not in HAND_ENGINES:
+        raise DesignError("hand_engine", hand_engine, f"one of {', '.join(HAND_ENGINES)}")
     engine = engine or FIELD_ENGINE
     settle = settle or SettleSettings()
     positions = _points(points)
     tensions = tension_levels(design, tendon_levels)
     model = build_field_model(design, object_radius=object_radius, finger=finger, engine=engine)
-    per_level = np.repeat(tensions[:, None], model.nu, axis=1)
-    result = settle_levels(model, positions, per_level, settle, progress=progress)
+    coupled = None
+    if finger is None and hand_engine == "decomposed":
+        from handeval.field.hand import settle_hand
+
+        finger_model = build_field_model(design, object_radius=object_radius, finger=0, engine=engine)
+        hand = settle_hand(design, model, finger_model, positions, tensions, settle, engine, progress=progress)
+        result, coupled = hand.result, (hand.coupled, hand.coupled_level, hand.free_group)
+    else:
+        per_level = np.repeat(tensions[:, None], model.nu, axis=1)
+        result = settle_levels(model, positions, per_level, settle, progress=progress)
     limit = settle.penetration_limit or default_penetration_limit(model)
     joints = [model.joint(j).name for j in range(model.njnt)]
     dataset = xr.Dataset(
@@ -165,6 +185,15 @@ def force_field(
         coords={"axis": list(AXES), "level": np.arange(len(tensions)), "joint": joints},
         attrs=_attrs(design, object_radius, finger, engine, settle, limit),
     )
+    if finger is None:
+        dataset.attrs["hand_engine"] = hand_engine
+    if coupled is not None:
+        dataset["coupled"] = (("point",), coupled[0].astype(np.int8))
+        dataset["coupled"].attrs["flag_meanings"] = "0: fingers settled alone and added, 1: the hand simulated whole"
+        dataset["coupled_level"] = (("point",), coupled[1].astype(np.int16))
+        dataset["free_group"] = (("point",), coupled[2].astype(np.int8))
+        dataset["free_group"].attrs["meaning"] = "bit i: finger i closes freely, jammed with the other fingers set (their own free closing)"
+        dataset["coupled_level"].attrs["meaning"] = "first level at which fingers meet (the point is then simulated whole); -1: never"
     dataset["points"].attrs["units"] = "m"
     dataset["force"].attrs["units"] = "N"
     dataset["moment"].attrs["units"] = "N*m"

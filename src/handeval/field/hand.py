@@ -1,0 +1,319 @@
+"""The whole-hand field: every finger settled alone by the finger engine, the hand simulated whole where fingers meet.
+
+With a fixed object and an independent transmission the fingers of a hand
+interact only through finger-finger contact (the object does not move, the
+palm is static, each tendon pulls one finger). Where no two fingers touch, the
+hand's equilibrium at each tendon level is each finger's own equilibrium, so
+the engine does not step the hand model there: each hand point is mapped into
+every finger's frame and all ``n_fingers x n`` finger simulations run in one
+call of :func:`~handeval.field.engine.settle_levels` on the single-finger
+model (its batch scheduler, shared free closing and extrapolation), and the
+finger forces are rotated into the hand frame and added. Where the fingers
+meet, the point is simulated whole, on the hand model, whose finger-finger
+contacts MuJoCo resolves (the same engine, ``settle_levels`` on the hand).
+
+Where the fingers meet
+----------------------
+For each hand point, the fingers that touch the object at some level (in
+their own simulations) are the *holding* fingers; the others close freely.
+Free fingers that would touch each other jam together (a wide layout closing
+on its centre): their joint poses are then those of their group's own free
+closing, simulated once per group on a hand model of just those fingers with
+no object (the group's force on the object is zero). A point is decomposed
+(``coupled = 0``) when, at every level, every finger's settled geoms (their
+bounding capsules, :func:`~handeval.field.free_closing.object_capsules`) keep
+:data:`FINGER_CLEARANCE` from every other finger's, and the free fingers'
+from the object; otherwise it is simulated whole (``coupled = 1``). The
+check is made on the settled poses of every level, i.e. on the quasi-static
+path the engine samples: an equilibrium in which no two fingers touch needs no
+finger-finger force, so it is an equilibrium of the whole hand too. The test
+``tests/field/test_hand.py`` checks both halves: on a hand whose fingers never
+meet, the decomposed field equals ``handeval.superpose`` of the finger field
+within 1e-9; on a hand whose fingers meet, the coupled points are simulated
+on the hand model (never NaN, bit-identical serial and parallel), and at every
+decomposed point MuJoCo finds no finger-finger contact at any level's pose.
+
+Memory stays flat in the number of points: hand points are processed in
+chunks of :data:`CHUNK_POINTS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from handeval.design.layout import finger_transforms
+from handeval.design.types import HandDesign
+from handeval.field.engine import SettleSettings, settle_levels
+from handeval.field.free_closing import FAR_AWAY, object_capsules
+from handeval.field.sensors import OBJECT_GEOM
+from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
+
+# Settled geoms of two different fingers (bounding capsules, margins included) closer than this
+# count as meeting, and so do a free finger's and the object, m. Any positive value keeps the
+# decomposition's premise (no finger-finger contact force) with room for the settle tolerance
+# (poses within ~3e-4 rad of the equilibrium move no finger point by 0.05 mm).
+FINGER_CLEARANCE = 1e-3
+
+# Hand points per chunk: bounds the memory of the finger simulations and distance tests.
+CHUNK_POINTS = 4096
+
+_FORWARD_SLOTS = 1024  # simulations of the batch that computes the finger geoms' poses
+
+# Worst status first: a level's status is the worst of its fingers'.
+_STATUS_ORDER = (PENETRATED, STEP_CAPPED, CONVERGED, NO_CONTACT)
+
+
+@dataclass
+class HandSettleResult:
+    """A :class:`SettleResult` of the hand model's layout, and how each point was computed.
+
+    ``result`` has the hand model's joints (qpos (n, n_levels, nq_hand)), forces
+    in the hand frame; ``coupled`` (n,) bool: simulated whole on the hand model
+    (fingers meet), ``coupled_level`` (n,) int: the first level at which they
+    meet (-1: never); ``free_group`` (n,) int: bit i set where finger i closes
+    freely jammed with the others set (their group's own free closing; 0: none); ``finger_steps`` and ``hand_steps``: the steps simulated on the
+    single-finger model and on hand models (whole-hand points and free groups).
+    """
+
+    result: SettleResult
+    coupled: np.ndarray
+    coupled_level: np.ndarray
+    free_group: np.ndarray
+    finger_steps: int = 0
+    hand_steps: int = 0
+    groups: dict = field(default_factory=dict)
+
+
+def _segment_distance(p0, d1, q0, d2):
+    """Distance between segments ``p0 + s d1`` and ``q0 + t d2`` (s, t in [0, 1]); arrays (..., 3), m."""
+    r = p0 - q0
+    a = np.maximum((d1 * d1).sum(-1), 1e-300)
+    e = np.maximum((d2 * d2).sum(-1), 1e-300)
+    b = (d1 * d2).sum(-1)
+    c = (d1 * r).sum(-1)
+    f = (d2 * r).sum(-1)
+    denom = a * e - b * b
+    parallel = denom <= 1e-12 * a * e
+    s = np.where(parallel, 0.0, np.clip((b * f - c * e) / np.where(parallel, 1.0, denom), 0.0, 1.0))
+    t = (b * s + f) / e
+    low, high = t < 0.0, t > 1.0
+    t = np.clip(t, 0.0, 1.0)
+    s = np.where(low, np.clip(-c / a, 0.0, 1.0), np.where(high, np.clip((b - c) / a, 0.0, 1.0), s))
+    gap = r + s[..., None] * d1 - t[..., None] * d2
+    return np.sqrt((gap * gap).sum(-1))
+
+
+class _FingerGeometry:
+    """The bounding capsules of a finger model's geoms, posed in the hand frame for each finger placement."""
+
+    def __init__(self, finger_model: mujoco.MjModel, design: HandDesign):
+        self.model = finger_model
+        self.capsules = object_capsules(finger_model, finger_model.geom(OBJECT_GEOM).id)
+        self.transforms = finger_transforms(design)
+
+    def segments(self, poses: np.ndarray, finger: int) -> tuple[np.ndarray, np.ndarray]:
+        """Capsule segments (start, direction), two (P, G, 3) arrays in the hand frame, m, for finger poses (P, nq) rad."""
+        caps, n = self.capsules, len(poses)
+        start, direction = np.empty((n, len(caps.geoms), 3)), np.empty((n, len(caps.geoms), 3))
+        batch = mjbatch.Batch(self.model, nsim=min(n, _FORWARD_SLOTS), nthread=1)
+        qpos, xpos, xmat = batch.bind("qpos"), batch.bind("geom_xpos"), batch.bind("geom_xmat")
+        transform = self.transforms[finger]
+        for lo in range(0, n, _FORWARD_SLOTS):
+            m = min(_FORWARD_SLOTS, n - lo)
+            ids = np.arange(m, dtype=np.int32)
+            qpos[:m] = poses[lo : lo + m]
+            batch.forward(ids=ids, stage=mujoco.mjtStage.mjSTAGE_POS)
+            centre = xpos[:m, caps.geoms]
+            axis = xmat[:m, caps.geoms].reshape(m, -1, 3, 3)[:, :, :, 2] * caps.half_length[None, :, None]
+            a = transform.apply((centre - axis).reshape(-1, 3)).reshape(m, -1, 3)
+            b = transform.apply((centre + axis).reshape(-1, 3)).reshape(m, -1, 3)
+            start[lo : lo + m], direction[lo : lo + m] = a, b - a
+        return start, direction
+
+
+def _fingers_meet(geometry: _FingerGeometry, poses: dict, fingers: list[int]) -> np.ndarray:
+    """(P,) bool: two of ``fingers`` posed at ``poses[i]`` (P, nq) come within FINGER_CLEARANCE."""
+    caps = geometry.capsules
+    segments = {i: geometry.segments(poses[i], i) for i in fingers}
+    n = len(poses[fingers[0]])
+    meet = np.zeros(n, dtype=bool)
+    reach = caps.radius[:, None] + caps.radius[None, :] + FINGER_CLEARANCE  # (G, G)
+    for x, i in enumerate(fingers):
+        for k in fingers[x + 1 :]:
+            (si, di), (sk, dk) = segments[i], segments[k]
+            dist = _segment_distance(si[:, :, None], di[:, :, None], sk[:, None, :], dk[:, None, :])  # (P, G, G)
+            meet |= (dist < reach[None]).any(axis=(1, 2))
+    return meet
+
+
+def _near_object(geometry: _FingerGeometry, poses: np.ndarray, finger: int, centres: np.ndarray, radius: float) -> np.ndarray:
+    """(P,) bool: finger ``finger`` posed at ``poses`` (P, nq) comes within FINGER_CLEARANCE of the sphere at ``centres`` (P, 3)."""
+    start, direction = geometry.segments(poses, finger)
+    rel = centres[:, None, :] - start
+    t = np.clip((rel * direction).sum(-1) / np.maximum((direction * direction).sum(-1), 1e-300), 0.0, 1.0)
+    gap = rel - t[..., None] * direction
+    dist = np.sqrt((gap * gap).sum(-1))
+    return (dist < geometry.capsules.radius[None] + radius + FINGER_CLEARANCE).any(axis=1)
+
+
+def _free_group_closing(design, group, object_radius, engine, tensions, settings) -> SettleResult:
+    """The free closing (no object near) of a hand of just the fingers ``group``: one row, their joints in group order."""
+    from handeval.field.model import build_field_model
+
+    sub = design.replace(fingers=tuple(design.fingers[i] for i in group))
+    model = build_field_model(sub, object_radius=object_radius, engine=engine)
+    per_level = np.repeat(tensions[:, None], model.nu, axis=1)
+    return settle_levels(model, FAR_AWAY[None], per_level, settings.replace(share_free_closing=False))
+
+
+def _worst(statuses: list[np.ndarray]) -> np.ndarray:
+    out = np.full(statuses[0].shape, NO_CONTACT, dtype=np.int8)
+    for code in _STATUS_ORDER[::-1]:  # later (worse) codes overwrite
+        for status in statuses:
+            out[status == code] = code
+    return out
+
+
+def settle_hand(
+    design: HandDesign,
+    hand_model: mujoco.MjModel,
+    finger_model: mujoco.MjModel,
+    positions: np.ndarray,
+    tensions: np.ndarray,
+    settings: SettleSettings,
+    engine,
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> HandSettleResult:
+    """The whole-hand field's settle results at hand-frame ``positions`` (n, 3) m, levels ``tensions`` (n_levels,) N.
+
+    ``hand_model`` and ``finger_model``: :func:`~handeval.field.build_field_model`
+    of ``design`` with ``finger=None`` and ``finger=0`` (every finger of a
+    design is the same finger, so one single-finger model serves all), both
+    compiled with ``engine`` (:class:`~handeval.model.settings.EngineSettings`,
+    also used for the free groups' hand models).
+    """
+    n, n_levels, nf = len(positions), len(tensions), design.n_fingers
+    out = SettleResult.empty(n, n_levels, hand_model.nq)
+    coupled = np.zeros(n, dtype=bool)
+    report = HandSettleResult(out, coupled, np.full(n, -1, dtype=np.int16), np.zeros(n, dtype=np.int8))
+    geometry = _FingerGeometry(finger_model, design)
+    adr = [
+        np.array([hand_model.jnt_qposadr[hand_model.joint(f"f{i}_j{j}").id] for j in range(finger_model.njnt)])
+        for i in range(nf)
+    ]
+    radius = float(finger_model.geom_size[finger_model.geom(OBJECT_GEOM).id][0])
+    for lo in range(0, n, CHUNK_POINTS):
+        rows = np.arange(lo, min(n, lo + CHUNK_POINTS))
+        _decomposed_chunk(design, geometry, finger_model, positions[rows], tensions, settings, engine, radius, adr, report, rows)
+        if progress is not None:
+            progress(int((~coupled[rows]).sum()))
+    whole = np.flatnonzero(coupled)
+    if len(whole):
+        # from rest, on the hand model (its own shared free closing): a start from the decomposed
+        # equilibrium of the level before the fingers meet would overlap the object the holding
+        # fingers press on, which the engine takes as an infeasible start
+        per_level = np.repeat(tensions[:, None], hand_model.nu, axis=1)
+        full = settle_levels(hand_model, positions[whole], per_level, settings, progress=progress)
+        report.hand_steps += full.simulated_steps
+        for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
+            getattr(out, name)[whole] = getattr(full, name)
+    out.simulated_steps = report.finger_steps + report.hand_steps
+    return report
+
+
+def _decomposed_chunk(design, geometry, finger_model, positions, tensions, settings, engine, radius, adr, report, rows) -> None:
+    """Settle one chunk of hand points finger by finger; mark in ``report.coupled`` the points whose fingers meet."""
+    m, n_levels, nf = len(positions), len(tensions), design.n_fingers
+    out = report.result
+    transforms = geometry.transforms
+    local = np.concatenate([t.inverse().apply(positions) for t in transforms])
+    fingers = settle_levels(finger_model, local, tensions[:, None], settings)
+    report.finger_steps += fingers.simulated_steps
+
+    def part(name, i):
+        return getattr(fingers, name)[i * m : (i + 1) * m]
+
+    infeasible = np.zeros(m, dtype=bool)
+    for i in range(nf):
+        infeasible |= (part("status", i) == INFEASIBLE_START).all(axis=1)
+    holding = np.stack([(part("contact_count", i) > 0).any(axis=1) for i in range(nf)])  # (nf, m)
+    poses = {i: part("qpos", i).copy() for i in range(nf)}  # (m, n_levels, nq) each, replaced for jammed free groups
+    flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
+    meet_single = {}  # (i, k) -> (m, n_levels) bool: the fingers' own settled poses meet
+    for i in range(nf):
+        for k in range(i + 1, nf):
+            meet_single[i, k] = _fingers_meet(geometry, {i: flat[i], k: flat[k]}, [i, k]).reshape(m, n_levels)
+    status = [part("status", i) for i in range(nf)]
+    # free fingers that would meet each other jam: they take the free closing of their group
+    free = ~holding & ~infeasible[None]
+    jammed = np.zeros((nf, m), dtype=bool)
+    for (i, k), own in meet_single.items():
+        both = free[i] & free[k] & own.any(axis=1)
+        jammed[i] |= both
+        jammed[k] |= both
+    mask = (jammed.astype(np.int64) << np.arange(nf)[:, None]).sum(axis=0)  # (m,) the jammed fingers of each point
+    report.free_group[rows] = mask
+    nq = finger_model.nq
+    for value in np.unique(mask[mask > 0]).tolist():
+        group = [i for i in range(nf) if value >> i & 1]
+        key = tuple(group)
+        if key not in report.groups:
+            report.groups[key] = _free_group_closing(design, group, radius, engine, tensions, settings)
+            report.hand_steps += report.groups[key].simulated_steps
+        closing = report.groups[key]
+        members = np.flatnonzero(mask == value)
+        for x, i in enumerate(group):
+            poses[i][members] = closing.qpos[0, :, x * nq : (x + 1) * nq]
+            status[i] = status[i].copy()
+            status[i][members] = closing.status[0]
+    # the check on the poses each finger takes: no two fingers meet, no free finger near the object
+    flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
+    meet = np.zeros((m, n_levels), dtype=bool)
+    for (i, k), own in meet_single.items():
+        if jammed[i].any() or jammed[k].any():
+            pair = _fingers_meet(geometry, {i: flat[i], k: flat[k]}, [i, k]).reshape(m, n_levels)
+            # two fingers of one jammed group touch by construction: the group's own closing holds that contact
+            same_group = jammed[i] & jammed[k]
+            meet |= pair & ~same_group[:, None]
+        else:
+            meet |= own
+    for i in range(nf):
+        if jammed[i].any():
+            rows_i = np.flatnonzero(jammed[i])
+            near = _near_object(
+                geometry, flat[i].reshape(m, n_levels, -1)[rows_i].reshape(-1, flat[i].shape[-1]),
+                i, np.repeat(positions[rows_i], n_levels, axis=0), radius,
+            ).reshape(len(rows_i), n_levels)
+            meet[rows_i] |= near
+    meet &= ~infeasible[:, None]
+    report.coupled[rows] = meet.any(axis=1)
+    report.coupled_level[rows] = np.where(meet.any(axis=1), meet.argmax(axis=1), -1)
+    # the decomposed points: the holding fingers' forces, rotated into the hand frame, added
+    force = np.zeros((m, n_levels, 3))
+    moment = np.zeros((m, n_levels, 3))
+    count = np.zeros((m, n_levels), dtype=np.int32)
+    depth = np.full((m, n_levels), -np.inf)
+    steps = np.zeros((m, n_levels), dtype=np.int32)
+    timestep = np.full(m, np.inf)
+    for i, transform in enumerate(transforms):
+        force += transform.apply_vector(part("force", i).reshape(-1, 3)).reshape(m, n_levels, 3)
+        moment += transform.apply_vector(part("moment", i).reshape(-1, 3)).reshape(m, n_levels, 3)
+        count += part("contact_count", i)
+        depth = np.maximum(depth, part("max_depth", i))
+        steps += part("steps", i)
+        timestep = np.minimum(timestep, part("timestep", i))
+        out.qpos[rows[:, None, None], np.arange(n_levels)[None, :, None], adr[i][None, None, :]] = poses[i]
+    combined = _worst(status)
+    combined[infeasible] = INFEASIBLE_START
+    bad = np.isin(combined, (INFEASIBLE_START, PENETRATED))
+    force[bad] = 0.0
+    moment[bad] = 0.0
+    out.force[rows], out.moment[rows], out.contact_count[rows] = force, moment, count
+    out.status[rows], out.max_depth[rows], out.steps[rows], out.timestep[rows] = combined, depth, steps, timestep
+

@@ -1,0 +1,100 @@
+"""The whole-hand field (handeval.field.hand): fingers settled alone and added, the hand simulated whole where they meet."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from handeval.design import FingerPlacement, Palm
+from handeval.design.layout import finger_transforms, with_layout
+from handeval.field import SettleSettings, force_field
+from handeval.model import build_model
+from handeval.region.superpose import superpose
+from tests.tolerances import SUPERPOSE_FULL_HAND_RTOL
+
+
+@pytest.fixture(scope="module")
+def far_apart(paper_design):
+    # Two opposed fingers 240 mm apart: they never touch each other, even fully closed.
+    return paper_design.replace(
+        fingers=(FingerPlacement(0.0, 0.12), FingerPlacement(math.pi, 0.12)), palm=Palm(radius=0.25)
+    )
+
+
+def test_whole_hand_equals_superposition_where_no_two_fingers_touch(far_apart):
+    """At random hand points the decomposed field equals handeval.superpose of the finger field.
+
+    The finger field is computed at every hand point mapped into every finger's
+    frame, so superposition interpolates at its own nodes and adds no error of
+    its own: what is compared is the engine's whole-hand sum.
+    """
+    radius, levels = 0.03, 2
+    rng = np.random.default_rng(11)
+    hand = np.column_stack([rng.uniform(-0.17, 0.17, 48), rng.uniform(-0.03, 0.03, 48), rng.uniform(0.035, 0.12, 48)])
+    full = force_field(far_apart, object_radius=radius, points=hand, tendon_levels=levels).dataset
+    assert not full["coupled"].values.any()  # these fingers never meet
+    local = np.concatenate([t.inverse().apply(hand) for t in finger_transforms(far_apart)])
+    finger = force_field(far_apart, object_radius=radius, points=local, finger=0, tendon_levels=levels)
+    compared = 0
+    for level in range(levels):
+        sup = superpose(finger, far_apart, hand, level=level)
+        usable = sup.valid & (full["status"].values[:, level] <= 2)
+        f_full = full["force"].values[usable, level]
+        assert np.isfinite(f_full).all()
+        scale = float(np.abs(f_full).max())
+        np.testing.assert_allclose(f_full, sup.force[usable], rtol=SUPERPOSE_FULL_HAND_RTOL, atol=SUPERPOSE_FULL_HAND_RTOL * scale)
+        compared += int((np.linalg.norm(f_full, axis=1) > 0).sum())
+    assert compared >= 10  # enough points where a finger presses on the object
+
+
+def _touching(model, data, qpos) -> set:
+    """The pairs of fingers (i, k), i < k, whose geoms overlap at ``qpos``."""
+    owner = [model.geom(g).name.split("_")[0] for g in range(model.ngeom)]
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_collision(model, data)
+    pairs = set()
+    for c in data.contact[: data.ncon]:
+        a, b = owner[c.geom[0]], owner[c.geom[1]]
+        if c.dist < 0 and a != b and a.startswith("f") and b.startswith("f"):
+            pairs.add(tuple(sorted((int(a[1:]), int(b[1:])))))
+    return pairs
+
+
+def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
+    """Paper layout at s = 70 mm: free fingers jam at the palm centre, some points are simulated whole.
+
+    Never NaN, bit-identical serial and parallel; at every decomposed point no
+    two fingers touch at any level's settled pose (MuJoCo's collision on the
+    hand) unless both close freely in one jammed group (whose own free closing
+    holds that contact).
+    """
+    design = with_layout(paper_design, math.radians(120), 0.07)
+    radius, levels = 0.04, 2
+    rng = np.random.default_rng(5)
+    hand = np.column_stack([rng.uniform(-0.09, 0.09, (14, 2)), rng.uniform(0.045, 0.13, 14)])
+    hand = np.vstack([hand, [[0.0, 0.0, 0.06], [0.02, 0.0, 0.12]]])
+    fields = [
+        force_field(design, object_radius=radius, points=hand, tendon_levels=levels, settle=SettleSettings(nthread=t)).dataset
+        for t in (1, 2)
+    ]
+    for name in fields[0].data_vars:
+        assert np.array_equal(fields[0][name].values, fields[1][name].values), name
+    ds = fields[0]
+    coupled = ds["coupled"].values.astype(bool)
+    assert coupled.any() and (~coupled).any()
+    for name in ("force", "moment", "qpos", "max_depth"):
+        assert np.isfinite(ds[name].values).all(), name
+    assert set(np.unique(ds["status"].values)) <= {0, 1, 2, 3, 4}
+    model = build_model(design, allow_finger_contact=True)
+    data = mujoco.MjData(model)
+    feasible = (ds["status"].values != 3).all(axis=1)
+    group = ds["free_group"].values
+    checked = 0
+    for k in np.flatnonzero(~coupled & feasible):
+        for level in range(levels):
+            for i, j in _touching(model, data, ds["qpos"].values[k, level]):
+                assert group[k] >> i & 1 and group[k] >> j & 1, (hand[k], level, i, j)
+            checked += 1
+    assert checked >= 8
