@@ -269,12 +269,34 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
     timings["total"] = time.perf_counter() - started
     meta["goal"] = study.grid.goal
     document = {"findings": findings, "findings_by_goal": by_goal, "checks": checks, "timings_s": timings,
-                "meta": _jsonable(meta)}
+                "meta": _jsonable(meta), "superposition_check": superposition_check(result)}
     (out / "findings.json").write_text(json.dumps(_jsonable(document), indent=1, sort_keys=True))
     files.append(out / "findings.json")
     files.append(write_paper_report(out / "report.md", result.rows, findings, checks, timings, meta, by_goal))
+    append_superposition_check(out / "report.md", document["superposition_check"])
     timings["report"] = time.perf_counter() - start
     return PaperRun(out, result, findings, checks, timings, files)
+
+
+def superposition_check(result: StudyResult) -> dict[str, Any]:
+    """The whole-hand checks of the study (:mod:`handeval.study.whole_hand`) and whether they change a finding."""
+    from handeval.study.whole_hand import verdicts_changed
+
+    verdicts = verdicts_changed(result.rows, result.whole_hand, paper_findings) if result.whole_hand else None
+    return {"layouts": result.whole_hand, "verdicts": verdicts, "mode": result.study.grid.whole_hand}
+
+
+def append_superposition_check(report: Path, check: dict[str, Any]) -> None:
+    """Append the section "Superposition against the whole hand" to a written report."""
+    from handeval.study.whole_hand import check_lines
+
+    lines = check_lines(check["layouts"], check["verdicts"], check["mode"])
+    if lines:
+        intro = ("The best layout of each series and radius, computed again with the whole-hand field on the same "
+                 "hand points (fingers settled alone and added, the hand simulated whole where fingers meet); "
+                 "force errors relative, volumes under the study's goal.")
+        with report.open("a") as handle:
+            handle.write("\n".join(["", "## Superposition against the whole hand", "", intro, "", *lines]) + "\n")
 
 
 def field_label(key: str) -> str:

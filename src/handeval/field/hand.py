@@ -136,18 +136,16 @@ class _FingerGeometry:
         return start, direction
 
 
-def _fingers_meet(geometry: _FingerGeometry, poses: dict, fingers: list[int]) -> np.ndarray:
-    """(P,) bool: two of ``fingers`` posed at ``poses[i]`` (P, nq) come within FINGER_CLEARANCE."""
+def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np.ndarray:
+    """(P,) bool: two fingers' capsule segments (:meth:`_FingerGeometry.segments`, P poses each) come within FINGER_CLEARANCE."""
     caps = geometry.capsules
-    segments = {i: geometry.segments(poses[i], i) for i in fingers}
-    n = len(poses[fingers[0]])
-    meet = np.zeros(n, dtype=bool)
     reach = caps.radius[:, None] + caps.radius[None, :] + FINGER_CLEARANCE  # (G, G)
-    for x, i in enumerate(fingers):
-        for k in fingers[x + 1 :]:
-            (si, di), (sk, dk) = segments[i], segments[k]
-            dist = _segment_distance(si[:, :, None], di[:, :, None], sk[:, None, :], dk[:, None, :])  # (P, G, G)
-            meet |= (dist < reach[None]).any(axis=(1, 2))
+    (si, di), (sk, dk) = first, second
+    meet = np.zeros(len(si), dtype=bool)
+    for lo in range(0, len(si), _FORWARD_SLOTS):  # (block, G, G) temporaries
+        part = slice(lo, lo + _FORWARD_SLOTS)
+        dist = _segment_distance(si[part, :, None], di[part, :, None], sk[part, None, :], dk[part, None, :])
+        meet[part] = (dist < reach[None]).any(axis=(1, 2))
     return meet
 
 
@@ -245,10 +243,11 @@ def _decomposed_chunk(design, geometry, finger_model, positions, tensions, setti
     holding = np.stack([(part("contact_count", i) > 0).any(axis=1) for i in range(nf)])  # (nf, m)
     poses = {i: part("qpos", i).copy() for i in range(nf)}  # (m, n_levels, nq) each, replaced for jammed free groups
     flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
+    segments = {i: geometry.segments(flat[i], i) for i in range(nf)}  # each finger's capsules at its own poses
     meet_single = {}  # (i, k) -> (m, n_levels) bool: the fingers' own settled poses meet
     for i in range(nf):
         for k in range(i + 1, nf):
-            meet_single[i, k] = _fingers_meet(geometry, {i: flat[i], k: flat[k]}, [i, k]).reshape(m, n_levels)
+            meet_single[i, k] = _segments_meet(geometry, segments[i], segments[k]).reshape(m, n_levels)
     status = [part("status", i) for i in range(nf)]
     # free fingers that would meet each other jam: they take the free closing of their group
     free = ~holding & ~infeasible[None]
@@ -274,10 +273,11 @@ def _decomposed_chunk(design, geometry, finger_model, positions, tensions, setti
             status[i][members] = closing.status[0]
     # the check on the poses each finger takes: no two fingers meet, no free finger near the object
     flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
+    segments.update({i: geometry.segments(flat[i], i) for i in range(nf) if jammed[i].any()})
     meet = np.zeros((m, n_levels), dtype=bool)
     for (i, k), own in meet_single.items():
         if jammed[i].any() or jammed[k].any():
-            pair = _fingers_meet(geometry, {i: flat[i], k: flat[k]}, [i, k]).reshape(m, n_levels)
+            pair = _segments_meet(geometry, segments[i], segments[k]).reshape(m, n_levels)
             # two fingers of one jammed group touch by construction: the group's own closing holds that contact
             same_group = jammed[i] & jammed[k]
             meet |= pair & ~same_group[:, None]

@@ -52,10 +52,21 @@ def write_study_outputs(out_dir: str | Path, result: Any) -> list[Path]:
     flagged = [r for r in rows if r["flags"]]
     lines += ["", f"Flagged rows: {len(flagged)} of {len(rows)} (finger-contact: fingers touch at rest; "
               "failed-points / outside-points: hand points excluded because a simulation failed or lay off the field)."]
+    lines += whole_hand_section(result)
     report = out / "report.md"
     report.write_text("\n".join(lines) + "\n")
     files.append(report)
     return files
+
+
+def whole_hand_section(result: Any) -> list[str]:
+    """Markdown lines: the study's whole-hand checks (:mod:`handeval.study.whole_hand`), if any."""
+    from handeval.study.whole_hand import check_lines, verdicts_changed
+
+    checks, mode = getattr(result, "whole_hand", []), result.study.grid.whole_hand
+    verdicts = verdicts_changed(result.rows, checks, lambda rows: {}) if checks else None
+    lines = check_lines(checks, verdicts, mode)
+    return ["", "## Superposition against the whole hand", "", *lines] if lines else []
 
 
 def _cell(value: Any) -> str:

@@ -13,7 +13,7 @@ import numpy as np
 INTEGER_COLUMNS = (
     "count", "goal_count", "stable_seats", "positions", "infeasible", "failed", "patched", "outside", "excluded_elements",
 )
-TEXT_COLUMNS = ("series", "shape", "flags", "goal", "seat")
+TEXT_COLUMNS = ("series", "shape", "flags", "goal", "seat", "field")
 
 
 def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:

@@ -149,6 +149,7 @@ class StudyResult:
     timings: dict[str, float]
     mirror_checked: dict[str, bool]
     stage_summaries: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    whole_hand: list[dict[str, Any]] = dataclasses.field(default_factory=list)  # handeval.study.whole_hand checks
 
     def layout(self, case_index: int, radius: float) -> tuple[SuperposedField, Any]:
         """Superposed field and region of one (case, radius), recomputed from the stored field."""
@@ -669,7 +670,13 @@ def run_study(
     touching = {i: fingers_touch(case.design) for i, case in enumerate(cases)}
     rows = [layout_row(study, cases[j.case_index], j.radius, s, touching[j.case_index]) for j, s in zip(jobs, summaries)]
     timings["layouts"] = time.perf_counter() - start
-    return StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, field_summaries)
+    result = StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, field_summaries)
+    start = time.perf_counter()
+    from handeval.study.whole_hand import apply_whole_hand
+
+    result.whole_hand = apply_whole_hand(result)
+    timings["whole hand"] = time.perf_counter() - start
+    return result
 
 
 def _run_layouts(executor: Any, context: LayoutContext, jobs: list[LayoutJob], progress: Any) -> list[dict[str, Any]]:

@@ -191,6 +191,12 @@ class GridSpec:
         object comes to a stable rest against the palm (default), or the
         paper's geometric disc at the palm. Each layout's row holds the
         volumes under both; this one is ``volume_cm3`` and the findings'.
+    whole_hand : {"best", "flagged", "off"}
+        Superposition checked against the whole-hand field
+        (:mod:`handeval.study.whole_hand`): at each (series, radius)'s best
+        layout (default), also computing every layout flagged
+        ``fingers-close-together`` with the whole-hand field instead of
+        superposition ("flagged"), or not at all ("off").
     """
 
     finger_spacing: float = 0.01
@@ -202,6 +208,7 @@ class GridSpec:
     mirror: bool = True
     level: int = -1
     goal: str = DEFAULT_GOAL
+    whole_hand: str = "best"
 
     def __post_init__(self) -> None:
         for name in ("finger_spacing", "hand_spacing"):
@@ -212,6 +219,10 @@ class GridSpec:
             raise DesignError("grid.hand_points", self.hand_points, f"one of {', '.join(HAND_POINT_KINDS)}")
         if self.goal not in GOAL_NAMES:
             raise DesignError("grid.goal", self.goal, f"one of {', '.join(GOAL_NAMES)}")
+        from handeval.study.whole_hand import WHOLE_HAND_MODES
+
+        if self.whole_hand not in WHOLE_HAND_MODES:
+            raise DesignError("grid.whole_hand", self.whole_hand, f"one of {', '.join(WHOLE_HAND_MODES)}")
 
     def replace(self, **changes: Any) -> "GridSpec":
         return dataclasses.replace(self, **changes)
@@ -377,7 +388,7 @@ def grid_from_dict(data: dict[str, Any], defaults: GridSpec | None = None) -> Gr
     for key in ("finger_spacing", "hand_spacing", "hand_radius", "hand_top"):
         if key in table:
             changes[key] = parse_scalar(table.pop(key), "length", f"grid.{key}")
-    for key in ("hand_points", "goal"):
+    for key in ("hand_points", "goal", "whole_hand"):
         if key in table:
             changes[key] = table.pop(key)
     for key, kind in (("seed", int), ("mirror", bool), ("level", int)):
