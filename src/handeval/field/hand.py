@@ -302,9 +302,10 @@ def _decomposed_chunk(design, geometry, finger_model, positions, tensions, setti
     steps = np.zeros((m, n_levels), dtype=np.int32)
     timestep = np.full(m, np.inf)
     for i, transform in enumerate(transforms):
-        force += transform.apply_vector(part("force", i).reshape(-1, 3)).reshape(m, n_levels, 3)
-        moment += transform.apply_vector(part("moment", i).reshape(-1, 3)).reshape(m, n_levels, 3)
-        count += part("contact_count", i)
+        pressing = ~jammed[i][:, None, None]  # a jammed free finger takes its group's closing: no force on the object
+        force += pressing * transform.apply_vector(part("force", i).reshape(-1, 3)).reshape(m, n_levels, 3)
+        moment += pressing * transform.apply_vector(part("moment", i).reshape(-1, 3)).reshape(m, n_levels, 3)
+        count += part("contact_count", i) * ~jammed[i][:, None]
         depth = np.maximum(depth, part("max_depth", i))
         steps += part("steps", i)
         timestep = np.minimum(timestep, part("timestep", i))
