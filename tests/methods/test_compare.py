@@ -153,3 +153,14 @@ def test_the_report_names_both_goals(summary, report_dir):
         assert set(case["regions_by_goal"]) == {"stable", "paper"}
         assert case["regions"] == case["regions_by_goal"][summary["goal"]]
     assert "| stable |" in text and "| paper |" in text
+
+
+def test_the_report_page_loads_offline_in_a_browser(report_dir, summary, browser):
+    from browser_pages import check_pages
+
+    checks = check_pages(browser, report_dir, {"report.html": 1})  # the regions in 3-D, interactive
+    assert len(checks["report.html"].figures[0]["parts"]) == 1 + len(summary["cases"])  # one scene per friction case
+    text = (report_dir / "report.html").read_text()
+    for name in ("regions.png", "pullout.png", "superposition.png"):
+        assert f'src="{name}"' in text
+    assert f"<td>{fmt(summary['cases'][0]['friction'])}</td><td>{fmt(summary['cases'][0]['regions']['method1_volume_cm3'])}</td>" in text

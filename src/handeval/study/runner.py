@@ -3,10 +3,10 @@
 Stages (each timed in :attr:`StudyResult.timings`, seconds):
 
 ``fields``
-    For every distinct finger design (:func:`handeval.study.sweep.finger_key`)
+    For every distinct finger design (:func:`handeval.study.field_chunks.finger_design`)
     and object radius, the single-finger field on a grid over the finger's
     workspace (:func:`handeval.region.superpose.finger_workspace_bounds`), in
-    chunks of points, through the executor. With ``grid.mirror`` only
+    chunks of points (:mod:`handeval.study.field_chunks`), through the executor. With ``grid.mirror`` only
     ``y >= 0`` is simulated and the rest is its mirror image (see
     :func:`mirror_field`), after a check on a few mirrored points that the
     engine is symmetric there (otherwise the whole grid is simulated).
@@ -15,7 +15,9 @@ Stages (each timed in :attr:`StudyResult.timings`, seconds):
 ``layouts``
     Per case (design) and radius: superposition, the acquisition region on the
     shared triangulation, and a row of the results table. Tasks go through the
-    executor with the fields and the triangulation as their shared input.
+    executor with the fields and the triangulation as their shared input, and
+    through the store like the field chunks (:mod:`handeval.study.layout_results`):
+    a finished study run again computes nothing (:attr:`StudyResult.counters`).
 
 Tasks are module-level functions of picklable inputs and results come back in
 task order, so a serial, local-process or Dask executor gives the same table.
@@ -26,7 +28,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
-import json
 import math
 import time
 from typing import Any, Callable, Sequence
@@ -34,7 +35,6 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from handeval.design.errors import DesignError
-from handeval.design.toml_format import design_from_toml
 from handeval.design.types import HandDesign
 from handeval.region.superpose import (
     FingerFieldInterpolator,
@@ -46,14 +46,10 @@ from handeval.region.superpose import (
     grid_points_from_axes,
     superpose,
 )
-from handeval.study.field_chunks import merged_study_errors, robust_field_dataset
-from handeval.study.stage import ENGINE_ERROR
-from handeval.study.sweep import Case, Study, finger_key, paper_layout_of
-
-# Points per field task: about a second of simulation each (docs/interfaces.md: tasks last seconds).
-# Each chunk pays the engine's fixed costs once (the shared free closing, the run's last reruns):
-# the quick run's fields took 12.7 s with 512 points per chunk, 14.9 s with 256, 12.3 s with 1,024.
-FIELD_CHUNK_POINTS = 512
+from handeval.study.field_chunks import CHUNK_POINTS, assemble_field, compute_field_chunk, field_chunk_tasks, finger_design
+from handeval.study.layout_results import layout_key, points_identity
+from handeval.study.stage import ENGINE_ERROR, Task, run_stage
+from handeval.study.sweep import Case, Study, paper_layout_of
 
 # Points mirrored and simulated as a check that the field is symmetric under y -> -y.
 MIRROR_CHECK_POINTS = 24
@@ -68,7 +64,7 @@ COORDINATE_QUANTUM_M = 1e-9
 # Tendon levels of the ramp up to the actuator force (the field layer's default is 8).
 DEFAULT_TENDON_LEVELS = 8
 
-# The variables of a field that the later stages use (a failed chunk is rebuilt with these only).
+# The variables of a field that the later stages use (kept of each assembled field).
 FIELD_VARIABLES = ("points", "force", "moment", "tension", "contact_count", "status")
 
 # Status of the points of a chunk whose task failed (handeval.study.stage.ENGINE_ERROR).
@@ -82,9 +78,10 @@ class FieldSpec:
     Attributes
     ----------
     key : str
-        ``finger_key(design)`` and the radius: what the field depends on.
-    design_toml : str
-        The design (TOML text) the finger model is built from.
+        What the field depends on besides its points: the
+        :func:`~handeval.study.field_chunks.finger_design` as TOML and the radius (:func:`field_key`).
+    design : HandDesign
+        The design the field is computed for (only its finger part matters).
     radius : float
         Object radius, m.
     points : (n, 3) float
@@ -95,21 +92,23 @@ class FieldSpec:
     """
 
     key: str
-    design_toml: str
+    design: HandDesign
     radius: float
     points: np.ndarray
     mirrored: bool
     tendon_levels: int
 
+    def tasks(self, points: np.ndarray | None = None, chunk_points: int = CHUNK_POINTS) -> list[Any]:
+        """The field chunk tasks of ``points`` (default: the spec's own) for this finger and radius."""
+        return field_chunk_tasks(
+            self.design, object_radius=self.radius, points=self.points if points is None else points,
+            tendon_levels=self.tendon_levels, chunk_points=chunk_points,
+        )
 
-@dataclasses.dataclass(frozen=True)
-class FieldChunk:
-    """A field task: some points of one field."""
 
-    design_toml: str
-    radius: float
-    points: np.ndarray
-    tendon_levels: int
+def field_key(design: HandDesign, radius: float) -> str:
+    """The identity of a design's single-finger field at ``radius`` (m), as TOML text with the radius."""
+    return f"{finger_design(design).to_toml()}\n# object_radius = {radius!r} m\n"
 
 
 @dataclasses.dataclass
@@ -135,8 +134,15 @@ class StudyResult:
         Per field key: True when the field was mirrored after a symmetry check
         that passed, False when the check failed and the full grid was simulated.
     stage_summaries : list of dict
-        With a store: the field stage's summaries (points computed and cached,
-        flagged points by reason), :meth:`handeval.study.stage.StageSummary.to_dict`.
+        With a store: the field stages' summaries (points simulated and taken
+        from the store, flagged points by reason) and the layout stage's
+        (``unit`` "layouts": its points are layouts),
+        :meth:`handeval.study.stage.StageSummary.to_dict`.
+    counters : dict of str to int
+        What this run computed: ``points_computed`` (simulations),
+        ``points_cached``, ``layouts_computed`` (superposition plus region),
+        ``layouts_cached``. A finished study run again computes 0 points and
+        0 layouts. Without a store everything is computed.
     """
 
     study: Study
@@ -149,6 +155,7 @@ class StudyResult:
     timings: dict[str, float]
     mirror_checked: dict[str, bool]
     stage_summaries: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    counters: dict[str, int] = dataclasses.field(default_factory=dict)
     whole_hand: list[dict[str, Any]] = dataclasses.field(default_factory=list)  # handeval.study.whole_hand checks
 
     def layout(self, case_index: int, radius: float) -> tuple[SuperposedField, Any]:
@@ -229,37 +236,6 @@ def hand_point_set(study: Study) -> np.ndarray:
 # -- the field stage -------------------------------------------------------------
 
 
-def compute_field_chunk(chunk: FieldChunk) -> Any:
-    """The single-finger field at one chunk of points: the :data:`FIELD_VARIABLES` of its Dataset.
-
-    A pure function of ``chunk``. Only what the later stages read is kept (and
-    stored): that also keeps the chunk within what netCDF files can hold. A
-    point whose simulation raises or gives a non-finite force is flagged
-    (status :data:`TASK_FAILED_STATUS`, zero force, listed in the
-    ``study_errors`` attribute) and the chunk's other points are kept
-    (:func:`handeval.study.field_chunks.robust_field_dataset`).
-    """
-    from handeval.field import SettleSettings, force_field
-    from handeval.study.worker import task_threads
-
-    design = design_from_toml(chunk.design_toml)
-    # The executor decides how many threads MuJoCo's batch may use in this process (never changes a result).
-    settle = SettleSettings(nthread=task_threads())
-
-    def compute(points: np.ndarray) -> Any:
-        field = force_field(
-            design, object_radius=chunk.radius, points=points, finger=0, tendon_levels=chunk.tendon_levels, settle=settle
-        )
-        return field_dataset(field)[list(FIELD_VARIABLES)]
-
-    dataset, errors = robust_field_dataset(chunk.points, compute)
-    # netCDF holds no booleans: store flags as 0/1 (as the field layer does for its engine settings)
-    dataset.attrs = {k: int(v) if isinstance(v, (bool, np.bool_)) else v for k, v in dataset.attrs.items()}
-    if errors:
-        dataset.attrs["study_errors"] = json.dumps(errors)
-    return dataset
-
-
 def mirror_field(dataset: Any) -> Any:
     """A field over ``y >= 0`` completed by its mirror image in the finger's x-z plane.
 
@@ -292,18 +268,18 @@ def _mirror_check_points(points: np.ndarray, count: int) -> np.ndarray:
     return upper[::step][:count]
 
 
-def mirror_check_chunk(spec: FieldSpec) -> FieldChunk | None:
-    """The chunk that checks a half field's symmetry: a sample of its y > 0 points, mirrored to -y."""
-    sample = _mirror_check_points(spec.points, MIRROR_CHECK_POINTS)
-    if len(sample) == 0:
-        return None
-    return FieldChunk(spec.design_toml, spec.radius, sample * [1.0, -1.0, 1.0], spec.tendon_levels)
+def mirror_check_points(spec: FieldSpec) -> np.ndarray:
+    """The points that check a half field's symmetry: a sample of its y > 0 points, mirrored to -y, m."""
+    return _mirror_check_points(spec.points, MIRROR_CHECK_POINTS) * [1.0, -1.0, 1.0]
 
 
 def mirror_symmetric(half: Any, mirrored: Any) -> bool:
-    """Whether the simulated mirrored sample matches the half field: same statuses, forces within :data:`MIRROR_CHECK_ATOL_N`."""
+    """Whether the simulated mirrored sample matches the half field: same statuses, forces within :data:`MIRROR_CHECK_ATOL_N`.
+
+    ``mirrored`` is the sample's field (a Dataset); None (its task failed) is not a match.
+    """
     if mirrored is None:
-        return True
+        return False
     sample = mirrored["points"].values * [1.0, -1.0, 1.0]
     base = field_dataset(half).isel(point=_point_index(field_dataset(half)["points"].values, sample))
     if np.any(mirrored["status"].values >= TASK_FAILED_STATUS):
@@ -323,22 +299,21 @@ def _point_index(points: np.ndarray, query: np.ndarray) -> np.ndarray:
 
 
 def field_specs(study: Study, tendon_levels: int = DEFAULT_TENDON_LEVELS) -> tuple[list[FieldSpec], dict[tuple[int, float], str], list[Case]]:
-    """The distinct fields a study needs, and which one each (case, radius) uses."""
+    """The distinct fields a study needs, and which one (:func:`field_key`) each (case, radius) uses."""
     cases = study.cases()
     radius_of_series = {s.name: s.object_radii for s in study.series}
     z0 = min(study.radii)
     specs: dict[str, FieldSpec] = {}
     keys: dict[tuple[int, float], str] = {}
     for i, case in enumerate(cases):
-        base = finger_key(case.design)
         for radius in radius_of_series[case.series]:
-            key = f"{base}\n# object_radius = {radius!r} m\n"
+            key = field_key(case.design, radius)
             keys[(i, radius)] = key
             if key not in specs:
                 axes = finger_grid_axes(
                     case.design, radius, study.grid.finger_spacing, z_anchor=z0, mirror=study.grid.mirror
                 )
-                specs[key] = FieldSpec(key, base, radius, grid_points_from_axes(axes), study.grid.mirror, tendon_levels)
+                specs[key] = FieldSpec(key, case.design, radius, grid_points_from_axes(axes), study.grid.mirror, tendon_levels)
     return list(specs.values()), keys, cases
 
 
@@ -346,138 +321,91 @@ def run_fields(
     specs: Sequence[FieldSpec],
     executor: Any,
     *,
-    chunk_points: int = FIELD_CHUNK_POINTS,
+    chunk_points: int = CHUNK_POINTS,
     store: Any = None,
     progress: Any = None,
     summaries: list[dict[str, Any]] | None = None,
+    identities: dict[str, dict[str, list[str]]] | None = None,
 ) -> tuple[dict[str, Any], dict[str, bool]]:
     """Compute every field (chunked, through ``executor``); mirror the half fields back.
 
-    With a ``store``, each stage's summary (a dict) is appended to ``summaries``.
+    The chunks are :mod:`handeval.study.field_chunks` tasks, the same as
+    ``open_study(...).finger_field`` asks for with the same points. With a
+    ``store``, each stage's summary (a dict) is appended to ``summaries``.
+    ``identities``, if given, receives per field key ``{"chunks": [...],
+    "failed": [...]}``: the keys of the chunks the field was made of (its
+    mirror check included) and of those that failed, what the field's layouts
+    are keyed on (:func:`handeval.study.layout_results.layout_key`).
 
     Returns
     -------
-    fields : dict of key to Dataset (full fields)
+    fields : dict of key to Dataset (full fields, the :data:`FIELD_VARIABLES`)
     mirror_checked : dict of key to bool
     """
-
-    chunks: list[FieldChunk] = []
-    owner: list[int] = []
+    tasks: list[Any] = []
+    spans: list[tuple[int, int]] = []
     check_index: dict[int, int] = {}
     for k, spec in enumerate(specs):
-        for start in range(0, len(spec.points), chunk_points):
-            chunks.append(FieldChunk(spec.design_toml, spec.radius, spec.points[start : start + chunk_points], spec.tendon_levels))
-            owner.append(k)
-        check = mirror_check_chunk(spec) if spec.mirrored else None
-        if check is not None:  # computed (and stored) with the rest, so a rerun simulates nothing
-            check_index[k] = len(chunks)
-            chunks.append(check)
-            owner.append(-1)
+        own = spec.tasks(chunk_points=chunk_points)
+        spans.append((len(tasks), len(tasks) + len(own)))
+        tasks += own
+        check = mirror_check_points(spec) if spec.mirrored else np.empty((0, 3))
+        if len(check):  # computed (and stored) with the rest, so a rerun simulates nothing
+            check_index[k] = len(tasks)
+            tasks += spec.tasks(check, chunk_points=len(check))
     summaries = [] if summaries is None else summaries
-    results = _map_with_store(executor, chunks, store, progress, summaries)
-    parts: dict[int, list[Any]] = {}
-    for k, result in zip(owner, results):
-        if k >= 0:
-            parts.setdefault(k, []).append(result)
+    results = _map_with_store(executor, tasks, store, progress, summaries)
     fields: dict[str, Any] = {}
     checked: dict[str, bool] = {}
     for k, spec in enumerate(specs):
-        half = _concat_chunks(parts[k])
-        if not spec.mirrored:
-            fields[spec.key] = half
-            continue
-        symmetric = mirror_symmetric(half, results[check_index[k]] if k in check_index else None)
-        checked[spec.key] = symmetric
-        if symmetric:
-            fields[spec.key] = mirror_field(half)
-        else:
-            lower = spec.points[spec.points[:, 1] > COORDINATE_QUANTUM_M] * [1.0, -1.0, 1.0]
-            extra = [FieldChunk(spec.design_toml, spec.radius, lower[s : s + chunk_points], spec.tendon_levels)
-                     for s in range(0, len(lower), chunk_points)]
-            rest = list(_map_with_store(executor, extra, store, progress, summaries))
-            fields[spec.key] = _concat_chunks([half, *rest])
+        start, stop = spans[k]
+        parts, part_tasks = results[start:stop], tasks[start:stop]
+        used = [(t, r) for t, r in zip(part_tasks, parts)]
+        if k in check_index:
+            used.append((tasks[check_index[k]], results[check_index[k]]))
+        if spec.mirrored:
+            half = assemble_field(parts, part_tasks).dataset
+            symmetric = k not in check_index or mirror_symmetric(half, results[check_index[k]])
+            checked[spec.key] = symmetric
+            if symmetric:
+                fields[spec.key] = mirror_field(half[list(FIELD_VARIABLES)])
+            else:
+                lower = spec.points[spec.points[:, 1] > COORDINATE_QUANTUM_M] * [1.0, -1.0, 1.0]
+                extra = spec.tasks(lower, chunk_points=chunk_points)
+                rest = _map_with_store(executor, extra, store, progress, summaries)
+                used += list(zip(extra, rest))
+                parts, part_tasks = [*parts, *rest], [*part_tasks, *extra]
+        if spec.key not in fields:
+            fields[spec.key] = assemble_field(parts, part_tasks).dataset[list(FIELD_VARIABLES)]
+        if identities is not None:
+            identities[spec.key] = {"chunks": [t.key for t, _ in used], "failed": [t.key for t, r in used if r is None]}
     return fields, checked
 
 
-def _concat_chunks(parts: Sequence[Any]) -> Any:
-    """Consecutive field Datasets as one, along ``point``; their ``study_errors`` merged (indices over all)."""
-    import xarray as xr
-
-    whole = xr.concat(parts, dim="point", data_vars="minimal", coords="minimal", compat="override",
-                      combine_attrs="override") if len(parts) > 1 else parts[0].copy()
-    errors = merged_study_errors(parts)
-    whole.attrs.pop("study_errors", None)
-    if errors:  # the points that were flagged because their simulation failed, and why
-        whole.attrs["study_errors"] = json.dumps(errors)
-    return whole
-
-
-def failed_chunk(chunk: FieldChunk, template: Any) -> Any:
-    """A stand-in for a chunk whose task failed: zero forces, status :data:`TASK_FAILED_STATUS` (not usable)."""
-    import xarray as xr
-
-    n, levels = len(chunk.points), template.sizes["level"]
-    return xr.Dataset(
-        {
-            "points": (("point", "axis"), np.asarray(chunk.points, dtype=float)),
-            "force": (("point", "level", "axis"), np.zeros((n, levels, 3))),
-            "moment": (("point", "level", "axis"), np.zeros((n, levels, 3))),
-            "tension": template["tension"],
-            "contact_count": (("point", "level"), np.zeros((n, levels), dtype=np.int32)),
-            "status": (("point", "level"), np.full((n, levels), TASK_FAILED_STATUS, dtype=np.int8)),
-        },
-        coords={"axis": template["axis"].values},
-        attrs=dict(template.attrs),
-    )
-
-
-def _map_with_store(executor: Any, chunks: list[FieldChunk], store: Any, progress: Any, summaries: list[Any]) -> list[Any]:
-    """Field chunks in order: through :func:`handeval.study.stage.run_stage` with a store, else the executor.
+def _map_with_store(executor: Any, tasks: list[Any], store: Any, progress: Any, summaries: list[Any]) -> list[Any]:
+    """Field chunk results in task order: through :func:`handeval.study.stage.run_stage` with a store, else the executor.
 
     With a store, stored chunks are taken from it, the others computed and
     committed as they complete (so a killed study resumes), and the stage's
-    summary (computed, cached, flagged points) is appended to ``summaries``. A chunk whose task failed becomes a
-    :func:`failed_chunk`.
+    summary (computed, cached, flagged points) is appended to ``summaries``;
+    a chunk whose task failed is None (:func:`~handeval.study.field_chunks.assemble_field` flags its points).
     """
     if store is not None:
-        from handeval.study.stage import Task, run_stage
-
-        tasks = [Task(chunk_key(c), compute_field_chunk, c, points=len(c.points), label=f"r={c.radius * 1e3:g} mm")
-                 for c in chunks]
         # Record the keys before computing them, so `handeval store gc` keeps what this study uses.
         keys = sorted(task.key for task in tasks)
         record = hashlib.sha256("\n".join(keys).encode()).hexdigest()[:16]
         store.set_study_keys(f"finger-fields-{record}", keys)
         results, summary = run_stage("finger fields", tasks, store=store, executor=executor, progress=progress)
         summaries.append(summary.to_dict())
-    else:
-        results = []
-        with progress.stage("finger fields", sum(len(c.points) for c in chunks)) if progress is not None \
-                else contextlib.nullcontext() as bar:
-            for chunk, result in zip(chunks, executor.map(compute_field_chunk, chunks)):
-                results.append(result)
-                if bar is not None:
-                    bar.advance(len(chunk.points))
-    template = next((r for r in results if r is not None), None)
-    if template is None:
-        raise DesignError("finger fields", f"{len(chunks)} failed tasks", "at least one field chunk that computes")
-    return [r[list(FIELD_VARIABLES)] if r is not None else failed_chunk(c, template) for c, r in zip(chunks, results)]
-
-
-def chunk_key(chunk: FieldChunk) -> str:
-    """Content key of a field chunk: the design, radius, points, levels and the engine defaults."""
-    from handeval.field import FIELD_ENGINE, SettleSettings
-    from handeval.study.hashing import cache_key
-
-    return cache_key(
-        "finger-field-chunk",
-        design=chunk.design_toml,
-        radius=chunk.radius,
-        points=np.ascontiguousarray(chunk.points),
-        tendon_levels=chunk.tendon_levels,
-        engine=FIELD_ENGINE,
-        settle=SettleSettings(),
-    )
+        return results
+    results = []
+    with progress.stage("finger fields", sum(t.points for t in tasks)) if progress is not None \
+            else contextlib.nullcontext() as bar:
+        for task, result in zip(tasks, executor.map(compute_field_chunk, [t.arg for t in tasks])):
+            results.append(result)
+            if bar is not None:
+                bar.advance(task.points)
+    return results
 
 
 # -- the layout stage ------------------------------------------------------------
@@ -585,6 +513,50 @@ def fingers_touch(design: HandDesign) -> bool:
     return bool(fingers_touch_at_rest(model, design))
 
 
+# The entry of a stored layout result that says whether the fingers touch at rest.
+FINGERS_TOUCH = "fingers_touch"
+
+# Flag of a row whose layout task failed (its counts are -1, its volumes NaN).
+LAYOUT_FAILED_FLAG = "layout-failed"
+
+
+def layout_task(context: LayoutContext, job: LayoutJob) -> Any:
+    """A task of the layout stage: :func:`evaluate_layout` and :func:`fingers_touch`, as a Dataset (stored).
+
+    See :func:`handeval.study.layout_results.summary_dataset`; the touch test is
+    built once per design in each worker.
+    """
+    from handeval.study.layout_results import summary_dataset
+    from handeval.study.worker import cached
+
+    summary = evaluate_layout(context, job)
+    digest = hashlib.sha256(job.design.to_toml().encode()).hexdigest()
+    touching = cached(f"fingers-touch:{digest}", lambda: fingers_touch(job.design))
+    return summary_dataset({**summary, FINGERS_TOUCH: touching})
+
+
+def region_settings(study: Study) -> dict[str, Any]:
+    """Every setting a layout's region depends on besides its field, design, radius and hand points.
+
+    The tendon level, the goal (``[grid] goal``), and the sink, slide and
+    lookahead settings :func:`superpose_and_region` passes to
+    :func:`handeval.region.acquisition_region`. A layout's cache key holds
+    this dict (:func:`handeval.study.layout_results.layout_key`): a new
+    setting is one entry here.
+    """
+    from handeval.region.acquisition import SINK_RTOL
+    from handeval.region.successor import LOOKAHEAD
+
+    return {
+        "level": study.grid.level,
+        "goal": study.grid.goal,
+        "sink_rtol": SINK_RTOL,
+        "sink_atol": None,
+        "slide": True,
+        "lookahead": LOOKAHEAD,
+    }
+
+
 def layout_row(study: Study, case: Case, radius: float, summary: dict[str, Any], touching: bool) -> dict[str, Any]:
     """One row of the results table (units in the column names)."""
     layout = paper_layout_of(case.design)
@@ -638,7 +610,7 @@ def run_study(
     executor : handeval.study executor or None
         Default :class:`handeval.study.executors.SerialExecutor`.
     store : ResultStore or None
-        Finger-field chunks are looked up and committed there.
+        Finger-field chunks and layout results are looked up and committed there.
     progress : handeval.study.progress.Progress or None
     tendon_levels : int
         Levels of the tendon ramp of each field.
@@ -651,8 +623,11 @@ def run_study(
 
     start = time.perf_counter()
     specs, keys, cases = field_specs(study, tendon_levels)
-    field_summaries: list[dict[str, Any]] = []
-    fields, checked = run_fields(specs, executor, store=store, progress=progress, summaries=field_summaries)
+    stage_summaries: list[dict[str, Any]] = []
+    identities: dict[str, dict[str, list[str]]] = {}
+    fields, checked = run_fields(
+        specs, executor, store=store, progress=progress, summaries=stage_summaries, identities=identities
+    )
     timings["fields"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -661,16 +636,27 @@ def run_study(
     timings["triangulation"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    context = LayoutContext.build(hand_points, triangulation, fields, study.grid.level, study.grid.goal)
     radius_of_series = {s.name: s.object_radii for s in study.series}
     jobs = [
         LayoutJob(i, case.design, keys[(i, r)], r) for i, case in enumerate(cases) for r in radius_of_series[case.series]
     ]
-    summaries = _run_layouts(executor, context, jobs, progress)
-    touching = {i: fingers_touch(case.design) for i, case in enumerate(cases)}
-    rows = [layout_row(study, cases[j.case_index], j.radius, s, touching[j.case_index]) for j, s in zip(jobs, summaries)]
+    hand_id = points_identity(hand_points)
+    settings = region_settings(study)
+    tasks = [
+        Task(layout_key(field=identities[j.field_key], design=j.design, radius=j.radius, hand_points=hand_id, region=settings),
+             layout_task, j, points=1, label=_layout_label(cases[j.case_index], j.radius))
+        for j in jobs
+    ]
+
+    def context() -> LayoutContext:
+        return LayoutContext.build(hand_points, triangulation, fields, study.grid.level, study.grid.goal)
+
+    outcomes = _run_layouts(executor, tasks, context, progress, store, stage_summaries)
+    rows = _layout_rows(study, cases, jobs, outcomes)
     timings["layouts"] = time.perf_counter() - start
-    result = StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, field_summaries)
+    counters = _counters(stage_summaries, store, sum(len(s.points) for s in specs), len(tasks))
+    result = StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, stage_summaries,
+                         counters)
     start = time.perf_counter()
     from handeval.study.whole_hand import apply_whole_hand
 
@@ -679,20 +665,73 @@ def run_study(
     return result
 
 
-def _run_layouts(executor: Any, context: LayoutContext, jobs: list[LayoutJob], progress: Any) -> list[dict[str, Any]]:
-    if progress is None:
-        return list(executor.map(evaluate_layout, jobs, shared=context))
-    out = []
-    with progress.stage("superposition + regions", len(jobs), unit="layouts") as bar:
-        for summary in executor.map(evaluate_layout, jobs, shared=context):
-            out.append(summary)
-            bar.advance(1)
+def _layout_label(case: Case, radius: float) -> str:
+    layout = paper_layout_of(case.design)
+    where = f"theta {math.degrees(layout[0]):g} deg, s {layout[1] * 1e3:g} mm" if layout else str(dict(case.values))
+    return f"layout {case.series}, {where}, r={radius * 1e3:g} mm"
+
+
+def _run_layouts(executor: Any, tasks: list[Any], context: Callable[[], LayoutContext], progress: Any, store: Any,
+                 summaries: list[dict[str, Any]]) -> list[Any]:
+    """The layout stage's results (Datasets, None for a failed task), through the store when there is one."""
+    from handeval.study.executors import Failure
+
+    name = "superposition + regions"
+    if store is not None:
+        keys = sorted(task.key for task in tasks)
+        record = hashlib.sha256("\n".join(keys).encode()).hexdigest()[:16]
+        store.set_study_keys(f"layouts-{record}", keys)  # the gc roots, before computing
+        results, summary = run_stage(name, tasks, store=store, executor=executor, progress=progress,
+                                     shared_factory=context, unit="layouts")
+        summaries.append(summary.to_dict())
+        return results
+    out: list[Any] = [None] * len(tasks)
+    with progress.stage(name, len(tasks), unit="layouts") if progress is not None else contextlib.nullcontext() as bar:
+        for index, outcome in executor.run(layout_task, [t.arg for t in tasks], shared=context()):
+            out[index] = None if isinstance(outcome, Failure) else outcome
+            if bar is not None:
+                bar.advance(1)
     return out
+
+
+def _layout_rows(study: Study, cases: list[Case], jobs: list[LayoutJob], outcomes: list[Any]) -> list[dict[str, Any]]:
+    """The results table from the layout results; a failed layout gets a flagged row (counts -1, volumes NaN)."""
+    from handeval.study.layout_results import summary_from_dataset
+
+    summaries = [summary_from_dataset(o) if o is not None else None for o in outcomes]
+    template = next((s for s in summaries if s is not None), None)
+    if template is None:
+        raise DesignError("layouts", f"{len(jobs)} failed tasks", "at least one layout that computes")
+    rows = []
+    missing = {k: math.nan if isinstance(v, float) else "" if isinstance(v, str) else False if isinstance(v, bool) else -1
+               for k, v in template.items()}
+    for job, stored in zip(jobs, summaries):
+        failed = stored is None
+        summary = dict(missing if stored is None else stored)
+        touching = bool(summary.pop(FINGERS_TOUCH))
+        row = layout_row(study, cases[job.case_index], job.radius, summary, touching)
+        if failed:
+            row["flags"] = ";".join(filter(None, [row["flags"], LAYOUT_FAILED_FLAG]))
+        rows.append(row)
+    return rows
+
+
+def _counters(summaries: list[dict[str, Any]], store: Any, points: int, layouts: int) -> dict[str, int]:
+    """Points simulated and layouts computed by this run, and those taken from the store."""
+    if store is None:
+        return {"points_computed": points, "points_cached": 0, "layouts_computed": layouts, "layouts_cached": 0}
+    fields = [s for s in summaries if s["unit"] == "points"]
+    layout = [s for s in summaries if s["unit"] == "layouts"]
+    return {
+        "points_computed": sum(s["points_computed"] for s in fields),
+        "points_cached": sum(s["points_cached"] for s in fields),
+        "layouts_computed": sum(s["points_computed"] for s in layout),
+        "layouts_cached": sum(s["points_cached"] for s in layout),
+    }
 
 
 __all__ = [
     "FieldSpec",
-    "FieldChunk",
     "StudyResult",
     "LayoutJob",
     "LayoutContext",
@@ -702,9 +741,11 @@ __all__ = [
     "hand_point_set",
     "finger_grid_axes",
     "mirror_field",
-    "mirror_check_chunk",
-    "compute_field_chunk",
+    "mirror_check_points",
+    "field_key",
     "evaluate_layout",
+    "layout_task",
+    "region_settings",
     "superpose_and_region",
     "layout_row",
 ]

@@ -12,11 +12,12 @@ together. Here the whole-hand field (``force_field(design, finger=None)``,
   volume under both fields and their Jaccard index (element volume), under the
   study's goal (:func:`handeval.methods.superposition.compare_fields`), at the
   field's full-tension level;
-* with ``[grid] whole_hand = "flagged"``, also every layout flagged
-  ``fingers-close-together`` (its fingers touch at rest or while all close
-  together with no object, :func:`handeval.methods.superposition.fingers_interfere`):
-  its row's volumes are then those of the whole-hand field (``field = "whole-hand"``)
-  instead of the superposition's.
+* with ``[grid] whole_hand = "flagged"``, every row gets the column
+  ``field`` and the flag ``fingers-close-together`` where its fingers touch
+  at rest or while all close together with no object
+  (:func:`handeval.methods.superposition.fingers_interfere`); every such
+  layout is computed with the whole-hand field, whose volumes then replace the
+  superposition's in its row (``field = "whole-hand"``).
 
 Whether superposition changed a verdict is computed, not asserted: the best
 layout of each (series, radius) is kept if its whole-hand volume is still at
@@ -126,11 +127,12 @@ def apply_whole_hand(result: Any) -> list[dict[str, Any]]:
     ``still_best`` whether a best layout stays best under its whole-hand volume).
     """
     mode = getattr(result.study.grid, "whole_hand", "best")
-    for row in result.rows:
-        row.setdefault("field", "superposition")
     if mode == "off":
         return []
-    flag_closing_together(result)
+    if mode == "flagged":  # the rows say which field they come from, and which layouts close together
+        for row in result.rows:
+            row.setdefault("field", "superposition")
+        flag_closing_together(result)
     best = set(best_rows(result.rows))
     flagged = {i for i, r in enumerate(result.rows) if CLOSING_FLAG in r["flags"].split(";")} if mode == "flagged" else set()
     before = [dict(r) for r in result.rows]
