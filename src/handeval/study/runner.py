@@ -156,6 +156,7 @@ class StudyResult:
     mirror_checked: dict[str, bool]
     stage_summaries: list[dict[str, Any]] = dataclasses.field(default_factory=list)
     counters: dict[str, int] = dataclasses.field(default_factory=dict)
+    whole_hand: list[dict[str, Any]] = dataclasses.field(default_factory=list)  # handeval.study.whole_hand checks
 
     def layout(self, case_index: int, radius: float) -> tuple[SuperposedField, Any]:
         """Superposed field and region of one (case, radius), recomputed from the stored field."""
@@ -654,8 +655,14 @@ def run_study(
     rows = _layout_rows(study, cases, jobs, outcomes)
     timings["layouts"] = time.perf_counter() - start
     counters = _counters(stage_summaries, store, sum(len(s.points) for s in specs), len(tasks))
-    return StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, stage_summaries,
-                       counters)
+    result = StudyResult(study, rows, fields, keys, cases, hand_points, triangulation, timings, checked, stage_summaries,
+                         counters)
+    start = time.perf_counter()
+    from handeval.study.whole_hand import apply_whole_hand
+
+    result.whole_hand = apply_whole_hand(result)
+    timings["whole hand"] = time.perf_counter() - start
+    return result
 
 
 def _layout_label(case: Case, radius: float) -> str:
