@@ -101,3 +101,18 @@ def test_stable_sink_in_2d():
     region = acquisition_region(pts, force, StableGoal(OBJECT_RADIUS), palm_normal=[0.0, 1.0])
     band = 2 * rc * (z[-1] - z[0])
     assert abs(region.volume / band - 1) < STABLE_BASIN_RTOL
+
+
+def test_friction_holds_what_slides_out_without_it():
+    """An outward push along the palm of 0.3 N against 1 N into it: frictionless the object slides out,
+    with friction 0.5 it sticks inside the friction cone at the palm (and stays there)."""
+    pts = palm_grid()
+    rho = np.hypot(pts[:, 0], pts[:, 1])
+    outward = np.where(rho[:, None] > 0, pts[:, :2] / np.maximum(rho, 1e-300)[:, None], 0.0) * 0.3
+    force = np.column_stack([outward, np.full(len(pts), -PRESS_N)])
+    tri = Triangulation(pts)
+    slides = acquisition_region(None, force, StableGoal(OBJECT_RADIUS), triangulation=tri)
+    sticks = acquisition_region(None, force, StableGoal(OBJECT_RADIUS, friction=0.5), triangulation=tri)
+    assert slides.count == 0
+    seat_el = int(tri.find_simplex(np.array([0.0, 0.0, OBJECT_RADIUS + H / 4])))
+    assert sticks.reaches_goal[seat_el] and sticks.volume > 0.5 * tri.volumes.sum()

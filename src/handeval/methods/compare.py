@@ -217,6 +217,7 @@ def region_comparison(
     *,
     triangulation=None,
     goal: str = "stable",
+    friction: float = 0.0,
 ) -> RegionComparison:
     """Compare method 1 outcomes and a method 3 field given at the same points.
 
@@ -231,17 +232,23 @@ def region_comparison(
     triangulation : Triangulation or None
     goal : str
         Method 3's goal (:func:`handeval.region.goal_for`): "stable" or "paper".
+    friction : float
+        The Coulomb coefficient of the case: under the stable goal the object
+        sticks on the palm inside the friction cone.
     """
     from handeval.methods.superposition import region_jaccard
     from handeval.region import Triangulation, acquisition_region, goal_for
 
     tri = triangulation or Triangulation(points)
     region = acquisition_region(
-        None, np.where(valid[:, None], force, 0.0), goal_for(goal, object_radius), valid=valid, triangulation=tri
+        None, np.where(valid[:, None], force, 0.0), goal_for(goal, object_radius, friction), valid=valid, triangulation=tri
     )
     simplices = tri.simplices
     acquired = outcome == ACQUIRED
-    m1_all = acquired[simplices].all(axis=1)
+    # An element is method 1's when at least half its vertices are acquired: each start stands for
+    # the volume around it. (Requiring every vertex shrinks the region by a whole element layer:
+    # 2.5 against about 57 cm^3 of acquired starts on a 10 mm grid, see docs/methods.md.)
+    m1_all = 2 * acquired[simplices].sum(axis=1) >= simplices.shape[1]
     failed = (outcome == FAILED)[simplices].any(axis=1)
     compared = ~failed & ~region.excluded
     m1 = m1_all & compared
@@ -534,7 +541,8 @@ def compare_methods(
         say(f"method 3 (whole hand), mu = {mu:g}: {len(points)} points")
         field3 = timed(f"method3_{tag}", lambda: force_field(hand, object_radius=object_radius, points=points, tendon_levels=res.tendon_levels, settle=settle))
         force, valid = field3.dataset["force"].values[:, -1], field3.valid[:, -1]
-        by_goal = {g: region_comparison(design, object_radius, points, direct.outcome, force, valid, triangulation=tri, goal=g)
+        by_goal = {g: region_comparison(design, object_radius, points, direct.outcome, force, valid, triangulation=tri,
+                                        goal=g, friction=mu)
                    for g in GOAL_NAMES}
         say(f"method 2, mu = {mu:g}: {res.n_directions} directions")
         pull = timed(f"method2_{tag}", lambda: pullout_test(hand, object_radius=object_radius, directions=res.n_directions, friction=mu, medium=medium, pull=res.pull))

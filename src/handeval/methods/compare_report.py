@@ -235,7 +235,7 @@ def report_markdown(summary: dict) -> str:
         f"fingers touch while closing: {'yes' if s['superposition']['fingers_interfere'] else 'no'}.",
         "",
         "Method 1 (free object) and method 3 (fixed object, whole hand, no superposition) run on the same points; "
-        "an element is acquired by method 1 when all its vertices are, and elements with a failed method 1 start "
+        "an element is acquired by method 1 when at least half its vertices are, and elements with a failed method 1 start "
         "or an invalid method 3 point are left out of the comparison.",
         "",
         "## 1. Method 1 region against method 3 region",

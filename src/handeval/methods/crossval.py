@@ -148,7 +148,7 @@ def _mirror_index(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return half, index
 
 
-def ramp_region(forces: np.ndarray, valid: np.ndarray, radius: float, tri) -> np.ndarray:
+def ramp_region(forces: np.ndarray, valid: np.ndarray, radius: float, tri, friction: float = 0.0) -> np.ndarray:
     """Elements acquired along the tension ramp: the path follows each level's field in turn. (m,) bool.
 
     ``forces`` (n, levels, 3) N and ``valid`` (n, levels). Starting in an
@@ -158,7 +158,7 @@ def ramp_region(forces: np.ndarray, valid: np.ndarray, radius: float, tri) -> np
     """
     from handeval.region import StableGoal, acquisition_region
 
-    goal = StableGoal(radius)
+    goal = StableGoal(radius, friction=friction)
     at = np.arange(tri.n_elements)
     region = None
     for level in range(forces.shape[1]):
@@ -246,11 +246,11 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     compared = None
     for goal in ("stable", "paper"):
         cmp = region_comparison(case.design, case.radius, points, outcome, forces[:, -1], valid[:, -1],
-                                triangulation=tri, goal=goal)
+                                triangulation=tri, goal=goal, friction=case.friction)
         out["readings"][goal] = _reading(cmp.method1, cmp.method3, cmp.compared, tri, case, grid)
         if goal == "stable":
             method1, compared = cmp.method1, cmp.compared
-    ramp = ramp_region(forces, valid, case.radius, tri)
+    ramp = ramp_region(forces, valid, case.radius, tri, case.friction)
     assert compared is not None  # set under the stable goal
     out["readings"]["stable-ramp"] = _reading(method1, ramp & compared, compared, tri, case, grid)
     out["seconds"] = {k: round(v, 2) for k, v in seconds.items()}

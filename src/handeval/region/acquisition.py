@@ -298,15 +298,16 @@ def acquisition_region(
     if palm_height is None and isinstance(goal, (PalmGoal, StableGoal)):
         palm_height = goal.object_radius
     wall = wall_faces(tri, excluded, center, normal, palm_height) if slide else np.zeros(tri.neighbors.shape, dtype=bool)
+    friction = float(getattr(goal, "friction", 0.0))
     succ, exits, held, path_end = successors(
-        tri, ef, moving, wall, threshold, stop=~moving | goal_el, lookahead=lookahead
+        tri, ef, moving, wall, threshold, stop=~moving | goal_el, lookahead=lookahead, friction=friction
     )
 
     rests = None
     if isinstance(goal, StableGoal):
         rests = find_rests(
             tri, succ, exits, path_end, excluded, ef, threshold, center, normal, seat_height=goal.object_radius,
-            clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction, point_force=f,
+            clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction, point_force=f, friction=friction,
         )
         goal_el = rests.goal_elements()
         reach = rests.in_stable_rest()

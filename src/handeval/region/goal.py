@@ -123,11 +123,16 @@ class StableGoal:
     stable_fraction : float
         Volume fraction of a rest's ring that must flow into it, in (0, 1].
         Default :data:`STABLE_FRACTION`.
+    friction : float
+        Coulomb coefficient between the object and the palm (and the fingers at
+        rest): a path pressed onto them sticks where the force along them lies
+        inside the friction cone. Default 0, frictionless (the paper's worst case).
     """
 
     object_radius: float
     clearance: float | None = None
     stable_fraction: float = STABLE_FRACTION
+    friction: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("object_radius", "clearance"):
@@ -139,6 +144,9 @@ class StableGoal:
         f = self.stable_fraction
         if not (isinstance(f, (int, float)) and math.isfinite(f) and 0 < f <= 1):
             raise DesignError("goal.stable_fraction", f, "a fraction in (0, 1]")
+        mu = self.friction
+        if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu >= 0):
+            raise DesignError("goal.friction", mu, "a non-negative Coulomb coefficient")
 
     @property
     def goal_clearance(self) -> float:
@@ -151,15 +159,16 @@ GOAL_NAMES = ("stable", "paper")
 DEFAULT_GOAL = GOAL_NAMES[0]
 
 
-def goal_for(name: str, object_radius: float) -> "StableGoal | PalmGoal":
+def goal_for(name: str, object_radius: float, friction: float = 0.0) -> "StableGoal | PalmGoal":
     """The goal called ``name`` for a sphere of ``object_radius`` m.
 
     ``"stable"``: :class:`StableGoal` (the object rests against the palm at a
-    stable rest). ``"paper"``: :class:`PalmGoal`, the paper's geometric disc at
-    the palm, whose elements count as acquired by definition.
+    stable rest; with ``friction`` it sticks inside the friction cone).
+    ``"paper"``: :class:`PalmGoal`, the paper's geometric disc at the palm,
+    whose elements count as acquired by definition.
     """
     if name == "stable":
-        return StableGoal(object_radius)
+        return StableGoal(object_radius, friction=friction)
     if name == "paper":
         return PalmGoal(object_radius)
     raise DesignError("goal", name, f"one of {', '.join(GOAL_NAMES)}")

@@ -196,6 +196,7 @@ def find_rests(
     clearance: float,
     stable_fraction: float,
     point_force: np.ndarray | None = None,
+    friction: float = 0.0,
 ) -> Rests:
     """Group the ends of all paths into rests and test each for stability (module docstring).
 
@@ -227,6 +228,10 @@ def find_rests(
     point_force : (n, d) float, N, optional
         The field at the points (the vertex forces the element forces are means
         of); without it the inward test is skipped.
+    friction : float
+        Coulomb coefficient at the palm: a vertex whose force along the palm
+        lies inside the friction cone does not move the object, and does not
+        count in the inward test.
     """
     m = tri.n_elements
     dp1 = tri.simplices.shape[1]
@@ -309,7 +314,7 @@ def find_rests(
     inward = np.full(k, np.nan)
     if at_palm.any() and point_force is not None:
         inward = _inward_share(tri, place, rest, at_palm, position, point_force, palm_center, palm_normal,
-                               seat_height, clearance, threshold)
+                               seat_height, clearance, threshold, friction)
     converging = np.nan_to_num(inward, nan=1.0) >= stable_fraction
     stable = at_palm & (np.nan_to_num(fraction, nan=0.0) >= stable_fraction) & converging
     end_element = np.full(m, -1, dtype=np.int64)
@@ -336,7 +341,7 @@ def find_rests(
 def _inward_share(
     tri: Triangulation, place: np.ndarray, rest: np.ndarray, at_palm: np.ndarray, position: np.ndarray,
     point_force: np.ndarray, palm_center: np.ndarray, palm_normal: np.ndarray, seat_height: float,
-    clearance: float, threshold: float,
+    clearance: float, threshold: float, friction: float = 0.0,
 ) -> np.ndarray:
     """Per rest at the palm: the share of its palm-level vertices whose force along the palm points to it.
 
@@ -358,7 +363,8 @@ def _inward_share(
     offset = (tri.points[v] - position[r]) - ((tri.points[v] - position[r]) @ palm_normal)[:, None] * palm_normal
     f = point_force[v]
     along = f - (f @ palm_normal)[:, None] * palm_normal
-    strong = np.linalg.norm(along, axis=1) > threshold
+    into = np.maximum(-(f @ palm_normal), 0.0)
+    strong = np.linalg.norm(along, axis=1) > np.maximum(threshold, friction * into)
     away = np.linalg.norm(offset, axis=1) > 1e-9
     counted = low & strong & away
     inward = counted & (np.einsum("ij,ij->i", along, offset) < 0)

@@ -108,6 +108,7 @@ def successors(
     *,
     stop: np.ndarray | None = None,
     lookahead: int = 1,
+    friction: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Successor of every element: where its centroid's streamline is after ``lookahead`` element crossings.
 
@@ -135,6 +136,10 @@ def successors(
         force (straight within an element, continued from the point where it
         enters the next one) and restart from a centroid only every
         ``lookahead`` crossings (see :data:`LOOKAHEAD`).
+    friction : float
+        Coulomb coefficient between the object and the walls: an object pressed
+        onto walls sticks (is *held*) where the force along them is at most
+        ``friction`` times the force into them. 0 (default): frictionless sliding.
 
     Returns
     -------
@@ -198,7 +203,7 @@ def successors(
     for start in range(0, len(own), PATH_BLOCK):
         _follow(
             tri, record, face_code, own[start:start + PATH_BLOCK], force, threshold, halt, lookahead, succ, exits, held,
-            end,
+            end, friction,
         )
     return succ, exits, held, end
 
@@ -206,7 +211,7 @@ def successors(
 def _follow(
     tri: Triangulation, record: tuple, face_code: np.ndarray, own: np.ndarray, force: np.ndarray,
     threshold: float, halt: np.ndarray, lookahead: int, succ: np.ndarray, exits: np.ndarray, held: np.ndarray,
-    end: np.ndarray,
+    end: np.ndarray, friction: float = 0.0,
 ) -> None:
     """Follow the streamlines of elements ``own`` (k,), writing ``succ``, ``exits``, ``held``, ``end`` in place.
 
@@ -277,7 +282,11 @@ def _follow(
             with np.errstate(divide="ignore", invalid="ignore"):
                 normals = _outward_normals(tri, el[rows])
             f[rows] = _project_out(force[el[rows]], normals, blocked[rows])
-            weak = np.linalg.norm(f[rows], axis=1) <= threshold
+            along = np.linalg.norm(f[rows], axis=1)
+            weak = along <= threshold
+            if friction > 0:
+                # Sticks inside the friction cone: the force along the walls at most mu times the force into them.
+                weak |= along <= friction * np.linalg.norm(force[el[rows]] - f[rows], axis=1)
             weak |= blocked[rows].sum(axis=1) >= d
             held[own[rows[weak]]] = True
             end[own[rows[weak]]] = el[rows[weak]]

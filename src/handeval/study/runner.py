@@ -457,7 +457,8 @@ def layout_region(context: LayoutContext, job: LayoutJob, sup: SuperposedField, 
     from handeval.region import acquisition_region, goal_for
 
     return acquisition_region(
-        None, sup.force, goal_for(goal, job.radius), valid=sup.valid, triangulation=context.triangulation
+        None, sup.force, goal_for(goal, job.radius, job.design.contact.friction), valid=sup.valid,
+        triangulation=context.triangulation
     )
 
 
