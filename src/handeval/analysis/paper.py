@@ -131,7 +131,10 @@ def paper_study(resolution: str = "quick", goal: str = "stable") -> tuple[Study,
             # the box variant costs one field per radius; its layouts are cheap, so it gets the whole sweep
             Series("box", paper_hand("box"), res.box_radii, sweep),
         ),
-        grid=GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, goal=goal),
+        # superposition checked against the whole hand at each radius's best layout at the fine resolution only
+        # (on the quick grid that is minutes per layout, more than the rest of the run)
+        grid=GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, goal=goal,
+                      whole_hand="best" if resolution == "fine" else "off"),
     )
     return study, res
 

@@ -194,9 +194,11 @@ class GridSpec:
     whole_hand : {"best", "flagged", "off"}
         Superposition checked against the whole-hand field
         (:mod:`handeval.study.whole_hand`): at each (series, radius)'s best
-        layout (default), also computing every layout flagged
+        layout ("best"), also computing every layout flagged
         ``fingers-close-together`` with the whole-hand field instead of
-        superposition ("flagged"), or not at all ("off").
+        superposition ("flagged"), or not at all ("off", the default: a
+        whole-hand field on a study's hand points costs minutes per layout;
+        ``handeval paper --resolution fine`` checks its best layouts).
     """
 
     finger_spacing: float = 0.01
@@ -208,7 +210,7 @@ class GridSpec:
     mirror: bool = True
     level: int = -1
     goal: str = DEFAULT_GOAL
-    whole_hand: str = "best"
+    whole_hand: str = "off"
 
     def __post_init__(self) -> None:
         for name in ("finger_spacing", "hand_spacing"):

@@ -33,8 +33,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-#: ``[grid] whole_hand``: "best" checks each (series, radius)'s best layout (default); "flagged" also computes
-#: the layouts flagged fingers-close-together with the whole-hand field; "off" checks nothing.
+#: ``[grid] whole_hand``: "best" checks each (series, radius)'s best layout; "flagged" also computes
+#: the layouts flagged fingers-close-together with the whole-hand field; "off" (the default) checks nothing.
 WHOLE_HAND_MODES = ("best", "flagged", "off")
 
 #: The row flag of a layout whose fingers touch at rest or while closing together with no object.
@@ -208,7 +208,9 @@ def _verdicts(tree: Any, path: str = "") -> dict[str, Any]:
 def check_lines(checks: Sequence[dict[str, Any]], verdicts: dict[str, Any] | None, mode: str = "best") -> list[str]:
     """Markdown: the table of the checks and the verdict sentence."""
     if mode == "off":
-        return []
+        return ["Not checked in this run (`[grid] whole_hand = \"off\"`, the default below the fine resolution: a "
+                "whole-hand field on every hand point costs minutes per layout). `[grid] whole_hand = \"best\"` in a "
+                "study file, or `handeval paper --resolution fine`, checks each radius's best layout."]
     if not checks:
         return ["No layout was checked: every region of each series and radius is empty (no best layout), and no "
                 "layout was asked for (`[grid] whole_hand`)."]
