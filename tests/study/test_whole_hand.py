@@ -39,7 +39,7 @@ def test_a_best_layout_that_loses_its_lead_under_the_whole_hand_is_a_changed_ver
 
 def test_the_grid_option_is_read_and_checked():
     assert grid_from_dict({"whole_hand": "flagged"}).whole_hand == "flagged"
-    assert GridSpec().whole_hand == "best"
+    assert GridSpec().whole_hand == "off"  # a whole-hand field per layout costs minutes: asked for, not default
     with pytest.raises(DesignError, match="grid.whole_hand"):
         grid_from_dict({"whole_hand": "always"})
 
