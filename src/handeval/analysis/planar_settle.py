@@ -265,10 +265,11 @@ class PlanarChains:
         # the plate's mid-plane in a finger frame (its top is z = -base_height)
         self._palm_mid = -design.palm.base_height - 0.5 * design.palm.thickness
         self._palm_radius = design.palm.radius
+        self._base_tilt = design.palm.base_tilt  # rad: the phalanx angles start at -base_tilt
 
     def links(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Link directions and starts, (k, 2, nj, 2) finger (x, z), and angles (k, 2, nj) rad, at poses q (k, 2, nj)."""
-        theta = np.cumsum(q, axis=2)
+        theta = np.cumsum(q, axis=2) - self._base_tilt
         direction = np.stack([np.sin(theta), np.cos(theta)], axis=-1)
         steps = direction * self.lengths[:, None]
         return direction, np.cumsum(steps, axis=2) - steps, theta

@@ -86,6 +86,17 @@ def finger_transform(placement: FingerPlacement, palm: Palm) -> RigidTransform:
     return RigidTransform(rotation, translation)
 
 
+def base_tilt_rotation(base_tilt: float) -> np.ndarray:
+    """(3, 3) rotation of a finger's tilted base in its finger frame.
+
+    A turn by ``-base_tilt`` (rad) about the joint axis +y: it maps the base's
+    z axis (the straight finger) to ``(-sin tau, 0, cos tau)``, leaning away
+    from the palm centre (see :attr:`handeval.design.types.Palm.base_tilt`).
+    """
+    c, s = np.cos(base_tilt), np.sin(base_tilt)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
 def finger_transforms(design: HandDesign) -> tuple[RigidTransform, ...]:
     """:func:`finger_transform` for every finger of ``design``, in order."""
     return tuple(finger_transform(p, design.palm) for p in design.fingers)

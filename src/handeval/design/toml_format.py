@@ -238,6 +238,7 @@ def design_from_dict(data: dict[str, Any], default_name: str = "hand") -> HandDe
         base_height=parse_scalar(
             palm_table.raw("base_height", f"{defaults.base_height} m"), "length", "palm.base_height"
         ),
+        base_tilt=parse_scalar(palm_table.raw("base_tilt", "0 deg"), "angle", "palm.base_tilt"),
     )
     palm_table.finish()
 
@@ -365,6 +366,8 @@ def design_to_dict(design: HandDesign) -> dict[str, Any]:
             "radius": _q(design.palm.radius, "length", "mm"),
             "thickness": _q(design.palm.thickness, "length", "mm"),
             "base_height": _q(design.palm.base_height, "length", "mm"),
+            # written only when set, so an untilted design's text (and the field keys made from it) is unchanged
+            **({"base_tilt": _q(design.palm.base_tilt, "angle", "deg")} if design.palm.base_tilt else {}),
         },
         "actuator": actuator,
         "contact": {

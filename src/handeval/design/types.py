@@ -6,10 +6,15 @@ Frames
 object), the palm's top surface is the plane z = 0 and the palm centre is the
 origin.
 
-*Finger frame*: the origin is the finger's base joint, z points along the
-finger when it stands straight (all joint angles zero), x points towards the
-palm centre (the closing direction), and every joint axis is +y, so a positive
-joint angle curls the finger towards +x. A finger placed at angle ``phi`` about
+*Finger frame*: the origin is the finger's base joint, z is parallel to the
+palm axis, x points towards the palm centre (the closing direction), and
+every joint axis is +y, so a positive joint angle curls the finger towards
++x. The straight finger (all joint angles zero) points along z, tilted by
+:attr:`Palm.base_tilt` away from the palm axis, towards -x: along
+``(-sin tau, 0, cos tau)``; the phalanx ``j`` has the absolute angle
+``-tau + q_0 + ... + q_j`` from z towards +x. The palm's top surface is the
+plane ``z = -base_height`` of every finger frame, whatever the tilt.
+A finger placed at angle ``phi`` about
 the palm axis with spacing ``s`` has its base at ``(s cos phi, s sin phi, h)``
 in the hand frame, where ``h`` is :attr:`Palm.base_height`; see
 :func:`handeval.design.layout.finger_transform`.
@@ -31,6 +36,9 @@ Shape = Literal["cylinder", "capsule", "box"]
 SHAPES: tuple[str, ...] = ("cylinder", "capsule", "box")
 Transmission = Literal["independent", "coupled"]
 TRANSMISSIONS: tuple[str, ...] = ("independent", "coupled")
+
+# The largest tilt of the finger bases away from the palm axis, rad (30 deg).
+MAX_BASE_TILT = math.radians(30.0)
 
 # A finger may touch the palm's top surface at rest (a cylinder standing on it),
 # but not reach below it by more than this round-off allowance, m.
@@ -237,17 +245,18 @@ class FingerDesign:
         for i, joint in enumerate(self.joints):
             joint.validate(where, i)
 
-    def lowest_z(self, q: np.ndarray | None = None) -> float:
+    def lowest_z(self, q: np.ndarray | None = None, base_tilt: float = 0.0) -> float:
         """Lowest point of the finger's collision shapes at joint angles ``q``, m.
 
         In the finger frame (base joint at the origin). ``q`` is (n_joints,)
-        rad and defaults to the rest pose. The palm's top surface is at
-        ``z = -palm.base_height``, so the finger clears the palm when
-        ``lowest_z() >= -base_height``.
+        rad and defaults to the rest pose; ``base_tilt`` (rad) is the base's
+        tilt away from the palm axis (:attr:`Palm.base_tilt`). The palm's top
+        surface is at ``z = -palm.base_height``, so the finger clears the palm
+        when ``lowest_z(q, palm.base_tilt) >= -base_height``.
         """
         q = self.rest_pose if q is None else np.asarray(q, dtype=float)
         start = np.zeros(2)
-        angle = 0.0
+        angle = -float(base_tilt)
         lowest = math.inf
         for phalanx, q_j in zip(self.phalanges, q):
             angle += float(q_j)
@@ -314,16 +323,31 @@ class Palm:
         Plate thickness, m.
     base_height : float
         Height of every base joint axis above the palm's top surface, m.
+    base_tilt : float
+        Tilt of every finger's base away from the palm axis, rad, from 0 to
+        :data:`MAX_BASE_TILT` (30 deg): at rest the fingers lean outward by
+        this angle (a "splayed" rest pose). The joint angles and limits are
+        measured from the tilted base, so a base joint at its upper limit
+        ``u`` turns the first phalanx ``u - base_tilt`` from the palm axis.
     """
 
     radius: float = 0.12
     thickness: float = 0.01
     base_height: float = 0.01
+    base_tilt: float = 0.0
 
     def validate(self, where: str = "palm") -> None:
         _positive(f"{where}.radius", self.radius, "m")
         _positive(f"{where}.thickness", self.thickness, "m")
         _non_negative(f"{where}.base_height", self.base_height, "m")
+        tilt = self.base_tilt
+        if not (isinstance(tilt, (int, float)) and not isinstance(tilt, bool) and math.isfinite(tilt)
+                and 0.0 <= tilt <= MAX_BASE_TILT * (1 + 1e-12)):
+            raise DesignError(
+                f"{where}.base_tilt",
+                _deg(tilt) if isinstance(tilt, (int, float)) and not isinstance(tilt, bool) and math.isfinite(tilt) else tilt,
+                f"a tilt away from the palm axis from 0 to {math.degrees(MAX_BASE_TILT):g} deg",
+            )
 
 
 @dataclass(frozen=True)
@@ -469,7 +493,7 @@ class HandDesign:
         for i, radius in enumerate(self.object_radii):
             _positive(f"object_radii[{i}]", radius, "m")
         _positive("density", self.density, "kg/m^3")
-        clearance = self.finger.lowest_z() + self.palm.base_height
+        clearance = self.finger.lowest_z(None, self.palm.base_tilt) + self.palm.base_height
         if clearance < -PALM_CLEARANCE_TOLERANCE:
             raise DesignError(
                 "palm.base_height",

@@ -3,7 +3,9 @@
 Naming (``i`` is the 0-based finger index, ``j`` the 0-based joint index):
 
 - ``palm``: the palm plate geom (in the world body).
-- ``f{i}_base``: the finger frame body, fixed to the world.
+- ``f{i}_base``: the finger's base body, fixed to the world: the finger frame
+  turned by ``-palm.base_tilt`` about its y axis (the finger frame itself at
+  zero tilt).
 - ``f{i}_p{j}`` body, ``f{i}_j{j}`` hinge joint, ``f{i}_g{j}`` geom.
 - ``f{i}_tip``: a site at the fingertip.
 - ``f{i}_tendon``: the fixed tendon, coefficients = pulley radii, so
@@ -26,7 +28,7 @@ import mujoco
 import numpy as np
 
 from handeval.design.errors import DesignError
-from handeval.design.layout import RigidTransform, finger_transforms
+from handeval.design.layout import RigidTransform, base_tilt_rotation, finger_transforms
 from handeval.design.types import HandDesign, Phalanx
 from handeval.model.settings import EngineSettings
 
@@ -145,10 +147,14 @@ def _add_palm(spec: mujoco.MjSpec, design: HandDesign, single_finger: bool, free
 
 
 def _add_finger(spec: mujoco.MjSpec, design: HandDesign, index: int, frame: RigidTransform) -> None:
+    """Add finger ``index``: its base body ``f{i}_base`` is the finger frame turned by the base tilt."""
     finger = design.finger
     phalanx_class = spec.find_default("phalanx")
+    rotation = frame.rotation
+    if design.palm.base_tilt:  # (at zero tilt the rotation is left exactly as it was)
+        rotation = rotation @ base_tilt_rotation(design.palm.base_tilt)
     parent = spec.worldbody.add_body(
-        name=f"f{index}_base", pos=list(frame.translation), quat=list(_quat_from_matrix(frame.rotation))
+        name=f"f{index}_base", pos=list(frame.translation), quat=list(_quat_from_matrix(rotation))
     )
     tendon = spec.add_tendon(name=f"f{index}_tendon")
     offset = 0.0

@@ -138,7 +138,9 @@ def field_dataset(finger_field: Any) -> Any:
     raise DesignError("finger_field", type(finger_field).__name__, "a ForceField or an xarray.Dataset")
 
 
-def finger_reach_box(finger: FingerDesign, object_radius: float, samples: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def finger_reach_box(
+    finger: FingerDesign, object_radius: float, samples: int | None = None, *, base_tilt: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """A box, in the finger frame, outside which a sphere cannot touch the finger in any pose.
 
     The joints (axes +y) are sampled over their limits; the box bounds every
@@ -151,6 +153,9 @@ def finger_reach_box(finger: FingerDesign, object_radius: float, samples: int | 
     finger : FingerDesign
     object_radius : float
         m.
+    base_tilt : float
+        The base's tilt away from the palm axis, rad (:attr:`handeval.design.types.Palm.base_tilt`):
+        every phalanx angle starts at ``-base_tilt``.
     samples : int or None
         Angles per joint; default keeps the pose count near 16,000.
 
@@ -164,7 +169,7 @@ def finger_reach_box(finger: FingerDesign, object_radius: float, samples: int | 
     grids = [np.linspace(j.lower, j.upper, samples) for j in finger.joints]
     step = max(float(g[1] - g[0]) if samples > 1 else 0.0 for g in grids)
     xs, zs = [np.zeros(1)], [np.zeros(1)]
-    angle = np.zeros(1)
+    angle = np.full(1, -float(base_tilt))
     x = np.zeros(1)
     z = np.zeros(1)
     for j, phalanx in enumerate(finger.phalanges):
@@ -194,7 +199,7 @@ def finger_workspace_bounds(design: HandDesign, object_radius: float) -> tuple[n
     ``object_radius - palm.base_height``. A finger field computed over this box
     leaves no hand point ``outside`` (see the module docstring).
     """
-    lo, hi = finger_reach_box(design.finger, object_radius)
+    lo, hi = finger_reach_box(design.finger, object_radius, base_tilt=design.palm.base_tilt)
     lo = lo.copy()
     lo[2] = max(lo[2], object_radius - design.palm.base_height)
     return lo, hi
@@ -375,7 +380,7 @@ def superpose(
     radius = arrays["object_radius"]
     if interpolator is None:
         interpolator = FingerFieldInterpolator(arrays["points"], arrays["force"], arrays["infeasible"], arrays["failed"])
-    reach_lo, reach_hi = finger_reach_box(design.finger, radius)
+    reach_lo, reach_hi = finger_reach_box(design.finger, radius, base_tilt=design.palm.base_tilt)
     transforms = finger_transforms(design)
     n = len(hand_points)
     finger_forces = np.zeros((len(transforms), n, 3))

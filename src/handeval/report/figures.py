@@ -36,10 +36,14 @@ def _subsample(index: np.ndarray, limit: int) -> np.ndarray:
 
 
 def finger_rest_segments(design: Any, transforms: Sequence[Any]) -> list[np.ndarray]:
-    """Each finger's straight rest pose as a (2, 3) segment, m, in the frame the transforms map to."""
+    """Each finger's straight rest pose as a (2, 3) segment, m, in the frame the transforms map to.
+
+    The segment leans away from the palm centre by the base tilt (``design.palm.base_tilt``, rad).
+    """
     out = []
+    tilt = design.palm.base_tilt
     for transform in transforms:
-        local = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, design.finger.length]])
+        local = np.array([[0.0, 0.0, 0.0], [-np.sin(tilt) * design.finger.length, 0.0, np.cos(tilt) * design.finger.length]])
         out.append(transform.apply(local))
     return out
 

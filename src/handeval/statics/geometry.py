@@ -1,8 +1,10 @@
 """Exact planar kinematics of a finger and exact sphere/palm gaps with their derivatives.
 
 Every joint axis of a finger is the finger frame's +y, so the chain moves in
-the x-z plane. Phalanx ``j`` has the absolute angle ``theta_j = q_0 + ... + q_j``
-about +y; its local z axis is ``ez = (sin theta, 0, cos theta)`` and its local
+the x-z plane. Phalanx ``j`` has the absolute angle
+``theta_j = -base_tilt + q_0 + ... + q_j`` about +y (``base_tilt`` is
+:attr:`handeval.design.types.Palm.base_tilt`, the base's tilt away from the
+palm axis; it is a constant, so no derivative changes); its local z axis is ``ez = (sin theta, 0, cos theta)`` and its local
 x axis ``ex = (cos theta, 0, -sin theta)`` (x, y, z components), so a positive
 angle curls the finger towards +x. Its joint sits at
 ``o_j = sum_{m<j} L_m ez_m`` and its geom spans local z from 0 to ``L_j``, as in
@@ -47,6 +49,8 @@ class FingerGeometry:
         N*m/rad, rad, m, rad, rad, rad.
     palm_height : float, m
         The palm is the plane z = -palm_height of the finger frame.
+    base_tilt : float, rad
+        The base's tilt away from the palm axis: phalanx angles start at ``-base_tilt``.
     reach : (n,) float, m
         An upper bound on the distance from joint k to any point of the finger
         distal to it: a step dq moves no point of the finger by more than
@@ -65,6 +69,7 @@ class FingerGeometry:
     rest: np.ndarray
     palm_height: float
     reach: np.ndarray
+    base_tilt: float = 0.0
 
     @property
     def n(self) -> int:
@@ -92,6 +97,7 @@ class FingerGeometry:
             rest=finger.rest_pose.astype(float),
             palm_height=float(design.palm.base_height),
             reach=reach,
+            base_tilt=float(design.palm.base_tilt),
         )
 
 
@@ -116,7 +122,7 @@ class Kinematics:
 
 def kinematics(geometry: FingerGeometry, q: np.ndarray) -> Kinematics:
     """Forward kinematics of the planar chain at joint angles ``q`` (P, n) rad."""
-    theta = np.cumsum(q, axis=1)
+    theta = np.cumsum(q, axis=1) - geometry.base_tilt
     s, c = np.sin(theta), np.cos(theta)
     ez = np.stack([s, c], axis=2)
     ex = np.stack([c, -s], axis=2)

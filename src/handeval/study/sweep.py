@@ -23,7 +23,7 @@ A study file (TOML, documented in ``docs/studies.md`` and by the shipped
     "layout.spacing" = "0:70:10 mm"  # start:stop:step, both ends included
     "finger.joints[0].stiffness" = ["0.1 N*m/rad", "0.2 N*m/rad"]
 
-A *parameter path* names any scalar of a design: ``palm.base_height``,
+A *parameter path* names any scalar of a design: ``palm.base_height``, ``palm.base_tilt``,
 ``finger.joints[0].stiffness``, ``finger.phalanges[*].diameter`` (``[*]`` sets
 every element), ``fingers[1].angle``, ``actuator.force``, ``contact.friction``.
 ``layout.theta`` and ``layout.spacing`` set the paper's three-finger layout
@@ -57,6 +57,7 @@ ATTRIBUTE_DIMENSIONS: dict[str, str] = {
     "radius": "length",
     "thickness": "length",
     "base_height": "length",
+    "base_tilt": "angle",
     "spacing": "length",
     "margin": "length",
     "x_gap": "length",
