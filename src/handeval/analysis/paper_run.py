@@ -137,7 +137,12 @@ def run_checks(result: StudyResult, findings: dict[str, Any]) -> dict[str, Any]:
     key = result.field_keys[(index, radius)]
     coarse_field = subsample_field(result.fields[key], result.cases[index].design, radius, grid.finger_spacing,
                                    min(study.radii))
-    _, coarse_region = region_on_points(result, index, radius, double, field=coarse_field)
+    from scipy.spatial import QhullError
+
+    try:
+        coarse_volume = region_on_points(result, index, radius, double, field=coarse_field)[1].volume
+    except QhullError:  # the subsampled finger grid is flat (too few nodes at a coarse resolution): no check
+        coarse_volume = math.nan
 
     def change(new: float, old: float) -> float:
         return float((new - old) / old) if old > 0 else math.nan
@@ -148,8 +153,8 @@ def run_checks(result: StudyResult, findings: dict[str, Any]) -> dict[str, Any]:
         "volume_cm3": base * 1e6,
         "hand_half_volume_cm3": half_region.volume * 1e6,
         "hand_half_change": change(half_region.volume, base),
-        "double_volume_cm3": coarse_region.volume * 1e6,
-        "double_to_run_change": change(base, coarse_region.volume),
+        "double_volume_cm3": coarse_volume * 1e6,
+        "double_to_run_change": change(base, coarse_volume),
     }
     return checks
 
@@ -218,8 +223,12 @@ def run_paper(
     return write_paper_outputs(out_dir, result, resolution, started=started)
 
 
-def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: str, *, started: float | None = None) -> PaperRun:
-    """Checks, figures and report of a finished paper study, written into ``out_dir``."""
+def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: str, *, started: float | None = None,
+                        reading: str = "as-written") -> PaperRun:
+    """Checks, figures and report of a finished paper study, written into ``out_dir``.
+
+    ``reading`` names the reading of the paper the study is (:mod:`handeval.analysis.readings`); the report says it.
+    """
     from handeval.analysis.paper import RESOLUTIONS
     from handeval.report.figures import fig7, fig8, fig9
     from handeval.report.paper_report import write_paper_report
@@ -262,6 +271,7 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
         "fig8_s_mm": panels["fig8_s_mm"],
         "fig8_radius_mm": panels["fig8_radius_mm"],
         "fig7_radius_mm": panels["fig7_radius_mm"],
+        "reading": reading,
     }
     timings["report"] = 0.0
     timings["total"] = time.perf_counter() - started

@@ -26,8 +26,10 @@ from handeval.study.sweep import Parameter, Series, Study, apply_values
 # The readings sweep the spacing to here, mm, in the paper's 10 mm steps (its Fig. 9 stops at 70 mm).
 READINGS_MAX_SPACING_MM = 100.0
 READINGS_SPACING_STEP_MM = 10.0
-# The CI resolution's spacings, mm: few, but past the paper's range too.
-READINGS_TEST_SPACINGS_MM = (0.0, 30.0, 60.0, 90.0)
+# The CI resolution's spacings, mm, and orientations, deg: few (every reading runs in CI), but the spacing past
+# the paper's range too, and two orientations for finding 2's spread.
+READINGS_TEST_SPACINGS_MM = (0.0, 45.0, 90.0)
+READINGS_TEST_THETAS_DEG = (100.0, 160.0)
 
 # The goal the paper defines (a region at the palm, IV-B) and the stable goal (issue 11).
 PAPER_GOAL = "paper"
@@ -115,9 +117,10 @@ def readings_resolution(resolution: str) -> Resolution:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     if resolution == "test":
         spacings = tuple(s * MM for s in READINGS_TEST_SPACINGS_MM)
-    else:
-        n = int(round(READINGS_MAX_SPACING_MM / READINGS_SPACING_STEP_MM))
-        spacings = tuple(k * READINGS_SPACING_STEP_MM * MM for k in range(n + 1))
+        return dataclasses.replace(RESOLUTIONS[resolution], spacings=spacings,
+                                   thetas=tuple(t * DEG for t in READINGS_TEST_THETAS_DEG))
+    n = int(round(READINGS_MAX_SPACING_MM / READINGS_SPACING_STEP_MM))
+    spacings = tuple(k * READINGS_SPACING_STEP_MM * MM for k in range(n + 1))
     return dataclasses.replace(RESOLUTIONS[resolution], spacings=spacings)
 
 

@@ -61,6 +61,18 @@ def write_paper_report(
             f"and by {_pct(conv['hand_half_change'])} when the hand points halve. Read the findings as preliminary; "
             "`--resolution fine` halves the spacings.")
         add("")
+    add("## Reading of the paper")
+    add("")
+    reading = meta.get("reading", "as-written")
+    add(f"This run is the reading `{reading}` of the paper (docs/readings.md): "
+        + ("Table III as written (10 mm finger diameter, sphere radii 20-50 mm), the fingers standing straight at "
+           "rest with their base joints 10 mm above the palm, spacing 0-70 mm as in Fig. 9. "
+           if reading == "as-written" else "see `../report.md` for what it changes. ")
+        + "The paper is silent or inconsistent on some of these choices. `handeval readings -o DIR` runs every "
+        "named reading (20 mm fingers, sizes read as diameters, splayed rest, base heights, both goals) with the "
+        "spacing swept to 100 mm, and its `DIR/report.md` and `DIR/verdicts.csv` say which reading agrees with "
+        "which finding, with the numbers behind each verdict.")
+    add("")
     sp = findings["spacing"]
     add("## Finding 1: finger spacing")
     add("")
