@@ -131,3 +131,10 @@ def test_store_gc_keeps_every_chunk_the_paper_run_uses(paper_run, shared_store):
     after = sorted(p.name for p in shared_store.rglob("*.nc"))
     assert after == before
     ResultStore(shared_store)  # still opens
+
+
+def test_the_report_names_its_reading(paper_run):
+    """The paper report says it ran the as-written reading and points to the readings table."""
+    report = (paper_run / "report.md").read_text()
+    section = report.split("## Reading of the paper", 1)[1].split("\n## ", 1)[0]
+    assert "`as-written`" in section and "handeval readings" in section and "verdicts.csv" in section
