@@ -9,9 +9,10 @@ sweep, which is the paper's Analysis II (:func:`handeval.analysis.paper.paper_st
 with the spacing swept to :data:`READINGS_MAX_SPACING_MM`, so that the best
 spacing is bracketed (the paper's own 0-70 mm stays in ``handeval paper``).
 
-The acquisition goal is the second axis: every reading is evaluated with each
-goal of :func:`available_goals` (the paper's geometric goal at the palm, and the
-stable goal of issue 11 once it exists), from the same fields and regions.
+The acquisition goal is the second axis: every reading is evaluated under each
+goal of :func:`available_goals` (the stable goal and the paper's geometric goal
+at the palm, issue 11) from the same run: every results row carries the volume
+under both (``volume_stable_cm3``, ``volume_paper_cm3``).
 """
 
 from __future__ import annotations
@@ -30,10 +31,6 @@ READINGS_SPACING_STEP_MM = 10.0
 # the paper's range too, and two orientations for finding 2's spread.
 READINGS_TEST_SPACINGS_MM = (0.0, 45.0, 90.0)
 READINGS_TEST_THETAS_DEG = (100.0, 160.0)
-
-# The goal the paper defines (a region at the palm, IV-B) and the stable goal (issue 11).
-PAPER_GOAL = "paper"
-STABLE_GOAL = "stable"
 
 # The splayed-rest reading's tilt of the finger bases away from the palm axis, deg.
 SPLAYED_TILT_DEG = 20.0
@@ -97,10 +94,10 @@ READING_NAMES: tuple[str, ...] = tuple(r.name for r in READINGS)
 
 
 def available_goals() -> tuple[str, ...]:
-    """The goals a study's rows carry a volume for: ``handeval.region.GOAL_NAMES`` (issue 11), else the paper's."""
-    import handeval.region as region
+    """The goals every study's rows carry a volume for (``volume_<goal>_cm3``): :data:`handeval.region.GOAL_NAMES`."""
+    from handeval.region import GOAL_NAMES
 
-    return tuple(getattr(region, "GOAL_NAMES", (PAPER_GOAL,)))
+    return tuple(GOAL_NAMES)
 
 
 def reading(name: str) -> Reading:
@@ -155,26 +152,17 @@ def reading_study(name: str, resolution: str = "quick") -> tuple[Study, Resoluti
 
 
 def goal_rows(rows: list[dict[str, Any]], goal: str) -> list[dict[str, Any]]:
-    """The rows with ``volume_cm3`` the volume under ``goal``.
+    """The rows with ``volume_cm3`` (and ``goal``) of ``goal`` (:func:`handeval.report.findings.rows_under_goal`)."""
+    from handeval.report.findings import rows_under_goal
 
-    Rows of issue 11's runner carry ``volume_<goal>_cm3`` for every goal; older
-    rows carry only ``volume_cm3``, which is the paper's goal.
-    """
-    column = f"volume_{goal}_cm3"
-    if rows and column not in rows[0]:
-        if goal != PAPER_GOAL:
-            raise DesignError("goal", goal, f"a goal the results carry a volume for ({PAPER_GOAL})")
-        return [dict(r) for r in rows]
-    return [{**r, "volume_cm3": r[column]} for r in rows]
+    if goal not in available_goals():
+        raise DesignError("goal", goal, f"one of {', '.join(available_goals())}")
+    return [{**row, "goal": goal} if "goal" in row else row for row in rows_under_goal(rows, goal)]
 
 
 def with_goal(study: Study, goal: str) -> Study:
-    """``study`` with its grid's goal set to ``goal`` where the grid has one (issue 11's ``[grid] goal``)."""
-    if "goal" in {f.name for f in dataclasses.fields(study.grid)}:
-        return dataclasses.replace(study, grid=study.grid.replace(goal=goal))
-    if goal != PAPER_GOAL:
-        raise DesignError("goal", goal, f"a goal this version computes ({PAPER_GOAL})")
-    return study
+    """``study`` with its region goal (``[grid] goal``) set to ``goal``."""
+    return dataclasses.replace(study, grid=study.grid.replace(goal=goal))
 
 
 def variant_name(name: str, goal: str) -> str:
