@@ -86,3 +86,25 @@ def test_unknown_reading_is_a_design_error():
     with pytest.raises(DesignError) as error:
         reading("sizes-are-radii")
     assert error.value.field == "reading" and "as-written" in str(error.value)
+
+
+def test_readings_to_confirm_are_those_that_gain_a_finding():
+    from handeval.analysis.readings_run import readings_to_confirm
+
+    def verdict(name, goal, spacing, orientation, box):
+        flags = {"spacing": spacing, "orientation": orientation, "box": box}
+        return {"reading": name, "goal": goal, "findings": {f: {"agrees": a} for f, a in flags.items()}}
+
+    verdicts = [
+        verdict("as-written", "stable", False, False, True),
+        verdict("as-written", "paper", False, True, True),
+        verdict("finger-20mm", "stable", False, False, True),  # agrees only where as-written does
+        verdict("finger-20mm", "paper", False, True, True),
+        verdict("splayed-rest", "stable", False, True, False),  # gains orientation under the stable goal
+        verdict("splayed-rest", "paper", False, True, True),
+        verdict("sizes-are-diameters", "stable", False, False, False),
+        verdict("sizes-are-diameters", "paper", True, False, False),  # gains spacing under the paper goal
+    ]
+    assert readings_to_confirm(verdicts) == ["splayed-rest", "sizes-are-diameters"]
+    assert readings_to_confirm([v for v in verdicts if v["reading"] != "as-written"]) == [
+        "finger-20mm", "splayed-rest", "sizes-are-diameters"]

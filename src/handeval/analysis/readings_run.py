@@ -19,9 +19,9 @@ Writes into the output folder:
   (its figures 7-9, results, findings and report);
 * ``report.md`` (and ``report.html`` where :mod:`handeval.report.html` exists).
 
-With ``confirm`` (a resolution), the readings that agree with at least one
-finding run again at that resolution, and the report lists every verdict that
-flips between the two.
+With ``confirm`` (a resolution), the readings that agree with a finding the
+as-written reading disagrees with (:func:`readings_to_confirm`) run again at
+that resolution, and the report lists every verdict that flips between the two.
 """
 
 from __future__ import annotations
@@ -144,6 +144,24 @@ def best_variant(verdicts: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return max(verdicts, key=lambda v: v["agrees"])
 
 
+def readings_to_confirm(verdicts: Sequence[dict[str, Any]]) -> list[str]:
+    """The readings that agree with a finding the as-written reading (under the same goal) disagrees with.
+
+    Without ``as-written`` in the run: the readings that agree with any finding.
+    """
+    base = {v["goal"]: v for v in verdicts if v["reading"] == "as-written"}
+    out = []
+    for v in verdicts:
+        if v["reading"] == "as-written":
+            continue
+        reference = base.get(v["goal"])
+        gains = [f for f in FINDINGS if v["findings"][f]["agrees"]
+                 and (reference is None or not reference["findings"][f]["agrees"])]
+        if gains and v["reading"] not in out:
+            out.append(v["reading"])
+    return out
+
+
 def run_reading(name: str, resolution: str, *, executor: Any = None, store: Any = None, progress: Any = None) -> StudyResult:
     """One reading's study at ``resolution`` through the study runner."""
     study, res = reading_study(name, resolution)
@@ -186,7 +204,7 @@ def run_readings(
 
     confirmation: list[dict[str, Any]] = []
     if confirm is not None:
-        for name in dict.fromkeys(v["reading"] for v in verdicts if v["agrees"] > 0):
+        for name in readings_to_confirm(verdicts):
             start = time.perf_counter()
             fine = run_reading(name, confirm, executor=executor, store=store, progress=progress)
             timings[f"confirm {name}"] = time.perf_counter() - start
@@ -268,6 +286,7 @@ def _report_data(resolution: str, confirm: str | None, goals: Sequence[str], ver
         "verdicts": [{**v, "evidence": {f: evidence(f, v["findings"][f]) for f in FINDINGS}} for v in verdicts],
         "best": best,
         "best_folder": BEST_FOLDER,
+        "to_confirm": readings_to_confirm(verdicts),
         "confirmation": confirmation,
         "timings": timings,
         "settings": {

@@ -90,15 +90,16 @@ def write_readings_report(path: Path, data: dict[str, Any]) -> Path:
     add("")
     add("## Confirmation at a finer resolution")
     add("")
+    agreeing = data.get("to_confirm", [])
     if data["confirm"] is None:
-        agreeing = sorted({v["reading"] for v in data["verdicts"] if v["agrees"] > 0})
-        add("Not run. The readings that agree with at least one finding here ("
+        add("Not run. The readings that agree with a finding the as-written reading disagrees with ("
             f"{', '.join(f'`{n}`' for n in agreeing) or 'none'}) are confirmed with "
             f"`handeval readings -o DIR --resolution {data['resolution']} --confirm fine"
-            + (f" --only {','.join(agreeing)}`." if agreeing else "`."))
+            + (f" --only as-written,{','.join(agreeing)}`." if agreeing else "`."))
     else:
         flips = [c for c in data["confirmation"] if c["flips"]]
-        add(f"The readings that agree with at least one finding ran again at `{data['confirm']}`. "
+        add(f"The readings that agree with a finding the as-written reading disagrees with "
+            f"({', '.join(f'`{n}`' for n in agreeing) or 'none'}) ran again at `{data['confirm']}`. "
             f"{len(flips)} of {len(data['confirmation'])} verdicts flip.")
         add("")
         add(f"| reading | goal | finding | {data['resolution']} | {data['confirm']} | at {data['confirm']} |")
