@@ -80,6 +80,8 @@ def test_report_and_best_figures(readings_run):
         assert f"`{name}`" in report
     assert (readings_run / "best" / "fig9_volume_curves.png").read_bytes().startswith(b"\x89PNG")
     assert "## Reading of the paper" in (readings_run / "best" / "report.md").read_text()
+    page = (readings_run / "report.html").read_text()
+    assert "Verdicts" in page and 'src="best/fig9_volume_curves.png"' in page
 
 
 @pytest.mark.parametrize("args, field", [(["--resolution", "coarse"], "--resolution"), (["--only", "as-read"], "reading"),

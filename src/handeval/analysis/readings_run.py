@@ -17,7 +17,7 @@ Writes into the output folder:
 * ``<reading>/results.csv``: each reading's results table;
 * ``best/``: the reading that agrees best, as ``handeval paper`` writes it
   (its figures 7-9, results, findings and report);
-* ``report.md`` (and ``report.html`` where :mod:`handeval.report.html` exists).
+* ``report.md`` and ``report.html`` (the same, with the best reading's figures, offline).
 
 With ``confirm`` (a resolution), the readings that agree with a finding the
 as-written reading disagrees with (:func:`readings_to_confirm`) run again at
@@ -230,9 +230,7 @@ def run_readings(
 
     files.append(write_readings_report(out / "report.md", _report_data(resolution, confirm, goals, verdicts, best,
                                                                        confirmation, timings, results)))
-    html = write_html(out, files)
-    if html is not None:
-        files.append(html)
+    files.append(write_html(out, files))
     return ReadingsRun(out, resolution, verdicts, results, best, confirmation, timings, files)
 
 
@@ -258,19 +256,14 @@ def write_readings_outputs(out: Path, resolution: str, confirm: str | None, resu
     return files
 
 
-def write_html(out: Path, files: Sequence[Path]) -> Path | None:
-    """``report.html`` from ``report.md`` and the best reading's PNG figures, where handeval.report.html exists.
+def write_html(out: Path, files: Sequence[Path]) -> Path:
+    """``report.html``: ``report.md`` and the best reading's PNG figures, one offline page (:mod:`handeval.report.html`)."""
+    from handeval.report.html import ReportFigure, write_html_report
 
-    The HTML report writer comes with issue 15 (branch i15a); until it is
-    merged this is the one call site that waits for it, and only Markdown is written.
-    """
-    try:
-        from handeval.report.html import write_html_report
-    except ImportError:
-        return None
-    figures = [f.relative_to(out) for f in files if f.suffix == ".png"]
+    figures = [ReportFigure(f, f"{f.relative_to(out)}: a figure of the reading that agrees best")
+               for f in files if f.suffix == ".png"]
     return write_html_report(out, title="Readings of the paper: which one reproduces its findings",
-                             markdown=(out / "report.md").read_text(), figures=[out / f for f in figures])
+                             markdown=(out / "report.md").read_text(), figures=figures)
 
 
 def _report_data(resolution: str, confirm: str | None, goals: Sequence[str], verdicts: list[dict[str, Any]],

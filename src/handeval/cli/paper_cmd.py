@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from handeval.study import cli_options as opt
+from handeval.cli import options as opt
 from handeval.cli.app import app, output_path
 
 
@@ -51,19 +51,19 @@ def paper_command(
 ) -> None:
     """Analysis II of Aukes & Cutkosky: volume against finger orientation and spacing, 4 spheres, box variant.
 
-    Writes results.csv, findings.json, report.md and Figs. 7-9 (PNG, and HTML for the 3-D ones) into OUTPUT.
+    Writes results.csv, findings.json, report.md, Figs. 7-9 (PNG) and report.html (the report with every figure,
+    the 3-D ones interactive; opens offline) into OUTPUT.
     """
-    from handeval.analysis.paper import RESOLUTIONS
-    from handeval.analysis.paper_run import run_paper
-    from handeval.design.errors import DesignError
+    opt.check_choice("--resolution", resolution, opt.PAPER_RESOLUTIONS)
+    opt.check_choice("--goal", goal, opt.GOALS)
+    from handeval.study.executors import check_executor_options
 
-    if resolution not in RESOLUTIONS:
-        raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
-    if goal not in ("stable", "paper"):
-        raise DesignError("--goal", goal, "stable or paper")
+    check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
+    from handeval.analysis.paper_run import run_paper
+
     folder = output_path(output, folder=True)
     executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):
         run = run_paper(folder, resolution=resolution, goal=goal, executor=executor, store=result_store, progress=progress)
     stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in run.timings.items())
-    typer.echo(f"wrote {folder}/report.md, results.csv and figures ({stages})")
+    typer.echo(f"wrote {folder}/report.html, report.md, results.csv and figures ({stages})")

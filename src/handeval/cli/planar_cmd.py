@@ -7,8 +7,8 @@ from typing import Optional
 
 import typer
 
+from handeval.cli import options as opt
 from handeval.cli.app import app, output_path, quantity_option
-from handeval.design import load_design
 from handeval.design.errors import DesignError
 
 
@@ -24,20 +24,20 @@ def planar_command(
     levels: Optional[int] = typer.Option(None, "--levels", help="Actuator-force levels instead of the resolution's."),
     threads: int = typer.Option(1, "--threads", help="Simulation threads (0: every CPU)."),
     goal: str = typer.Option("stable", "--goal", help="stable (default: a stable rest against the palm) or paper (the paper's goal)."),
+    quiet: bool = opt.QUIET,
 ) -> None:
-    """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view and the data (netCDF, CSV)."""
-    from handeval.analysis.planar import RESOLUTIONS, planar_analysis, save_planar
-    from handeval.analysis.planar_plot import fig5_html, fig5_png
-    from handeval.analysis.planar_settle import CoupledSettings
+    """Force field on a disc, acquisition region, its area, a Fig. 5 PNG, an HTML view, report.md and report.html
+    (one offline page) and the data (netCDF, CSV)."""
+    from handeval.analysis.planar_resolutions import RESOLUTIONS
 
+    # Every argument is checked before anything is computed or shown.
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     if threads < 0:
         raise DesignError("--threads", threads, "0 (every CPU) or a positive thread count")
     if levels is not None and levels < 1:
         raise DesignError("--levels", levels, "at least one level")
-    if goal not in ("stable", "paper"):
-        raise DesignError("--goal", goal, "stable or paper")
+    opt.check_choice("--goal", goal, opt.GOALS)
     grid, default_levels = RESOLUTIONS[resolution]
     if spacing is not None:
         grid = quantity_option(spacing, "length", "--spacing")
@@ -46,13 +46,32 @@ def planar_command(
     object_radius = None if radius is None else quantity_option(radius, "length", "--radius")
     if object_radius is not None and not object_radius > 0:
         raise DesignError("--radius", radius, "a positive length")
+    from handeval.design import load_design
+
     design = load_design(design_file)
+    from handeval.analysis.planar import planar_analysis, save_planar
+    from handeval.analysis.planar_plot import fig5_html, fig5_png
+    from handeval.analysis.planar_model import check_planar_design
+    from handeval.analysis.planar_report import write_planar_report
+    from handeval.analysis.planar_settle import CoupledSettings
+
+    check_planar_design(design)
+    if object_radius is None and not design.object_radii:
+        raise DesignError("--radius", None, "a disc radius (object_radii in the design, or --radius)")
+
+    def say(text: str) -> None:
+        if not quiet:
+            typer.echo(f"handeval: planar: {text}", err=True)
+
     settings = CoupledSettings(levels=levels or default_levels, nthread=threads)
+    say(f"field at {grid * 1e3:g} mm spacing, {settings.levels} levels, then the acquisition region")
     analysis = planar_analysis(design, object_radius=object_radius, spacing=grid, settings=settings, goal=goal)
+    say("writing the data, Fig. 5 and the report")
     folder = output_path(output, folder=True)
     paths = save_planar(analysis, folder)
     png = fig5_png(analysis, folder / "planar_fig5.png")
     html = fig5_html(analysis, folder / "planar_fig5.html")
+    reports = write_planar_report(analysis, folder, list(paths.values()))
     summary = analysis.summary()
     typer.echo(
         f"acquisition region: {summary['count']} of {summary['n_elements']} triangles, "
@@ -61,5 +80,5 @@ def planar_command(
         f"{summary['travel_limit_points']} points at the travel limit; "
         + ", ".join(f"{count} {name}" for name, count in summary["status_counts"].items() if count)
     )
-    for path in (png, html, *paths.values()):
+    for path in (*reports, png, html, *paths.values()):
         typer.echo(f"wrote {path}")

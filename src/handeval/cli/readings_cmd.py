@@ -9,7 +9,7 @@ import typer
 
 from handeval.cli.app import app, output_path
 from handeval.cli.paper_cmd import store_session, study_execution
-from handeval.study import cli_options as opt
+from handeval.cli import options as opt
 
 
 @app.command("readings")

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from handeval.design.errors import DesignError
-from handeval.region.triangulation import Triangulation
+
+if TYPE_CHECKING:  # annotations only: study files name goals without importing SciPy
+    from handeval.region.triangulation import Triangulation
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ from typing import Any
 from handeval.design.errors import DesignError
 from handeval.design.layout import paper_layout
 from handeval.design.toml_format import load_design
-from handeval.design.types import FingerPlacement, HandDesign
+from handeval.design.types import HandDesign
 from handeval.design.units import parse_list, parse_scalar
 from handeval.region.goal import DEFAULT_GOAL, GOAL_NAMES
 
@@ -309,7 +309,7 @@ def set_value(design: HandDesign, path: str, value: float, *, validate: bool = T
 
 def _set(obj: Any, segments: list[str], value: float, path: str) -> Any:
     match = _SEGMENT.match(segments[0])
-    if match is None or not dataclasses.is_dataclass(obj):
+    if match is None or not dataclasses.is_dataclass(obj) or isinstance(obj, type):
         raise DesignError(path, segments[0], "a parameter path of field names and [index] (see docs/studies.md)")
     name, index = match.group("name"), match.group("index")
     names = {f.name for f in dataclasses.fields(obj)}
@@ -321,7 +321,7 @@ def _set(obj: Any, segments: list[str], value: float, path: str) -> Any:
         if not rest:
             if not isinstance(current, (int, float)) or isinstance(current, bool):
                 raise DesignError(path, name, "a path that ends in a scalar field")
-            new = value
+            new: Any = value
         else:
             new = _set(current, rest, value, path)
     else:
@@ -437,22 +437,6 @@ def load_study(path: str | Path) -> Study:
     return study_from_dict(read_toml_file(path, "study file"), path.parent, default_name=path.stem)
 
 
-def finger_key(design: HandDesign) -> str:
-    """What determines a design's single-finger field (besides the radius and points), as TOML text.
-
-    The layout and the palm's radius do not matter to it: the single-finger
-    model stands on a large plate at ``-palm.base_height``.
-    """
-    neutral = dataclasses.replace(
-        design,
-        name="finger",
-        fingers=(FingerPlacement(0.0, 0.0),),
-        palm=dataclasses.replace(design.palm, radius=1.0),
-        object_radii=(),
-    )
-    return neutral.to_toml()
-
-
 __all__ = [
     "Parameter",
     "Case",
@@ -464,6 +448,5 @@ __all__ = [
     "paper_layout_of",
     "load_study",
     "study_from_dict",
-    "finger_key",
     "parse_values",
 ]
