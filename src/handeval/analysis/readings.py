@@ -22,7 +22,7 @@ from typing import Any
 
 from handeval.analysis.paper import MM, DEG, RESOLUTIONS, Resolution, paper_study
 from handeval.design.errors import DesignError
-from handeval.study.sweep import Parameter, Series, Study, apply_values
+from handeval.study.sweep import Parameter, Study, apply_values
 
 # The readings sweep the spacing to here, mm, in the paper's 10 mm steps (its Fig. 9 stops at 70 mm).
 READINGS_MAX_SPACING_MM = 100.0
