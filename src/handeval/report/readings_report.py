@@ -119,8 +119,8 @@ def write_readings_report(path: Path, data: dict[str, Any]) -> Path:
     add("")
     for name, stages in settings["field_stages"].items():
         for stage in stages:
-            shared = " (fields shared with an earlier reading, or an earlier run)" if stage["points_cached"] else ""
-            add(f"- `{name}`, stage `{stage['name']}`: {stage['points_computed']} points simulated, "
+            shared = " (shared with an earlier reading, or an earlier run)" if stage["points_cached"] else ""
+            add(f"- `{name}`, stage `{stage['name']}`: {stage['points_computed']} computed, "
                 f"{stage['points_cached']} taken from the store{shared}.")
     extra = {k: v for k, v in data["timings"].items() if k not in {r.name for r in data["readings"]}}
     if extra:
