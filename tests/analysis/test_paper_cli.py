@@ -133,6 +133,13 @@ def test_store_gc_keeps_every_chunk_the_paper_run_uses(paper_run, shared_store):
     ResultStore(shared_store)  # still opens
 
 
+def test_the_report_names_its_reading(paper_run):
+    """The paper report says it ran the as-written reading and points to the readings table."""
+    report = (paper_run / "report.md").read_text()
+    section = report.split("## Reading of the paper", 1)[1].split("\n## ", 1)[0]
+    assert "`as-written`" in section and "handeval readings" in section and "verdicts.csv" in section
+
+
 def test_the_pages_load_offline_in_a_browser_and_their_figures_render(paper_run, browser):
     from browser_pages import check_pages
 

@@ -56,11 +56,13 @@ def finger_rest_parts(design: Any, transforms: Sequence[Any]) -> list[np.ndarray
     A round phalanx (cylinder, capsule) is its axis, a (2, 3) segment; a box
     phalanx is its 8 corners, (8, 3): corner ``4 * a + 2 * b + c`` is at the
     start (a = 0) or end (a = 1) of the phalanx, the palm side (b = 0, -x of
-    the finger frame) or the back, and -y (c = 0) or +y.
+    the finger frame) or the back, and -y (c = 0) or +y. The first phalanx
+    starts at the base tilt, leaning away from the palm centre
+    (``-design.palm.base_tilt``, rad, about the joint axis).
     """
     out = []
     for transform in transforms:
-        start, angle = np.zeros(3), 0.0
+        start, angle = np.zeros(3), -design.palm.base_tilt
         for phalanx, joint in zip(design.finger.phalanges, design.finger.joints):
             angle += joint.rest
             axis = np.array([math.sin(angle), 0.0, math.cos(angle)])  # along the phalanx (finger frame)
