@@ -1,0 +1,522 @@
+"""The optimisation file: what to vary, what to maximise, what is forbidden, how to search.
+
+An optimisation file (TOML; docs/optimize.md, ``examples/optimize_paper_hand.toml``)::
+
+    name = "paper_hand_opt"
+    design = "paper_hand.toml"            # the base design, relative to this file
+
+    [parameters]                          # any design scalar by its path (a study's `vary` paths)
+    "layout.theta" = "90:180 deg"         # low:high, a unit
+    "layout.spacing" = "0:100:2.5 mm"     # low:high:step (a stepped range)
+    "finger.joints[0].stiffness" = "0.05:0.2 N*m/rad"
+    "finger.shape" = ["cylinder", "box"]  # a categorical choice (the phalanx shape)
+
+    [objective]
+    object_radii = "20, 30, 40, 50 mm"
+    weights = [1, 1, 1, 1]                # default equal
+    combine = "weighted-mean"             # or "worst"
+    normalise = "base"                    # volumes / the base design's (or "object": / the sphere's volume)
+    goal = "stable"                       # the acquisition measure: "stable" or "paper"
+
+    [constraints]
+    finger_contact = "rest"               # forbid finger-finger contact: "rest" (default), "closing" (along the
+                                          # whole free closing path), or "allowed"
+    total_length_max = "150 mm"
+    actuator_force_max = "60 N"
+
+    [search]
+    sampler = "tpe"                       # "tpe", "cmaes", "random"
+    seed = 0
+    trials = 60
+    parallel = 4                          # trials asked, evaluated and told per batch
+    resolution = "quick"                  # search resolution: "test", "quick", "fine"
+    confirm_resolution = "fine"
+    confirm_top = 3
+    layout_search = "inner"               # "inner" (a layout search per finger design) or "joint"
+    inner_trials = 24
+
+Everything is parsed here into frozen dataclasses (SI units inside); every
+bad value is a :class:`~handeval.design.DesignError` naming its field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+from handeval.design.errors import DesignError
+from handeval.design.toml_format import load_design, read_toml_file
+from handeval.design.types import HandDesign
+from handeval.design.units import parse_list, parse_scalar
+from handeval.study.sweep import DISPLAY_UNITS, paper_layout_of, path_dimension, set_value
+
+SAMPLERS = ("tpe", "cmaes", "random")
+COMBINES = ("weighted-mean", "worst")
+NORMALISATIONS = ("base", "object")
+LAYOUT_SEARCHES = ("inner", "joint")
+FINGER_CONTACT = ("rest", "closing", "allowed")
+SHAPE_PATH = "finger.shape"
+SHAPES = ("cylinder", "capsule", "box")
+
+# Search and confirmation resolutions: the finger-frame field grid, the hand point grid and the tendon
+# levels of handeval paper's resolutions of the same names (tests/optimize checks they agree).
+RESOLUTIONS: dict[str, tuple[float, float, int]] = {
+    "test": (25e-3, 20e-3, 2),
+    "quick": (12.5e-3, 10e-3, 8),
+    "fine": (5e-3, 5e-3, 8),
+}
+
+_BOUNDS = re.compile(
+    r"^\s*(?P<a>[-+0-9.eE]+)\s*:\s*(?P<b>[-+0-9.eE]+)\s*(?::\s*(?P<step>[-+0-9.eE]+)\s*)?(?P<unit>[^\s:]*)\s*$"
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Resolution:
+    """Where fields and regions are sampled (the grids of ``handeval paper``'s resolution ``name``).
+
+    Attributes
+    ----------
+    name : str
+    finger_spacing, hand_spacing : float
+        m.
+    tendon_levels : int
+    """
+
+    name: str
+    finger_spacing: float
+    hand_spacing: float
+    tendon_levels: int
+
+
+def resolution(name: Any, field: str) -> Resolution:
+    """The :class:`Resolution` called ``name`` (DesignError naming ``field`` otherwise)."""
+    if name not in RESOLUTIONS:
+        raise DesignError(field, name, f"one of {', '.join(RESOLUTIONS)}")
+    return Resolution(name, *RESOLUTIONS[name])
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchParameter:
+    """One searched design parameter.
+
+    Attributes
+    ----------
+    path : str
+        A parameter path (``handeval.study.sweep``) or ``finger.shape``.
+    dimension : str
+        Its :mod:`handeval.design.units` dimension ("" for a categorical of names).
+    low, high : float
+        Bounds, SI (NaN for a categorical).
+    step : float or None
+        Step of a stepped range, SI.
+    choices : tuple or None
+        A categorical's values (SI floats, or shape names).
+    """
+
+    path: str
+    dimension: str
+    low: float = math.nan
+    high: float = math.nan
+    step: float | None = None
+    choices: tuple[Any, ...] | None = None
+
+    @property
+    def is_layout(self) -> bool:
+        """Whether it moves the fingers on the palm only (costs a superposition, not a field)."""
+        return self.path.startswith("layout.") or self.path.startswith("fingers[")
+
+    @property
+    def unit(self) -> str:
+        """Display unit (CSV headers, report)."""
+        return DISPLAY_UNITS.get(self.dimension, "")
+
+    @property
+    def column(self) -> str:
+        """CSV column name, e.g. ``layout.theta [deg]``."""
+        return f"{self.path} [{self.unit}]" if self.unit else self.path
+
+    def display(self, value: Any) -> Any:
+        """``value`` (SI) in :attr:`unit` (names unchanged)."""
+        if isinstance(value, str) or not self.unit:
+            return value
+        return value / parse_scalar(f"1 {self.unit}", self.dimension, self.path)
+
+    def distribution(self) -> Any:
+        """The Optuna distribution of this parameter (SI values)."""
+        import optuna
+
+        if self.choices is not None:
+            return optuna.distributions.CategoricalDistribution(self.choices)
+        return optuna.distributions.FloatDistribution(self.low, self.high, step=self.step)
+
+
+@dataclasses.dataclass(frozen=True)
+class Objective:
+    """What is maximised: per-object region volumes, normalised and combined.
+
+    Attributes
+    ----------
+    radii : tuple of float
+        Sphere radii, m.
+    weights : tuple of float
+        One per radius, >= 0, not all 0.
+    combine : {"weighted-mean", "worst"}
+        Weighted mean of the normalised volumes, or the smallest normalised volume (weights unused).
+    normalise : {"base", "object"}
+        Each volume divided by the base design's volume for that object (at the same resolution;
+        the sphere's volume where the base design's is 0), or by the sphere's volume.
+    goal : {"stable", "paper"}
+        The acquisition measure (``handeval.region.goal_for``; "paper" is :class:`~handeval.region.PalmGoal`).
+    """
+
+    radii: tuple[float, ...]
+    weights: tuple[float, ...]
+    combine: str = "weighted-mean"
+    normalise: str = "base"
+    goal: str = "paper"
+
+    def value(self, normalised: "dict[float, float]") -> float:
+        """The objective from the normalised volume of each radius."""
+        values = [normalised[r] for r in self.radii]
+        if self.combine == "worst":
+            return float(min(values))
+        total = sum(self.weights)
+        return float(sum(w * v for w, v in zip(self.weights, values)) / total)
+
+
+@dataclasses.dataclass(frozen=True)
+class Constraints:
+    """What makes a design infeasible (it is never scored and never the best).
+
+    Attributes
+    ----------
+    finger_contact : {"rest", "closing", "allowed"}
+        Where finger-finger contact makes a design infeasible: at the rest pose (default), anywhere along
+        the hand's free closing path with no object (the strict condition for superposition; most layouts
+        of long fingers fail it, since closed fingers meet at the centre), or nowhere.
+    total_length_max : float or None
+        Largest finger length (sum of the link lengths), m.
+    actuator_force_max : float or None
+        Largest actuator (tendon) force, N.
+    """
+
+    finger_contact: str = "rest"
+    total_length_max: float | None = None
+    actuator_force_max: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchSettings:
+    """How the search runs (see the module docstring for the keys)."""
+
+    sampler: str = "tpe"
+    seed: int = 0
+    trials: int = 60
+    parallel: int = 4
+    resolution: Resolution = dataclasses.field(default_factory=lambda: resolution("quick", "search.resolution"))
+    confirm_resolution: Resolution = dataclasses.field(default_factory=lambda: resolution("fine", "search.confirm_resolution"))
+    confirm_top: int = 3
+    layout_search: str = "inner"
+    inner_trials: int = 24
+    whole_hand: bool = True
+    whole_hand_max_points: int = 20000
+    direct_test: bool = True
+    direct_spacing: float = 0.02
+    direct_radius: float | None = None
+    baseline_thetas: tuple[float, ...] = tuple(math.radians(t) for t in (100.0, 120.0, 140.0, 160.0))
+    baseline_spacings: tuple[float, ...] = tuple(s * 1e-3 for s in (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimizationProblem:
+    """A parsed optimisation file.
+
+    Attributes
+    ----------
+    name : str
+    design : HandDesign
+        The base design (parameters not searched keep its values).
+    parameters : tuple of SearchParameter
+    objective : Objective
+    constraints : Constraints
+    search : SearchSettings
+    source : str
+        The file's text (kept with the outputs).
+    """
+
+    name: str
+    design: HandDesign
+    parameters: tuple[SearchParameter, ...]
+    objective: Objective
+    constraints: Constraints
+    search: SearchSettings
+    source: str = ""
+
+    @property
+    def layout_parameters(self) -> tuple[SearchParameter, ...]:
+        return tuple(p for p in self.parameters if p.is_layout)
+
+    @property
+    def finger_parameters(self) -> tuple[SearchParameter, ...]:
+        return tuple(p for p in self.parameters if not p.is_layout)
+
+    @property
+    def nested(self) -> bool:
+        """Whether each finger design gets its own layout search (``layout_search = "inner"`` with both kinds)."""
+        return self.search.layout_search == "inner" and bool(self.layout_parameters) and bool(self.finger_parameters)
+
+    def replace(self, **changes: Any) -> "OptimizationProblem":
+        return dataclasses.replace(self, **changes)
+
+    def with_search(self, **changes: Any) -> "OptimizationProblem":
+        return dataclasses.replace(self, search=dataclasses.replace(self.search, **changes))
+
+
+# -- applying values ------------------------------------------------------------
+
+
+def with_shape(design: HandDesign, shape: str) -> HandDesign:
+    """``design`` with every phalanx of shape ``shape``.
+
+    Sizes carry over: a cylinder or capsule becoming a box gets width = depth
+    = its diameter; a box becoming round gets diameter = its depth. Search
+    ``finger.phalanges[*].width`` etc. to set them.
+    """
+    if shape not in SHAPES:
+        raise DesignError(SHAPE_PATH, shape, f"one of {', '.join(SHAPES)}")
+    phalanges = []
+    for p in design.finger.phalanges:
+        if p.shape == shape:
+            phalanges.append(p)
+        elif shape == "box":
+            size = p.diameter if p.diameter is not None else p.depth
+            phalanges.append(dataclasses.replace(p, shape="box", width=size, depth=size, diameter=None))
+        else:
+            size = p.depth if p.depth is not None else p.diameter
+            phalanges.append(dataclasses.replace(p, shape=shape, diameter=size, width=None, depth=None))
+    return design.replace(finger=dataclasses.replace(design.finger, phalanges=tuple(phalanges)))
+
+
+def design_with(base: HandDesign, values: "dict[str, Any]", name: str | None = None) -> HandDesign:
+    """``base`` with each searched value set (the shape first, then the other paths in their order).
+
+    Raises
+    ------
+    DesignError
+        When a value makes an invalid design (naming the path).
+    """
+    design = base
+    if SHAPE_PATH in values:
+        design = with_shape(design, values[SHAPE_PATH])
+    for path, value in values.items():
+        if path != SHAPE_PATH:
+            design = set_value(design, path, float(value), validate=False)
+    if name is not None:
+        design = design.replace(name=name)
+    design.validate()
+    return design
+
+
+# -- parsing -------------------------------------------------------------------
+
+
+def _table(data: Any, where: str) -> dict[str, Any]:
+    if not isinstance(data, dict):
+        raise DesignError(where, data, "a table")
+    return dict(data)
+
+
+def _finish(table: dict[str, Any], where: str) -> None:
+    if table:
+        key = sorted(table)[0]
+        raise DesignError(f"{where}.{key}" if where else key, table[key], "no such key (unknown key; check its spelling)")
+
+
+def _int(table: dict[str, Any], key: str, where: str, default: int, minimum: int) -> int:
+    value = table.pop(key, default)
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        raise DesignError(f"{where}.{key}", value, f"an integer >= {minimum}")
+    return value
+
+
+def _bool(table: dict[str, Any], key: str, where: str, default: bool) -> bool:
+    value = table.pop(key, default)
+    if not isinstance(value, bool):
+        raise DesignError(f"{where}.{key}", value, "true or false")
+    return value
+
+
+def _choice(table: dict[str, Any], key: str, where: str, default: str, options: tuple[str, ...]) -> str:
+    value = table.pop(key, default)
+    if value not in options:
+        raise DesignError(f"{where}.{key}", value, f"one of {', '.join(options)}")
+    return value
+
+
+def parameter_from_toml(path: str, raw: Any, design: HandDesign) -> SearchParameter:
+    """A :class:`SearchParameter` from its ``[parameters]`` entry, checked against ``design``."""
+    where = f"parameters.{path}"
+    if path == SHAPE_PATH:
+        if not isinstance(raw, list) or not raw or any(s not in SHAPES for s in raw) or len(set(raw)) != len(raw):
+            raise DesignError(where, raw, f"a list of distinct phalanx shapes ({', '.join(SHAPES)})")
+        return SearchParameter(path, "", choices=tuple(raw))
+    if path == "layout.theta":
+        dimension = "angle"
+    elif path == "layout.spacing":
+        dimension = "length"
+    else:
+        dimension = path_dimension(path)
+    if path.startswith("layout.") and paper_layout_of(design) is None:
+        raise DesignError(where, path, "a base design with the paper's layout (fingers at 0, +theta, -theta, one spacing)")
+    if isinstance(raw, list):
+        values = parse_list(raw, dimension, where)
+        if len(set(values)) != len(values) or len(values) < 2:
+            raise DesignError(where, raw, "at least two distinct values")
+        parameter = SearchParameter(path, dimension, choices=tuple(float(v) for v in values))
+        for value in values:
+            set_value(design, path, value)  # each choice makes a valid design
+        return parameter
+    match = _BOUNDS.match(raw) if isinstance(raw, str) else None
+    if match is None:
+        raise DesignError(where, raw, 'bounds with a unit, "low:high unit" or "low:high:step unit" (e.g. "90:180 deg"), or a list of values')
+    unit = match["unit"]
+    low = parse_scalar(f"{match['a']} {unit}".strip(), dimension, where)
+    high = parse_scalar(f"{match['b']} {unit}".strip(), dimension, where)
+    if not high > low:
+        raise DesignError(where, raw, "low < high")
+    step = None
+    if match["step"] is not None:
+        step = parse_scalar(f"{match['step']} {unit}".strip(), dimension, where)
+        if not 0 < step <= high - low:
+            raise DesignError(where, raw, "a step > 0 no larger than high - low")
+        count = round((high - low) / step)
+        if not math.isclose(low + count * step, high, rel_tol=1e-9, abs_tol=1e-12):
+            raise DesignError(where, raw, "high - low a whole number of steps")
+        high = low + count * step
+    set_value(design, path, low)  # the path exists
+    return SearchParameter(path, dimension, low, high, step)
+
+
+def objective_from_toml(data: Any, design: HandDesign, default_goal: str) -> Objective:
+    table = _table(data, "objective")
+    if "object_radii" in table:
+        radii = parse_list(table.pop("object_radii"), "length", "objective.object_radii")
+    else:
+        radii = design.object_radii
+    if not radii or not all(r > 0 for r in radii) or len(set(radii)) != len(radii):
+        raise DesignError("objective.object_radii", radii, "distinct positive sphere radii (here or in the design file)")
+    weights = table.pop("weights", [1.0] * len(radii))
+    if (not isinstance(weights, list) or len(weights) != len(radii)
+            or not all(isinstance(w, (int, float)) and not isinstance(w, bool) and w >= 0 for w in weights)
+            or not sum(weights) > 0):
+        raise DesignError("objective.weights", weights, f"{len(radii)} weights >= 0, not all 0 (one per radius)")
+    combine = _choice(table, "combine", "objective", "weighted-mean", COMBINES)
+    normalise = _choice(table, "normalise", "objective", "base", NORMALISATIONS)
+    goal = table.pop("goal", default_goal)
+    from handeval.optimize.goals import goal_names
+
+    if goal not in goal_names():
+        raise DesignError("objective.goal", goal, f"one of {', '.join(goal_names())}")
+    _finish(table, "objective")
+    return Objective(tuple(radii), tuple(float(w) for w in weights), combine, normalise, goal)
+
+
+def constraints_from_toml(data: Any) -> Constraints:
+    table = _table(data, "constraints")
+    contact = _choice(table, "finger_contact", "constraints", "rest", FINGER_CONTACT)
+    length = force = None
+    if "total_length_max" in table:
+        length = parse_scalar(table.pop("total_length_max"), "length", "constraints.total_length_max")
+        if not length > 0:
+            raise DesignError("constraints.total_length_max", length, "a positive length")
+    if "actuator_force_max" in table:
+        force = parse_scalar(table.pop("actuator_force_max"), "force", "constraints.actuator_force_max")
+        if not force > 0:
+            raise DesignError("constraints.actuator_force_max", force, "a positive force")
+    _finish(table, "constraints")
+    return Constraints(contact, length, force)
+
+
+def search_from_toml(data: Any) -> SearchSettings:
+    table = _table(data, "search")
+    where = "search"
+    changes: dict[str, Any] = {
+        "sampler": _choice(table, "sampler", where, "tpe", SAMPLERS),
+        "seed": _int(table, "seed", where, 0, 0),
+        "trials": _int(table, "trials", where, 60, 1),
+        "parallel": _int(table, "parallel", where, 4, 1),
+        "resolution": resolution(table.pop("resolution", "quick"), "search.resolution"),
+        "confirm_resolution": resolution(table.pop("confirm_resolution", "fine"), "search.confirm_resolution"),
+        "confirm_top": _int(table, "confirm_top", where, 3, 0),
+        "layout_search": _choice(table, "layout_search", where, "inner", LAYOUT_SEARCHES),
+        "inner_trials": _int(table, "inner_trials", where, 24, 1),
+        "whole_hand": _bool(table, "whole_hand", where, True),
+        "whole_hand_max_points": _int(table, "whole_hand_max_points", where, 20000, 1),
+        "direct_test": _bool(table, "direct_test", where, True),
+    }
+    if "direct_spacing" in table:
+        changes["direct_spacing"] = parse_scalar(table.pop("direct_spacing"), "length", "search.direct_spacing")
+        if not changes["direct_spacing"] > 0:
+            raise DesignError("search.direct_spacing", changes["direct_spacing"], "a positive length")
+    if "direct_radius" in table:
+        changes["direct_radius"] = parse_scalar(table.pop("direct_radius"), "length", "search.direct_radius")
+    if "baseline_thetas" in table:
+        changes["baseline_thetas"] = parse_list(table.pop("baseline_thetas"), "angle", "search.baseline_thetas")
+    if "baseline_spacings" in table:
+        from handeval.study.sweep import parse_values
+
+        changes["baseline_spacings"] = parse_values(table.pop("baseline_spacings"), "length", "search.baseline_spacings")
+    _finish(table, "search")
+    return SearchSettings(**changes)
+
+
+def problem_from_dict(data: dict[str, Any], base_dir: Path, default_name: str = "optimize", source: str = "") -> OptimizationProblem:
+    """An :class:`OptimizationProblem` from parsed TOML; the design path is relative to ``base_dir``."""
+    from handeval.optimize.goals import default_goal
+
+    root = _table(data, "")
+    name = root.pop("name", default_name)
+    if not isinstance(name, str) or not name.strip():
+        raise DesignError("name", name, "a non-empty string")
+    design_ref = root.pop("design", None)
+    if not isinstance(design_ref, str):
+        raise DesignError("design", design_ref, "the path of the base design TOML file (relative to this file)")
+    design = load_design(base_dir / design_ref)
+    raw_parameters = _table(root.pop("parameters", None), "parameters")
+    if not raw_parameters:
+        raise DesignError("parameters", {}, "at least one parameter to search")
+    parameters = tuple(parameter_from_toml(path, raw, design) for path, raw in raw_parameters.items())
+    objective = objective_from_toml(root.pop("objective", {}), design, default_goal())
+    constraints = constraints_from_toml(root.pop("constraints", {}))
+    search = search_from_toml(root.pop("search", {}))
+    _finish(root, "")
+    if search.direct_radius is not None and search.direct_radius not in objective.radii:
+        raise DesignError("search.direct_radius", search.direct_radius, f"one of the objective's radii {objective.radii} m")
+    return OptimizationProblem(name, design, parameters, objective, constraints, search, source)
+
+
+def load_problem(path: str | Path) -> OptimizationProblem:
+    """Read an optimisation TOML file (see the module docstring)."""
+    path = Path(path)
+    data = read_toml_file(path, "optimisation file")
+    return problem_from_dict(data, path.parent, default_name=path.stem, source=path.read_text())
+
+
+__all__ = [
+    "OptimizationProblem",
+    "SearchParameter",
+    "Objective",
+    "Constraints",
+    "SearchSettings",
+    "Resolution",
+    "RESOLUTIONS",
+    "load_problem",
+    "problem_from_dict",
+    "design_with",
+    "with_shape",
+    "resolution",
+]
