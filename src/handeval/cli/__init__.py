@@ -20,6 +20,7 @@ from handeval.cli import planar_cmd as _planar_cmd  # noqa: F401,E402
 from handeval.cli import paper_cmd as _paper_cmd  # noqa: F401,E402
 from handeval.cli import study_cmd as _study_cmd  # noqa: F401,E402
 from handeval.cli import store_cmd as _store_cmd  # noqa: F401,E402
+from handeval.cli import optimize_cmd as _optimize_cmd  # noqa: F401,E402
 
 
 def main() -> None:

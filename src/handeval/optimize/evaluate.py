@@ -150,6 +150,10 @@ class Evaluator:
         self._fields = fields
         return [{r: keys[(i, r)] for r in self.problem.objective.radii} for i in range(len(designs))]
 
+    def field(self, key: str) -> Any:
+        """A field of the last :meth:`load_fields` by its key (an xarray Dataset, finger frame)."""
+        return self._fields[key]
+
     def layout_key(self, job: LayoutInput) -> str:
         from handeval.study.hashing import cache_key
 

@@ -34,6 +34,13 @@ An optimisation file (TOML; docs/optimize.md, ``examples/optimize_paper_hand.tom
     confirm_top = 3
     layout_search = "inner"               # "inner" (a layout search per finger design) or "joint"
     inner_trials = 24
+    random_baseline = true                # also run random search at the same budget (the convergence plot)
+    whole_hand = true                     # confirm with the whole-hand field (at most whole_hand_max_points)
+    whole_hand_max_points = 20000
+    direct_test = true                    # the direct test on the winner and the baseline
+    direct_spacing = "20 mm"              # its starts: a hand grid of this spacing
+    baseline_thetas = "100, 120, 140, 160 deg"   # the base design's layout grid (the paper's)
+    baseline_spacings = "0:70:10 mm"
 
 Everything is parsed here into frozen dataclasses (SI units inside); every
 bad value is a :class:`~handeval.design.DesignError` naming its field.
@@ -225,6 +232,7 @@ class SearchSettings:
     whole_hand: bool = True
     whole_hand_max_points: int = 20000
     direct_test: bool = True
+    random_baseline: bool = True
     direct_spacing: float = 0.02
     direct_radius: float | None = None
     baseline_thetas: tuple[float, ...] = tuple(math.radians(t) for t in (100.0, 120.0, 140.0, 160.0))
@@ -457,6 +465,7 @@ def search_from_toml(data: Any) -> SearchSettings:
         "whole_hand": _bool(table, "whole_hand", where, True),
         "whole_hand_max_points": _int(table, "whole_hand_max_points", where, 20000, 1),
         "direct_test": _bool(table, "direct_test", where, True),
+        "random_baseline": _bool(table, "random_baseline", where, True),
     }
     if "direct_spacing" in table:
         changes["direct_spacing"] = parse_scalar(table.pop("direct_spacing"), "length", "search.direct_spacing")

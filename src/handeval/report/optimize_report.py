@@ -1,0 +1,282 @@
+"""The outputs of ``handeval optimize``: trials table, best design, figures and the report.
+
+Every number in ``report.md`` is computed here from the search and
+confirmation results passed in (the same data ``trials.csv`` holds).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from handeval.report.table import write_csv
+
+DEG = math.pi / 180.0
+
+
+def trial_rows(problem: Any, results: Sequence[Any]) -> list[dict[str, Any]]:
+    """One row per trial of each search (the search's own sampler first, then the random baseline)."""
+    rows = []
+    for result in results:
+        best = result.best_so_far()
+        wall = result.wall_times()
+        for t, b, w in zip(result.trials, best, wall):
+            row: dict[str, Any] = {"search": result.name, "sampler": result.sampler, "trial": t.number,
+                                   "feasible": "yes" if t.feasible else "no", "objective": t.value, "best_so_far": b,
+                                   "wall_s": w}
+            for p in problem.parameters:
+                value = t.params.get(p.path, math.nan)
+                row[p.column] = p.display(value)
+            for r in problem.objective.radii:
+                row[f"volume r={r * 1e3:g} mm [cm^3]"] = t.volumes.get(r, math.nan) * 1e6
+            row.update(layouts=t.layouts, batch=t.batch, batch_s=t.batch_s, reason=t.reason)
+            rows.append(row)
+    return rows
+
+
+def convergence_figure(out_dir: Path, results: Sequence[Any]) -> Path:
+    """Best objective so far against trials and against evaluation wall time, one line per search."""
+    from handeval.report.figures import _pyplot
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for result in results:
+        best = np.array(result.best_so_far(), dtype=float)
+        trials = np.arange(1, len(best) + 1)
+        axes[0].step(trials, best, where="post", label=f"{result.sampler} ({result.name})")
+        axes[1].step(result.wall_times(), best, where="post", label=result.sampler)
+    axes[0].set_xlabel("trials")
+    axes[1].set_xlabel("evaluation wall time [s]")
+    for ax in axes:
+        ax.set_ylabel("best objective so far")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    path = out_dir / "convergence.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def slices_figure(out_dir: Path, problem: Any, result: Any) -> Path:
+    """The objective of every trial against each parameter (infeasible trials as crosses at the bottom)."""
+    from handeval.report.figures import _pyplot
+
+    plt = _pyplot()
+    n = len(problem.parameters)
+    cols = min(n, 3)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), squeeze=False)
+    values = np.array([t.value for t in result.trials], dtype=float)
+    feasible = np.array([t.feasible for t in result.trials], dtype=bool)
+    floor = np.nanmin(values) if np.any(feasible) else 0.0
+    for k, p in enumerate(problem.parameters):
+        ax = axes[k // cols][k % cols]
+        x = [p.display(t.params.get(p.path, math.nan)) for t in result.trials]
+        if p.choices is not None and isinstance(p.choices[0], str):
+            codes = {c: i for i, c in enumerate(p.choices)}
+            x = [codes.get(v, math.nan) for v in x]
+            ax.set_xticks(range(len(p.choices)), p.choices)
+        x = np.array(x, dtype=float)
+        ax.scatter(x[feasible], values[feasible], s=14, c=np.flatnonzero(feasible), cmap="viridis")
+        if np.any(~feasible):
+            ax.scatter(x[~feasible], np.full((~feasible).sum(), floor), marker="x", color="red", s=14, label="infeasible")
+            ax.legend(fontsize=7)
+        ax.set_xlabel(p.column)
+        ax.set_ylabel("objective")
+        ax.grid(alpha=0.3)
+    for k in range(n, rows * cols):
+        axes[k // cols][k % cols].axis("off")
+    fig.tight_layout()
+    path = out_dir / "parameter_slices.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def region_figures(out_dir: Path, panels: Sequence[tuple[str, Any, Any]]) -> list[Path]:
+    """The winner's region beside the baseline's (``regions.png`` and ``regions.html``)."""
+    from handeval.design.layout import finger_transforms
+    from handeval.report.figures import fig8, finger_rest_segments
+
+    files = fig8(out_dir, [(title, region, finger_rest_segments(design, finger_transforms(design)))
+                           for title, region, design in panels])
+    out = []
+    for path in files:
+        target = out_dir / f"regions{path.suffix}"
+        path.replace(target)
+        out.append(target)
+    return out
+
+
+def _fmt(value: float, digits: int = 4) -> str:
+    return "n/a" if value is None or not math.isfinite(value) else f"{value:.{digits}g}"
+
+
+def _layout_text(design: Any) -> str:
+    from handeval.study.sweep import paper_layout_of
+
+    layout = paper_layout_of(design)
+    if layout is None:
+        return ", ".join(f"{p.angle / DEG:.4g} deg at {p.spacing * 1e3:.4g} mm" for p in design.fingers)
+    return f"theta {layout[0] / DEG:.4g} deg, s {layout[1] * 1e3:.4g} mm"
+
+
+def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, stage_rows: Sequence[dict[str, Any]],
+                    timings: dict[str, float], figures: Sequence[str]) -> str:
+    """The report's Markdown (every number from the arguments)."""
+    main = results[0]
+    lines = [f"# Design optimisation: {problem.name}", ""]
+    o, s = problem.objective, problem.search
+    radii = ", ".join(f"{r * 1e3:g}" for r in o.radii)
+    lines += [
+        f"Base design `{problem.design.name}`; {len(problem.parameters)} parameters; objective: {o.combine} of the "
+        f"region volumes for spheres of {radii} mm (weights {', '.join(f'{w:g}' for w in o.weights)}), each divided by "
+        f"{'the base design' if o.normalise == 'base' else 'the sphere'}'s volume; goal `{o.goal}`. Search: "
+        f"{s.sampler}, seed {s.seed}, {s.trials} trials in batches of {s.parallel}, at `{s.resolution.name}` resolution"
+        f"{'; an inner layout search of ' + str(s.inner_trials) + ' layouts per finger design' if problem.nested else ''}.",
+        "",
+        "## Parameters",
+        "",
+        "| parameter | range |",
+        "| --- | --- |",
+    ]
+    for p in problem.parameters:
+        if p.choices is not None:
+            rng = ", ".join(str(p.display(c)) if isinstance(c, str) else f"{p.display(c):.4g}" for c in p.choices)
+        else:
+            rng = f"{p.display(p.low):.4g} to {p.display(p.high):.4g} {p.unit}" + (
+                f", step {p.display(p.step) if p.step else 0:.4g}" if p.step else "")
+        lines.append(f"| `{p.path}` | {rng} |")
+    lines += ["", "## Search", "", "| search | sampler | trials | feasible | infeasible | best objective | at trial | layouts evaluated | evaluation wall time [s] |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in results:
+        best = r.best
+        feasible = sum(t.feasible for t in r.trials)
+        wall = r.wall_times()[-1] if r.trials else 0.0
+        lines.append(f"| {r.name} | {r.sampler} | {len(r.trials)} | {feasible} | {len(r.trials) - feasible} | "
+                     f"{_fmt(best.value if best else math.nan)} | {best.number if best else 'n/a'} | "
+                     f"{sum(t.layouts for t in r.trials)} | {wall:.1f} |")
+    reasons: dict[str, int] = {}
+    for t in main.trials:
+        if not t.feasible:
+            key = t.reason.split("(")[0].strip()
+            reasons[key] = reasons.get(key, 0) + 1
+    if reasons:
+        lines += ["", "Infeasible trials (never scored, never the best): " +
+                  "; ".join(f"{k}: {v}" for k, v in sorted(reasons.items())) + "."]
+    best = main.best
+    if best is not None:
+        lines += ["", f"Best trial of the search: {best.number}, objective {_fmt(best.value)}:", ""]
+        for p in problem.parameters:
+            value = best.params.get(p.path)
+            lines.append(f"- `{p.path}` = {value if isinstance(value, str) else _fmt(p.display(value))} {p.unit}".rstrip())
+    if confirmation is not None:
+        c = confirmation
+        lines += ["", f"## Confirmation at `{c.resolution}` resolution ({c.hand_points} hand points)", "",
+                  "| design | search objective | superposition | whole-hand field | confirmed |",
+                  "| --- | --- | --- | --- | --- |"]
+        for cand in [*c.candidates, c.baseline]:
+            lines.append(f"| {cand.label} | {_fmt(cand.search_value)} | {_fmt(cand.superposed_value)} | "
+                         f"{_fmt(cand.whole_hand_value) if cand.whole_hand is not None else 'not computed'} | "
+                         f"{_fmt(cand.confirmed_value)} |")
+        lines += ["", "Region volumes at the confirmation resolution [cm^3] (confirmed method):", "",
+                  "| design | " + " | ".join(f"r = {r * 1e3:g} mm" for r in o.radii) + " |",
+                  "| --- |" + " --- |" * len(o.radii)]
+        for cand in [*c.candidates, c.baseline]:
+            vol = cand.whole_hand if cand.whole_hand is not None else cand.superposed
+            lines.append(f"| {cand.label} | " + " | ".join(_fmt(vol[r] * 1e6) for r in o.radii) + " |")
+        if c.direct is not None:
+            d = c.direct
+            lines += ["", f"Direct test (method 1, r = {d['radius_m'] * 1e3:g} mm, starts every {d['spacing_m'] * 1e3:g} mm): "
+                      f"the winner acquires {_fmt(d['winner']['volume_m3'] * 1e6)} cm^3 ({d['winner']['acquired']} of "
+                      f"{d['winner']['starts']} starts), the baseline {_fmt(d['baseline']['volume_m3'] * 1e6)} cm^3 "
+                      f"({d['baseline']['acquired']} of {d['baseline']['starts']})."]
+        lines += [""]
+        lines += [f"- {m}" for m in c.demotions] or ["- No candidate was demoted."]
+        w = c.winner
+        gain = w.confirmed_value / c.baseline.confirmed_value - 1 if c.baseline.confirmed_value > 0 else math.nan
+        if c.gain_survived:
+            lines += ["", f"**Winner: {w.label}** ({_layout_text(w.design)}): confirmed objective {_fmt(w.confirmed_value)} "
+                      f"against the baseline's {_fmt(c.baseline.confirmed_value)} ({gain * 100:+.1f} %). "
+                      f"`best_design.toml` is this design."]
+        else:
+            lines += ["", f"**No confirmed gain**: `best_design.toml` is the baseline, {c.baseline.label}, confirmed "
+                      f"objective {_fmt(c.baseline.confirmed_value)}."]
+    lines += ["", "## Figures", ""] + [f"![{name}]({name})" for name in figures]
+    lines += ["", "## Cost", "", "| stage | wall [s] | computed | from the store | flagged |", "| --- | --- | --- | --- | --- |"]
+    merged: dict[str, list[float]] = {}
+    for row in stage_rows:
+        entry = merged.setdefault(row["name"], [0.0, 0, 0, 0])
+        entry[0] += row["wall_s"]
+        entry[1] += row["points_computed"]
+        entry[2] += row["points_cached"]
+        entry[3] += row.get("flagged_points", 0)
+    for name, (wall, computed, cached, flagged) in merged.items():
+        lines.append(f"| {name} | {wall:.1f} | {int(computed)} | {int(cached)} | {int(flagged)} |")
+    lines += ["", "Wall time: " + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + "."]
+    lines += ["", "Reproduce: `handeval optimize FILE -o DIR` (same file, same seed: the same trials; rerun after an "
+              "interruption resumes from `optuna.journal`). `best_design.toml` runs in `handeval model`, "
+              "`handeval compare` and, through `best_study.toml`, `handeval study` (the paper's Analysis II sweep "
+              "on it).", ""]
+    return "\n".join(lines)
+
+
+def best_study_toml(design_file: str, radii: Sequence[float]) -> str:
+    """A study file that runs the paper's Analysis II sweep on ``design_file``."""
+    return (
+        "# The paper's Analysis II layout sweep on the optimised design (handeval study best_study.toml -o DIR)\n"
+        'name = "best_design_analysis2"\n\n[[series]]\nname = "best"\n'
+        f'design = "{design_file}"\n'
+        f'object_radii = "{", ".join(f"{r * 1e3:g}" for r in radii)} mm"\n'
+        '[series.vary]\n"layout.theta" = "100, 120, 140, 160 deg"\n"layout.spacing" = "0:70:10 mm"\n'
+    )
+
+
+def write_optimize_outputs(out_dir: str | Path, problem: Any, results: Sequence[Any], confirmation: Any,
+                           region_panels: Sequence[tuple[str, Any, Any]], stage_rows: Sequence[dict[str, Any]],
+                           timings: dict[str, float]) -> list[Path]:
+    """Write ``best_design.toml``, ``best_study.toml``, ``trials.csv``, the figures, ``report.md`` (and HTML)."""
+    from handeval.optimize.problem import design_with
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    if confirmation is not None:
+        best_design = confirmation.winner.design
+    elif results[0].best is not None:
+        best_design = design_with(problem.design, dict(results[0].best.params))
+    else:
+        best_design = problem.design
+    best_design = best_design.replace(name=f"{problem.name}_best", object_radii=problem.objective.radii)
+    (out / "best_design.toml").write_text(best_design.to_toml())
+    (out / "best_study.toml").write_text(best_study_toml("best_design.toml", problem.objective.radii))
+    files += [out / "best_design.toml", out / "best_study.toml"]
+    files.append(write_csv(trial_rows(problem, results), out / "trials.csv"))
+    figures = [convergence_figure(out, results), slices_figure(out, problem, results[0])]
+    if region_panels:
+        figures += region_figures(out, region_panels)
+    files += figures
+    shown = [f.name for f in figures if f.suffix == ".png"]
+    markdown = report_markdown(problem, results, confirmation, stage_rows, timings, shown)
+    (out / "report.md").write_text(markdown)
+    files.append(out / "report.md")
+    html = write_html(out, f"Design optimisation: {problem.name}", markdown, [out / name for name in shown])
+    if html is not None:
+        files.append(html)
+    return files
+
+
+def write_html(out: Path, title: str, markdown: str, figures: Sequence[Path]) -> Path | None:
+    """``report.html`` through the report layer's HTML writer, where this checkout has it (else None).
+
+    The single call site of ``handeval.report.html.write_html_report``.
+    """
+    try:
+        from handeval.report.html import write_html_report
+    except ImportError:
+        return None
+    return write_html_report(out, title=title, markdown=markdown, figures=figures)
