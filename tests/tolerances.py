@@ -178,3 +178,8 @@ PLANAR_MIRROR_ATOL_N = 1e-6
 PLANAR_MIRROR_REGION_RTOL = 0.2
 
 # --- study ---------------------------------------------------------------------
+
+# --- optimize ------------------------------------------------------------------
+# The toy objective (a smooth Gaussian peak over theta and s) is reached to within this fraction
+# by 32 seeded TPE trials: a sampler's resolution at that budget, not physics.
+OPTIMIZE_TOY_REL = 0.05

@@ -19,8 +19,11 @@ Determinism and resume
       made before. So a resumed run asks what the uninterrupted one asked.
     * Trials a killed run left running (asked, maybe evaluated, not told) are
       evaluated again (their fields and layouts come from the store) and told.
-    The one case this cannot repeat is a kill in the microseconds between a
-    trial's creation and the write of its last parameter.
+    * A trial a kill caught while it was being asked (created, its parameters
+      not yet sampled: sampling is the slow part of an ask) gets them now,
+      from a sampler seeded the same way, on the same history.
+    The one case this cannot repeat is a kill in the microseconds between the
+    writes of two parameters of one trial, before Optuna's startup trials.
 
 The lopsided cost
     A finger parameter needs new fields (seconds to minutes); a layout
@@ -218,6 +221,7 @@ class Search:
         storage = open_journal(self.out_dir)
         study = optuna.create_study(study_name=self.name, storage=storage, direction="maximize", load_if_exists=True,
                                     sampler=make_sampler(self.sampler, self.problem.search.seed))
+        self.storage, self.study_id = storage, storage.get_study_id_from_name(self.name)
         fingerprint = problem_fingerprint(self.problem)
         stored = study.user_attrs.get("problem")
         if stored is None:
@@ -235,6 +239,9 @@ class Search:
             if start >= total:
                 break
             end = min(total, (start // parallel + 1) * parallel)
+            for trial in unfinished:
+                if trial.number < end and set(trial.params) != set(distributions):
+                    self.complete_ask(study, trial, distributions)
             while len(study.get_trials(deepcopy=False)) < end:
                 number = len(study.get_trials(deepcopy=False))
                 study.sampler = make_sampler(self.sampler, trial_seed(self.problem.search.seed, number))
@@ -245,7 +252,7 @@ class Search:
             elapsed = time.perf_counter() - began
             for trial, (value, attrs) in zip(batch, outcomes):
                 attrs = {**attrs, "batch": start // parallel, "batch_s": elapsed}
-                trial_id = storage.get_trial_id_from_study_id_trial_number(study._study_id, trial.number)
+                trial_id = storage.get_trial_id_from_study_id_trial_number(self.study_id, trial.number)
                 for key, item in attrs.items():
                     storage.set_trial_user_attr(trial_id, key, item)
                 if value is None:
@@ -256,6 +263,16 @@ class Search:
             self.log(f"handeval: {self.name}: trials {start}-{end - 1} of {total} in {elapsed:.1f} s, "
                      f"best of batch {best:.4g}")
         return self.result(study)
+
+    def complete_ask(self, study: Any, frozen: Any, distributions: dict[str, Any]) -> None:
+        """Sample the parameters a killed run had not yet written for trial ``frozen`` (as its ask would have)."""
+        import optuna
+
+        study.sampler = make_sampler(self.sampler, trial_seed(self.problem.search.seed, frozen.number))
+        trial_id = self.storage.get_trial_id_from_study_id_trial_number(self.study_id, frozen.number)
+        trial = optuna.trial.Trial(study, trial_id)
+        for path, distribution in distributions.items():
+            suggest(trial, path, distribution)
 
     def result(self, study: Any) -> SearchResult:
         records = []
@@ -358,6 +375,15 @@ class Search:
             value, params, vol = best[f]
             out.append((value, {**attrs, "layout": params, "volumes": {repr(r): v for r, v in vol.items()}}))
         return out
+
+
+def suggest(trial: Any, name: str, distribution: Any) -> Any:
+    """``trial``'s value of ``name`` from ``distribution`` (Optuna's public suggest API)."""
+    import optuna
+
+    if isinstance(distribution, optuna.distributions.CategoricalDistribution):
+        return trial.suggest_categorical(name, distribution.choices)
+    return trial.suggest_float(name, distribution.low, distribution.high, step=distribution.step)
 
 
 def run_search(problem: OptimizationProblem, out_dir: str | Path, session: Any, *, sampler: str | None = None,

@@ -1,0 +1,113 @@
+"""A tiny optimisation end to end through the CLI, its best design's round trip, bad input."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import pytest
+
+from handeval.cli import run_app
+
+
+TINY = """
+name = "tiny"
+design = "{design}"
+[parameters]
+"layout.theta" = "100:160 deg"
+"layout.spacing" = "30:90:10 mm"
+[objective]
+object_radii = "40 mm"
+[search]
+trials = 4
+parallel = 2
+resolution = "test"
+confirm_resolution = "test"
+confirm_top = 2
+whole_hand = false
+direct_test = false
+baseline_thetas = "120 deg"
+baseline_spacings = "30, 60 mm"
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory, examples_dir):
+    folder = tmp_path_factory.mktemp("optimize")
+    problem = folder / "tiny.toml"
+    problem.write_text(TINY.format(design=examples_dir / "paper_hand.toml"))
+    out = folder / "out"
+    assert run_app(["optimize", str(problem), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    return problem, out
+
+
+def test_tiny_optimisation_writes_every_output(tiny_run):
+    _, out = tiny_run
+    for name in ("best_design.toml", "best_study.toml", "trials.csv", "convergence.png", "parameter_slices.png",
+                 "regions.png", "report.md", "optuna.journal"):
+        assert (out / name).stat().st_size > 0, name
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert [r["sampler"] for r in rows] == ["tpe"] * 4 + ["random"] * 4
+    feasible = [float(r["objective"]) for r in rows[:4] if r["feasible"] == "yes"]
+    best = max(feasible)
+    assert math.isclose(float(rows[3]["best_so_far"]), best)
+    report = (out / "report.md").read_text()
+    assert f"{best:.4g}" in report  # the report's best objective is the table's
+
+
+def test_best_design_round_trips_and_runs_in_the_other_commands(tiny_run, tmp_path):
+    from handeval import load_design
+    from handeval.design.toml_format import design_from_toml
+    from handeval.study.sweep import load_study
+
+    _, out = tiny_run
+    text = (out / "best_design.toml").read_text()
+    design = load_design(out / "best_design.toml")
+    assert design == design_from_toml(text)
+    assert design.to_toml() == text
+    study = load_study(out / "best_study.toml")
+    assert study.series[0].design == design
+    assert run_app(["model", str(out / "best_design.toml"), "-o", str(tmp_path / "hand.xml")]) == 0
+
+
+def test_rerun_resumes_and_computes_nothing(tiny_run):
+    problem, out = tiny_run
+    before = (out / "trials.csv").read_text()
+    assert run_app(["optimize", str(problem), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    after = (out / "trials.csv").read_text()
+    strip = lambda text: [line.split(",")[:6] for line in text.splitlines()]  # noqa: E731 - wall times differ
+    assert strip(after) == strip(before)
+    report = (out / "report.md").read_text()
+    cost = report.split("## Cost")[1].split("Wall time")[0]
+    computed = [int(line.split("|")[3]) for line in cost.splitlines() if line.startswith("| ") and "stage" not in line]
+    assert computed and all(c == 0 for c in computed)  # every field and layout came from the store
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (('"layout.spacing" = "30:90:10 mm"', '"layout.spacing" = "90:30 mm"'), "parameters.layout.spacing"),
+        (('"layout.spacing" = "30:90:10 mm"', '"layout.spacing" = "30:90 deg"'), "parameters.layout.spacing"),
+        (('"layout.spacing" = "30:90:10 mm"', '"finger.joints[9].stiffness" = "0.1:0.2 N*m/rad"'), "finger.joints[9].stiffness"),
+        (('trials = 4', 'trials = 0'), "search.trials"),
+        (('parallel = 2', 'sampler = "grid"'), "search.sampler"),
+        (('object_radii = "40 mm"', 'object_radii = "40 mm"\ncombine = "best"'), "objective.combine"),
+        (('object_radii = "40 mm"', 'object_radii = "40 mm"\nweights = [1, 2]'), "objective.weights"),
+        (('resolution = "test"', 'resolution = "ultra"'), "search.resolution"),
+    ],
+)
+def test_bad_input_names_the_field(tmp_path, examples_dir, capsys, change, field):
+    text = TINY.format(design=examples_dir / "paper_hand.toml").replace(*change)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert run_app(["optimize", str(path), "-o", str(tmp_path / "out")]) == 2
+    message = capsys.readouterr().err.strip()
+    assert message.startswith("handeval: error:") and field in message and "\n" not in message
+
+
+def test_resolutions_are_handeval_papers():
+    from handeval.analysis.paper import RESOLUTIONS as PAPER
+    from handeval.optimize.problem import RESOLUTIONS
+
+    for name, (finger, hand, levels) in RESOLUTIONS.items():
+        assert (PAPER[name].finger_spacing, PAPER[name].hand_spacing, PAPER[name].tendon_levels) == (finger, hand, levels)

@@ -1,0 +1,96 @@
+"""The search: a known optimum is found, infeasible designs are never the best, a SIGKILL resumes to the same trials."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import toy  # noqa: E402
+
+from tests.tolerances import OPTIMIZE_TOY_REL  # noqa: E402
+
+
+def test_toy_optimum_is_found(tmp_path):
+    problem = toy.toy_problem("tpe", trials=32, parallel=4)
+    result = toy.run(tmp_path, problem=problem)
+    best = result.best
+    peak = toy.PEAK_M3 / (4 / 3 * math.pi * 0.04**3)  # the objective at the optimum (normalised by the sphere)
+    assert best.value >= (1 - OPTIMIZE_TOY_REL) * peak
+    assert abs(best.params["layout.theta"] - toy.THETA_OPT) < math.radians(15)
+    assert abs(best.params["layout.spacing"] - toy.S_OPT) < 0.01
+    # random search at the same budget does worse than TPE on this smooth peak (seeded, so this is fixed)
+    random = toy.run(tmp_path / "random", problem=problem.with_search(sampler="random"))
+    assert len(random.trials) == len(result.trials) == 32
+    assert random.best.value <= best.value
+
+
+def test_infeasible_designs_never_become_the_best(tmp_path):
+    # The toy volume grows with the first link; a total length of at most 120 mm caps it at 52 mm.
+    extra = '"finger.phalanges[0].length" = "30:90 mm"\n[constraints]\ntotal_length_max = "120 mm"\nfinger_contact = "allowed"'
+    problem = toy.toy_problem("tpe", trials=16, parallel=4, extra="")
+    import tomllib
+
+    from handeval.optimize.problem import problem_from_dict
+
+    text = f"""
+design = "{toy.DESIGN}"
+[parameters]
+"layout.theta" = "90:180 deg"
+"layout.spacing" = "20:100 mm"
+{extra}
+[objective]
+object_radii = "40 mm"
+normalise = "object"
+[search]
+trials = 16
+parallel = 4
+layout_search = "joint"
+"""
+    problem = problem_from_dict(tomllib.loads(text), toy.ROOT)
+    result = toy.run(tmp_path, problem=problem)
+    infeasible = [t for t in result.trials if not t.feasible]
+    assert infeasible, "the bounds reach past the constraint: some trials must be infeasible"
+    assert all("finger length" in t.reason and math.isnan(t.value) for t in infeasible)
+    assert all(t.params["finger.phalanges[0].length"] > 0.052 for t in infeasible)
+    assert result.best.feasible and result.best.params["finger.phalanges[0].length"] <= 0.052 + 1e-12
+    from handeval.optimize.confirm import top_trials
+
+    assert all(t.feasible for t in top_trials(problem.with_search(confirm_top=16), result))
+
+
+def _signature(result):
+    return [(t.number, sorted(t.params.items()), t.value if t.feasible else None) for t in result.trials]
+
+
+@pytest.mark.parametrize("sampler", ["tpe"])
+def test_sigkill_then_same_command_gives_the_same_trials(tmp_path, sampler):
+    trials = 12
+    reference = toy.run(tmp_path / "uninterrupted", sampler, trials)
+    out = tmp_path / "killed"
+    command = [sys.executable, str(Path(toy.__file__)), str(out), sampler, str(trials)]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(toy.ROOT / "src"), str(toy.ROOT)])}
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, env=env)
+    lines = []
+    while len(lines) < 2:  # two batches told, the third being evaluated
+        line = process.stdout.readline()
+        assert line, "the search ended before it could be killed"
+        lines.append(line)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert process.returncode == -signal.SIGKILL
+    import optuna
+
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(out / "optuna.journal")))
+    partial = optuna.load_study(study_name=toy.toy_problem().name, storage=storage).get_trials()
+    assert 0 < sum(t.state.is_finished() for t in partial) < trials
+    resumed = subprocess.run(command, capture_output=True, text=True, env=env, timeout=120)
+    assert resumed.returncode == 0, resumed.stderr
+    again = toy.run(out, sampler, trials)  # everything told: loads the journal, asks nothing
+    assert _signature(again) == _signature(reference)
