@@ -79,7 +79,7 @@ def test_rerun_resumes_and_computes_nothing(tiny_run):
     assert strip(after) == strip(before)
     report = (out / "report.md").read_text()
     cost = report.split("## Cost")[1].split("Wall time")[0]
-    computed = [int(line.split("|")[3]) for line in cost.splitlines() if line.startswith("| ") and "stage" not in line]
+    computed = [int(line.split("|")[3]) for line in cost.splitlines() if line.startswith("| ") and "stage" not in line and "---" not in line]
     assert computed and all(c == 0 for c in computed)  # every field and layout came from the store
 
 
