@@ -25,6 +25,7 @@ ALL_EXAMPLES = sorted(EXAMPLES.glob("*.toml"))
 NON_DESIGN_KINDS: dict[str, str] = {
     "series": "handeval.study.sweep:load_study",  # study files: [[series]] of designs and sweeps
     "job": "handeval.study.cluster:read_cluster_config",  # cluster configurations: [job]
+    "parameters": "handeval.optimize.problem:load_problem",  # optimisation files: [parameters] of a design
 }
 
 
