@@ -264,19 +264,20 @@ def write_optimize_outputs(out_dir: str | Path, problem: Any, results: Sequence[
     markdown = report_markdown(problem, results, confirmation, stage_rows, timings, shown)
     (out / "report.md").write_text(markdown)
     files.append(out / "report.md")
-    html = write_html(out, f"Design optimisation: {problem.name}", markdown, [out / name for name in shown])
+    html = write_html(out, f"Design optimisation: {problem.name}", markdown)
     if html is not None:
         files.append(html)
     return files
 
 
-def write_html(out: Path, title: str, markdown: str, figures: Sequence[Path]) -> Path | None:
+def write_html(out: Path, title: str, markdown: str) -> Path | None:
     """``report.html`` through the report layer's HTML writer, where this checkout has it (else None).
 
-    The single call site of ``handeval.report.html.write_html_report``.
+    The single call site of ``handeval.report.html.write_html_report``; the
+    figures are the Markdown's images (paths relative to ``out``).
     """
     try:
         from handeval.report.html import write_html_report
     except ImportError:
         return None
-    return write_html_report(out, title=title, markdown=markdown, figures=figures)
+    return write_html_report(out, title=title, markdown=markdown)
