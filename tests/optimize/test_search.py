@@ -33,27 +33,8 @@ def test_toy_optimum_is_found(tmp_path):
 
 def test_infeasible_designs_never_become_the_best(tmp_path):
     # The toy volume grows with the first link; a total length of at most 120 mm caps it at 52 mm.
-    extra = '"finger.phalanges[0].length" = "30:90 mm"\n[constraints]\ntotal_length_max = "120 mm"\nfinger_contact = "allowed"'
-    problem = toy.toy_problem("tpe", trials=16, parallel=4, extra="")
-    import tomllib
-
-    from handeval.optimize.problem import problem_from_dict
-
-    text = f"""
-design = "{toy.DESIGN}"
-[parameters]
-"layout.theta" = "90:180 deg"
-"layout.spacing" = "20:100 mm"
-{extra}
-[objective]
-object_radii = "40 mm"
-normalise = "object"
-[search]
-trials = 16
-parallel = 4
-layout_search = "joint"
-"""
-    problem = problem_from_dict(tomllib.loads(text), toy.ROOT)
+    problem = toy.toy_problem("tpe", trials=16, parallel=4, parameters='"finger.phalanges[0].length" = "30:90 mm"',
+                              constraints='total_length_max = "120 mm"')
     result = toy.run(tmp_path, problem=problem)
     infeasible = [t for t in result.trials if not t.feasible]
     assert infeasible, "the bounds reach past the constraint: some trials must be infeasible"

@@ -45,7 +45,7 @@ class ToyEvaluator:
         return [{r: toy_volume(d) for r in self.radii} for d in designs]
 
 
-def toy_problem(sampler: str = "tpe", trials: int = 12, parallel: int = 3, extra: str = ""):
+def toy_problem(sampler: str = "tpe", trials: int = 12, parallel: int = 3, parameters: str = "", constraints: str = ""):
     from handeval.optimize.problem import problem_from_dict
     import tomllib
 
@@ -54,12 +54,13 @@ design = "{DESIGN}"
 [parameters]
 "layout.theta" = "90:180 deg"
 "layout.spacing" = "20:100 mm"
-{extra}
+{parameters}
 [objective]
 object_radii = "40 mm"
 normalise = "object"
 [constraints]
 finger_contact = "allowed"
+{constraints}
 [search]
 sampler = "{sampler}"
 seed = 3

@@ -1,6 +1,6 @@
 """Region volumes of many designs at one resolution, through the study's executor and result store.
 
-A batch of designs costs, per distinct finger design (:func:`handeval.study.sweep.finger_key`)
+A batch of designs costs, per distinct finger design (``handeval.study.sweep.finger_key``)
 and object radius, one single-finger field (the study runner's field stage:
 chunks keyed by content, so a finger seen before, in this run or any other run
 on the same store, is not simulated again), and per design and radius one
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import time
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -27,7 +26,7 @@ import numpy as np
 from handeval.design.types import HandDesign
 from handeval.optimize.goals import goal_object
 from handeval.optimize.problem import OptimizationProblem, Resolution, SearchParameter
-from handeval.study.sweep import GridSpec, Series, Study, finger_key
+from handeval.study.sweep import GridSpec, Series, Study
 
 _SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
 
@@ -196,13 +195,3 @@ class Evaluator:
         keys = self.load_fields(designs)
         return self.volumes(designs, keys, stage)
 
-
-def distinct_fingers(designs: Sequence[HandDesign]) -> int:
-    """How many distinct finger designs (field sets) ``designs`` hold."""
-    return len({finger_key(d) for d in designs})
-
-
-def timed(fn: Any, *args: Any, **kwargs: Any) -> tuple[Any, float]:
-    """``fn(*args, **kwargs)`` and its wall time, s."""
-    start = time.perf_counter()
-    return fn(*args, **kwargs), time.perf_counter() - start

@@ -58,7 +58,7 @@ from handeval.design.errors import DesignError
 from handeval.design.toml_format import load_design, read_toml_file
 from handeval.design.types import HandDesign
 from handeval.design.units import parse_list, parse_scalar
-from handeval.study.sweep import DISPLAY_UNITS, paper_layout_of, path_dimension, set_value
+from handeval.study.sweep import DISPLAY_UNITS, _finish, _table, paper_layout_of, path_dimension, set_value
 
 SAMPLERS = ("tpe", "cmaes", "random")
 COMBINES = ("weighted-mean", "worst")
@@ -330,18 +330,6 @@ def design_with(base: HandDesign, values: "dict[str, Any]", name: str | None = N
 
 
 # -- parsing -------------------------------------------------------------------
-
-
-def _table(data: Any, where: str) -> dict[str, Any]:
-    if not isinstance(data, dict):
-        raise DesignError(where, data, "a table")
-    return dict(data)
-
-
-def _finish(table: dict[str, Any], where: str) -> None:
-    if table:
-        key = sorted(table)[0]
-        raise DesignError(f"{where}.{key}" if where else key, table[key], "no such key (unknown key; check its spelling)")
 
 
 def _int(table: dict[str, Any], key: str, where: str, default: int, minimum: int) -> int:

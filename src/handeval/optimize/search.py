@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import math
 import time
 from pathlib import Path
@@ -55,7 +54,7 @@ from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.optimize.constraints import design_violations, layout_violations
 from handeval.optimize.evaluate import Evaluator
-from handeval.optimize.problem import OptimizationProblem, SearchParameter, design_with
+from handeval.optimize.problem import OptimizationProblem, design_with
 
 JOURNAL = "optuna.journal"
 SEED_STRIDE = 1_000_003
@@ -391,10 +390,3 @@ def run_search(problem: OptimizationProblem, out_dir: str | Path, session: Any, 
     """Run (or resume) the search of ``problem`` with its journal in ``out_dir``; see :class:`Search`."""
     return Search(problem, Path(out_dir), session, sampler=sampler, log=log, evaluator=evaluator).run()
 
-
-def params_json(params: dict[str, Any]) -> str:
-    return json.dumps({k: v for k, v in params.items()}, sort_keys=True)
-
-
-def parameter_by_path(problem: OptimizationProblem) -> dict[str, SearchParameter]:
-    return {p.path: p for p in problem.parameters}
