@@ -31,6 +31,22 @@ def test_toy_optimum_is_found(tmp_path):
     assert random.best.value <= best.value
 
 
+def test_inner_layout_search_per_finger_design(tmp_path):
+    # one finger parameter outside, the layout searched inside: each trial is one finger design
+    problem = toy.toy_problem("tpe", trials=4, parallel=2, parameters='"finger.phalanges[0].length" = "40:60 mm"')
+    problem = problem.with_search(layout_search="inner", inner_trials=8)
+    evaluator = toy.ToyEvaluator(problem.objective.radii)
+    result = toy.run(tmp_path, problem=problem, evaluator=evaluator)
+    assert problem.nested and evaluator.fingers_loaded == 4  # one field set per finger design, none per layout
+    assert all(t.layouts == 8 and "layout.theta" in t.params for t in result.trials)
+    best = result.best
+    design = toy.toy_problem().design
+    from handeval.optimize.problem import design_with
+
+    expected = toy.toy_volume(design_with(design, best.params)) / (4 / 3 * math.pi * 0.04**3)
+    assert math.isclose(best.value, expected)  # the trial's value is its recorded layout's
+
+
 def test_infeasible_designs_never_become_the_best(tmp_path):
     # The toy volume grows with the first link; a total length of at most 120 mm caps it at 52 mm.
     problem = toy.toy_problem("tpe", trials=16, parallel=4, parameters='"finger.phalanges[0].length" = "30:90 mm"',

@@ -44,6 +44,13 @@ class ToyEvaluator:
         time.sleep(self.delay_s)
         return [{r: toy_volume(d) for r in self.radii} for d in designs]
 
+    def load_fields(self, designs):
+        self.fingers_loaded = getattr(self, "fingers_loaded", 0) + len(designs)
+        return [{r: "toy" for r in self.radii} for _ in designs]
+
+    def volumes(self, designs, field_keys, stage="layouts"):
+        return self.evaluate(designs, stage)
+
 
 def toy_problem(sampler: str = "tpe", trials: int = 12, parallel: int = 3, parameters: str = "", constraints: str = ""):
     from handeval.optimize.problem import problem_from_dict
@@ -71,11 +78,12 @@ layout_search = "joint"
     return problem_from_dict(tomllib.loads(text), ROOT)
 
 
-def run(out_dir, sampler="tpe", trials=12, delay_s=0.0, log=None, problem=None):
+def run(out_dir, sampler="tpe", trials=12, delay_s=0.0, log=None, problem=None, evaluator=None):
     from handeval.optimize.search import run_search
 
     problem = problem or toy_problem(sampler, trials)
-    return run_search(problem, out_dir, None, log=log, evaluator=ToyEvaluator(problem.objective.radii, delay_s))
+    evaluator = evaluator or ToyEvaluator(problem.objective.radii, delay_s)
+    return run_search(problem, out_dir, None, log=log, evaluator=evaluator)
 
 
 if __name__ == "__main__":
