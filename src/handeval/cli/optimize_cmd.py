@@ -15,7 +15,7 @@ from handeval.study import cli_options as opt
 def optimize_command(
     problem_file: Path = typer.Argument(..., help="Optimisation TOML file (see examples/optimize_paper_hand.toml)."),
     output: Path = typer.Option(Path("optimize"), "-o", "--output", help="Output folder (also the journal and store: rerun to resume)."),
-    trials: Optional[int] = typer.Option(None, "--trials", help="Override [search] trials."),
+    trials: Optional[int] = typer.Option(None, "--trials", help="Override the number of trials of the file's search table."),
     workers: Optional[int] = opt.WORKERS,
     scheduler: Optional[str] = opt.SCHEDULER,
     cluster: Optional[Path] = opt.CLUSTER,
