@@ -1,4 +1,5 @@
-"""The cross-validation report of :func:`handeval.methods.compare.compare_methods`: Markdown and PNG figures.
+"""The cross-validation report of :func:`handeval.methods.compare.compare_methods`: Markdown and PNG figures,
+and the regions as an interactive 3-D figure (:func:`regions_figure`, for ``report.html``).
 
 Every number in ``report.md`` is formatted by :func:`fmt` from
 ``summary.json`` (written beside it with the data files by
@@ -44,11 +45,17 @@ def region_findings(case: dict) -> list[str]:
     out = []
     if r["compared_elements"] == 0:
         return [f"mu = {mu}: no element has all its vertices usable by both methods; nothing to compare."]
+    if r["method1_volume_cm3"] == 0 and r["method3_volume_cm3"] == 0:
+        return [f"mu = {mu}: both regions are empty (method 1 0 cm^3, method 3 0 cm^3 under the {r['goal']} goal, "
+                f"over {r['compared_elements']} compared elements): nothing to compare. Two empty regions agree on "
+                "nothing; choose a design and sphere that the hand can hold."]
     verdict = "agree" if r["jaccard"] >= AGREE_JACCARD else "disagree"
     out.append(
-        f"mu = {mu}: the regions {verdict} (Jaccard {fmt(r['jaccard'])}): method 1 {fmt(r['method1_volume_cm3'])} cm^3, "
-        f"method 3 {fmt(r['method3_volume_cm3'])} cm^3, both {fmt(r['both_volume_cm3'])} cm^3 "
-        f"over {r['compared_elements']} compared elements."
+        f"mu = {mu}: the regions {verdict} (Jaccard {fmt(r['jaccard'])}, {r['goal']} goal): method 1 "
+        f"{fmt(r['method1_volume_cm3'])} cm^3, method 3 {fmt(r['method3_volume_cm3'])} cm^3, both "
+        f"{fmt(r['both_volume_cm3'])} cm^3 over {r['compared_elements']} compared elements; method 3's precision "
+        f"{fmt(r['precision'])} (share of its region that method 1 acquires), recall {fmt(r['recall'])} "
+        "(share of method 1's region that it predicts)."
     )
     for key, label in (("method3_only", "method 3 acquires but method 1 does not"), ("method1_only", "method 1 acquires but method 3 does not")):
         w = r["where"][key]
@@ -100,11 +107,13 @@ def pullout_findings(case: dict) -> list[str]:
 def superposition_findings(sup: dict) -> list[str]:
     if sup["compared_points"] == 0:
         return ["No point has a usable force in both the whole-hand and the superposed field."]
+    empty = sup["full_volume_m3"] == 0 and sup["superposed_volume_m3"] == 0
     text = (
         f"Whole hand against superposition: relative force difference median {fmt(sup['median_relative_difference'])}, "
         f"95th percentile {fmt(sup['p95_relative_difference'])} over {sup['compared_points']} points "
         f"(largest {fmt(sup['max_abs_difference_N'])} N); region volume {fmt(sup['full_volume_m3'] * 1e6)} cm^3 (whole hand) "
-        f"against {fmt(sup['superposed_volume_m3'] * 1e6)} cm^3 (superposed), Jaccard {fmt(sup['volume_jaccard'])}."
+        f"against {fmt(sup['superposed_volume_m3'] * 1e6)} cm^3 (superposed), "
+        + ("both regions empty: nothing to compare for the regions." if empty else f"Jaccard {fmt(sup['volume_jaccard'])}.")
     )
     cause = (
         "The fingers of this design touch each other when they close (handeval.methods.fingers_interfere), "
@@ -147,6 +156,34 @@ def _draw_regions(ax, case) -> None:
         ax.scatter(c[mask, 0], c[mask, 2], s=12, c=colour, label=f"{label} ({int(mask.sum())})")
     ax.set_xlabel("element centroid x (mm)")
     ax.set_ylabel("z above the palm (mm)")
+
+
+def regions_figure(comparison):
+    """The two regions in 3-D, one interactive plotly scene per friction case: the element centroids (mm) of
+    :func:`_draw_regions`, by which method acquires them."""
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    n = len(comparison.cases)
+    fig = make_subplots(rows=1, cols=n, specs=[[{"type": "scene"}] * n],
+                        subplot_titles=[f"mu = {case.friction:g}" for case in comparison.cases])  # fmt: skip
+    colours = {"neither": "#bbbbbb", "both": "#2ca02c", "method 3 only": "#ff7f0e", "method 1 only": "#1f77b4"}
+    for k, case in enumerate(comparison.cases):
+        r = case.regions
+        c = r.centroids * 1e3
+        groups = (
+            (r.compared & ~r.method1 & ~r.method3, "neither"),
+            (r.method1 & r.method3, "both"),
+            (r.method3 & ~r.method1, "method 3 only"),
+            (r.method1 & ~r.method3, "method 1 only"),
+        )
+        for mask, label in groups:
+            fig.add_trace(go.Scatter3d(x=c[mask, 0], y=c[mask, 1], z=c[mask, 2], mode="markers", legendgroup=label,
+                                       name=f"{label}", showlegend=k == 0, opacity=0.35 if label == "neither" else 0.9,
+                                       marker=dict(size=3, color=colours[label])), row=1, col=k + 1)  # fmt: skip
+    fig.update_scenes(xaxis_title="x [mm]", yaxis_title="y [mm]", zaxis_title="z above the palm [mm]", aspectmode="data")
+    fig.update_layout(height=550)
+    return fig
 
 
 def _draw_pullout(ax, case) -> None:
@@ -213,6 +250,16 @@ def report_markdown(summary: dict) -> str:
     lines += _table(
         ["mu", "method 1 (cm^3)", "method 3 (cm^3)", "both (cm^3)", "Jaccard", "method 3 only (cm^3)",
          "method 1 only (cm^3)", "compared", "left out (m1 failed)", "left out (m3 invalid)"], rows)  # fmt: skip
+    lines += ["", f"Method 3's region under each goal (the table above uses the `{s['goal']}` goal; "
+              "`stable`: paths that end at a stable rest against the palm, `paper`: the paper's disc at the palm, "
+              "acquired by definition):", ""]
+    rows = []
+    for case in s["cases"]:
+        for goal, r in case["regions_by_goal"].items():
+            rows.append([fmt(case["friction"]), goal, fmt(r["method1_volume_cm3"]), fmt(r["method3_volume_cm3"]),
+                         "nothing to compare" if r["nothing_to_compare"] else fmt(r["jaccard"]),
+                         fmt(r["precision"]), fmt(r["recall"]), str(r["compared_elements"])])
+    lines += _table(["mu", "goal", "method 1 (cm^3)", "method 3 (cm^3)", "Jaccard", "precision", "recall", "compared"], rows)
     lines += ["", "Method 1 outcomes per start, and flags:", ""]
     for case in s["cases"]:
         flags = {k: v for k, v in case["method1_flags"].items() if v}

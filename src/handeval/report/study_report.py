@@ -12,8 +12,10 @@ from handeval.report.table import write_csv
 
 
 def write_study_outputs(out_dir: str | Path, result: Any) -> list[Path]:
-    """Write ``results.csv``, ``volume_by_parameter.png`` and ``report.md`` of a :class:`StudyResult`."""
+    """Write ``results.csv``, ``volume_by_parameter.png``, ``report.md`` and ``report.html`` (the report and its
+    figure in one offline page) of a :class:`StudyResult`."""
     from handeval.report.figures import parameter_curves
+    from handeval.report.html import ReportFigure, write_html_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -43,18 +45,19 @@ def write_study_outputs(out_dir: str | Path, result: Any) -> list[Path]:
         lines.append("| " + " | ".join(_cell(row[k]) for k in keys) + " |")
     lines += ["", "## Wall time per stage", "", "| stage | seconds |", "| --- | --- |"]
     lines += [f"| {name} | {seconds:.2f} |" for name, seconds in timings.items()]
+    from handeval.study.stage import stage_sentence
+
     for stage in result.stage_summaries:
-        flags = ", ".join(f"{k} {v}" for k, v in sorted(stage["flagged"].items())) or "none"
-        lines.append("")
-        lines.append(f"Stage `{stage['name']}` ({stage['executor']}): {stage['points_computed']} points simulated, "
-                     f"{stage['points_cached']} taken from the store, {stage['chunks_failed']} failed chunks; "
-                     f"flagged points: {flags}.")
+        lines += ["", stage_sentence(stage)]
     flagged = [r for r in rows if r["flags"]]
     lines += ["", f"Flagged rows: {len(flagged)} of {len(rows)} (finger-contact: fingers touch at rest; "
               "failed-points / outside-points: hand points excluded because a simulation failed or lay off the field)."]
     report = out / "report.md"
     report.write_text("\n".join(lines) + "\n")
     files.append(report)
+    files.append(write_html_report(out, title=f"Study {result.study.name}", markdown=report.read_text(),
+                                   figures=[ReportFigure(p, "Acquisition volume against each varied parameter.")
+                                            for p in files if p.suffix == ".png"]))  # fmt: skip
     return files
 
 
