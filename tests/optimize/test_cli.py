@@ -44,7 +44,7 @@ def tiny_run(tmp_path_factory, examples_dir):
 def test_tiny_optimisation_writes_every_output(tiny_run):
     _, out = tiny_run
     for name in ("best_design.toml", "best_study.toml", "trials.csv", "convergence.png", "parameter_slices.png",
-                 "regions.png", "report.md", "optuna.journal"):
+                 "regions.png", "report.md", "report.html", "optuna.journal"):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert [r["sampler"] for r in rows] == ["tpe"] * 4 + ["random"] * 4

@@ -24,7 +24,7 @@ def optimize_command(
     """Search PROBLEM_FILE's parameters for the largest acquisition region, confirm the best, write a report.
 
     Writes best_design.toml, best_study.toml, trials.csv, convergence.png, parameter_slices.png,
-    regions.png/.html and report.md into OUTPUT.
+    regions.png, report.md and report.html (the regions interactive) into OUTPUT.
     """
     from handeval.design.errors import DesignError
     from handeval.optimize.problem import load_problem

@@ -97,19 +97,22 @@ def slices_figure(out_dir: Path, problem: Any, result: Any) -> Path:
     return path
 
 
-def region_figures(out_dir: Path, panels: Sequence[tuple[str, Any, Any]]) -> list[Path]:
-    """The winner's region beside the baseline's (``regions.png`` and ``regions.html``)."""
+def region_panels(panels: Sequence[tuple[str, Any, Any]]) -> list[tuple[str, Any, list[np.ndarray]]]:
+    """Fig. 8 panels (title, Region, the fingers' rest parts) of (title, Region, design)."""
     from handeval.design.layout import finger_transforms
-    from handeval.report.figures import fig8, finger_rest_segments
+    from handeval.report.figures import finger_rest_parts
 
-    files = fig8(out_dir, [(title, region, finger_rest_segments(design, finger_transforms(design)))
-                           for title, region, design in panels])
-    out = []
-    for path in files:
-        target = out_dir / f"regions{path.suffix}"
-        path.replace(target)
-        out.append(target)
-    return out
+    return [(title, region, finger_rest_parts(design, finger_transforms(design))) for title, region, design in panels]
+
+
+def region_figure(out_dir: Path, panels: Sequence[tuple[str, Any, list[np.ndarray]]]) -> Path:
+    """The winner's region beside the baseline's, ``regions.png`` (Fig. 8's drawing)."""
+    from handeval.report.figures import fig8
+
+    png = fig8(out_dir, panels)[0]
+    target = out_dir / "regions.png"
+    png.replace(target)
+    return target
 
 
 def _fmt(value: float, digits: int = 4) -> str:
@@ -237,9 +240,12 @@ def best_study_toml(design_file: str, radii: Sequence[float]) -> str:
 
 
 def write_optimize_outputs(out_dir: str | Path, problem: Any, results: Sequence[Any], confirmation: Any,
-                           region_panels: Sequence[tuple[str, Any, Any]], stage_rows: Sequence[dict[str, Any]],
+                           region_panel_inputs: Sequence[tuple[str, Any, Any]], stage_rows: Sequence[dict[str, Any]],
                            timings: dict[str, float]) -> list[Path]:
-    """Write ``best_design.toml``, ``best_study.toml``, ``trials.csv``, the figures, ``report.md`` (and HTML)."""
+    """Write ``best_design.toml``, ``best_study.toml``, ``trials.csv``, the figures, ``report.md`` and ``report.html``.
+
+    ``region_panel_inputs``: (title, Region, design) of the winner and the baseline.
+    """
     from handeval.optimize.problem import design_with
 
     out = Path(out_dir)
@@ -257,27 +263,21 @@ def write_optimize_outputs(out_dir: str | Path, problem: Any, results: Sequence[
     files += [out / "best_design.toml", out / "best_study.toml"]
     files.append(write_csv(trial_rows(problem, results), out / "trials.csv"))
     figures = [convergence_figure(out, results), slices_figure(out, problem, results[0])]
-    if region_panels:
-        figures += region_figures(out, region_panels)
+    panels = region_panels(region_panel_inputs) if region_panel_inputs else []
+    if panels:
+        figures.append(region_figure(out, panels))
     files += figures
-    shown = [f.name for f in figures if f.suffix == ".png"]
-    markdown = report_markdown(problem, results, confirmation, stage_rows, timings, shown)
+    markdown = report_markdown(problem, results, confirmation, stage_rows, timings, [f.name for f in figures])
     (out / "report.md").write_text(markdown)
     files.append(out / "report.md")
-    html = write_html(out, f"Design optimisation: {problem.name}", markdown)
-    if html is not None:
-        files.append(html)
+    files.append(write_html(out, f"Design optimisation: {problem.name}", markdown, panels))
     return files
 
 
-def write_html(out: Path, title: str, markdown: str) -> Path | None:
-    """``report.html`` through the report layer's HTML writer, where this checkout has it (else None).
+def write_html(out: Path, title: str, markdown: str, panels: Sequence[tuple[str, Any, list[np.ndarray]]]) -> Path:
+    """``report.html``: the Markdown (its images) and the regions as an interactive figure."""
+    from handeval.report.figures import fig8_figure
+    from handeval.report.html import ReportFigure, write_html_report
 
-    The single call site of ``handeval.report.html.write_html_report``; the
-    figures are the Markdown's images (paths relative to ``out``).
-    """
-    try:
-        from handeval.report.html import write_html_report
-    except ImportError:
-        return None
-    return write_html_report(out, title=title, markdown=markdown)
+    figures = [ReportFigure(fig8_figure(panels), "The winner's region beside the baseline's (interactive).")] if panels else []
+    return write_html_report(out, title=title, markdown=markdown, figures=figures)
