@@ -40,7 +40,6 @@ from handeval.design.layout import paper_layout
 from handeval.design.types import HandDesign
 from handeval.optimize.constraints import design_violations, layout_violations
 from handeval.optimize.evaluate import Evaluator
-from handeval.optimize.goals import goal_object
 from handeval.optimize.problem import OptimizationProblem
 from handeval.optimize.search import SearchResult, objective_value, reference_volumes
 from handeval.study.sweep import paper_layout_of
@@ -139,7 +138,7 @@ def direct_chunk(arg: tuple[str, float, np.ndarray]) -> Any:
 
 def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, design: HandDesign) -> dict[float, float] | None:
     """Region volume per radius from the whole-hand field at the evaluator's hand points (None if a task failed)."""
-    from handeval.region import acquisition_region
+    from handeval.region import acquisition_region, goal_for
     from handeval.study.hashing import cache_key
     from handeval.study.stage import Task
 
@@ -163,7 +162,7 @@ def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, desig
         force[above] = np.concatenate([r["force"].values for r in results])
         valid[above] = np.concatenate([r["status"].values[:, -1] <= 2 for r in results])
         force[~valid] = 0.0
-        region = acquisition_region(None, force, goal_object(problem.objective.goal, radius), valid=valid,
+        region = acquisition_region(None, force, goal_for(problem.objective.goal, radius), valid=valid,
                                     triangulation=evaluator.triangulation)
         out[radius] = float(region.volume)
     return out
@@ -324,16 +323,14 @@ def figure_regions(problem: OptimizationProblem, confirmation: Confirmation, ses
         radius = problem.objective.radii[int(np.argmax(problem.objective.weights))]
     evaluator = Evaluator(problem, problem.search.confirm_resolution, session)
     shown = [confirmation.baseline] if confirmation.winner is confirmation.baseline else [confirmation.winner, confirmation.baseline]
-    keys = evaluator.load_fields([c.design for c in shown])
-    from handeval.region import acquisition_region
-    from handeval.region.superpose import superpose
+    from handeval.study.runner import LayoutContext, LayoutJob, superpose_and_region
 
+    keys = evaluator.load_fields([c.design for c in shown])
     panels = []
-    for candidate, key in zip(shown, keys):
-        field = evaluator.field(key[radius])
-        sup = superpose(field, candidate.design, evaluator.hand_points, level=evaluator.grid.level)
-        region = acquisition_region(None, sup.force, goal_object(problem.objective.goal, radius), valid=sup.valid,
-                                    triangulation=evaluator.triangulation)
+    for k, (candidate, key) in enumerate(zip(shown, keys)):
+        context = LayoutContext.build(evaluator.hand_points, evaluator.triangulation, {key[radius]: evaluator.field(key[radius])},
+                                      evaluator.grid.level, evaluator.grid.goal)
+        _, region = superpose_and_region(context, LayoutJob(k, candidate.design, key[radius], radius))
         title = f"{candidate.label}: {region.volume * 1e6:.1f} cm^3 (r = {radius * 1e3:g} mm)"
         panels.append((title, region, candidate.design))
     return radius, panels

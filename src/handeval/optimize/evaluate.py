@@ -1,13 +1,14 @@
 """Region volumes of many designs at one resolution, through the study's executor and result store.
 
-A batch of designs costs, per distinct finger design (``handeval.study.sweep.finger_key``)
-and object radius, one single-finger field (the study runner's field stage:
-chunks keyed by content, so a finger seen before, in this run or any other run
-on the same store, is not simulated again), and per design and radius one
-*layout task*: superposition of that field at the design's fingers and the
-acquisition region on hand points shared by every design (triangulated once).
-Layout tasks are stored too (keyed by the field, the layout, the hand points,
-the goal and this module's source), so a resumed search recomputes nothing.
+A batch of designs costs, per distinct finger design and object radius, one
+single-finger field (the study runner's field stage: chunks keyed by content,
+so a finger seen before, in this run or any other study on the same store, is
+not simulated again), and per design and radius one *layout task*: the study
+runner's own (``handeval.study.runner.layout_task``, stored under
+``handeval.study.layout_results.layout_key``): superposition of that field at
+the design's fingers and the acquisition region, under both goals, on hand
+points shared by every design (triangulated once). So a resumed search, or a
+layout ``handeval study`` already computed on the same points, costs nothing.
 
 The hand points are fixed for a problem and resolution: within the largest
 palm radius and up to the longest finger the parameter bounds allow, so that
@@ -16,54 +17,13 @@ every design is measured on the same points whatever the batch holds.
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
 from handeval.design.types import HandDesign
-from handeval.optimize.goals import goal_object
 from handeval.optimize.problem import OptimizationProblem, Resolution, SearchParameter
 from handeval.study.sweep import GridSpec, Series, Study
-
-_SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-
-
-@dataclasses.dataclass(frozen=True)
-class LayoutInput:
-    """One layout task: a design's fingers on the palm, one object."""
-
-    design: HandDesign
-    field_key: str
-    radius: float
-    goal: str
-
-
-def layout_volume(context: Any, job: LayoutInput) -> Any:
-    """A task: superpose the field at ``job.design``'s fingers and measure the region (attrs of a Dataset).
-
-    Attributes of the result: ``volume_m3``, ``count`` (elements), ``failed``
-    (hand points on failed field points), ``outside`` (hand points outside a
-    finger's field).
-    """
-    import xarray as xr
-
-    from handeval.region import acquisition_region
-    from handeval.region.superpose import superpose
-
-    sup = superpose(context.fields[job.field_key], job.design, context.hand_points, level=context.level,
-                    interpolator=context.interpolators[job.field_key])
-    region = acquisition_region(None, sup.force, goal_object(job.goal, job.radius), valid=sup.valid,
-                                triangulation=context.triangulation)
-    return xr.Dataset(attrs={
-        "volume_m3": float(region.volume),
-        "count": int(region.count),
-        "failed": int(sup.failed.sum()),
-        "outside": int(sup.outside.any(axis=1).sum()),
-    })
-
 
 def _upper(parameters: Sequence[SearchParameter], path_start: str, default: float) -> float:
     """The largest value the parameters whose path starts with ``path_start`` allow (``default`` if none)."""
@@ -89,7 +49,7 @@ def grid_spec(problem: OptimizationProblem, res: Resolution) -> GridSpec:
     radius = _upper(problem.parameters, "palm.radius", problem.design.palm.radius)
     top = largest_finger(problem) + max(problem.objective.radii)
     return GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, hand_radius=radius,
-                    hand_top=top, mirror=True)
+                    hand_top=top, mirror=True, goal=problem.objective.goal)
 
 
 class Evaluator:
@@ -113,6 +73,8 @@ class Evaluator:
         self._hand_points: np.ndarray | None = None
         self._triangulation: Any = None
         self._fields: dict[str, Any] = {}
+        self._identities: dict[str, dict[str, list[str]]] = {}
+        self._hand_identity: Any = None
 
     def study(self, designs: Sequence[HandDesign]) -> Study:
         """A study of one series per design (its radii the objective's)."""
@@ -144,24 +106,15 @@ class Evaluator:
         from handeval.study.runner import field_specs, run_fields
 
         specs, keys, _ = field_specs(self.study(designs), self.res.tendon_levels)
+        identities: dict[str, dict[str, list[str]]] = {}
         fields, _ = run_fields(specs, self.session.executor, store=self.session.store, progress=self.session.progress,
-                               summaries=self.field_summaries)
-        self._fields = fields
+                               summaries=self.field_summaries, identities=identities)
+        self._fields, self._identities = fields, identities
         return [{r: keys[(i, r)] for r in self.problem.objective.radii} for i in range(len(designs))]
 
     def field(self, key: str) -> Any:
         """A field of the last :meth:`load_fields` by its key (an xarray Dataset, finger frame)."""
         return self._fields[key]
-
-    def layout_key(self, job: LayoutInput) -> str:
-        from handeval.study.hashing import cache_key
-
-        return cache_key(
-            "optimize-layout", code=_SOURCE, design=dataclasses.replace(job.design, name="layout"), field=job.field_key,
-            radius=job.radius, goal=job.goal, finger_spacing=self.res.finger_spacing, tendon_levels=self.res.tendon_levels,
-            z_anchor=min(self.problem.objective.radii), mirror=self.grid.mirror, level=self.grid.level,
-            hand_points=np.ascontiguousarray(self.hand_points),
-        )
 
     def volumes(self, designs: Sequence[HandDesign], field_keys: Sequence[dict[float, str]], stage: str = "layouts") -> list[dict[float, float] | None]:
         """Region volume (m^3) per radius of each design, on the fields of the last :meth:`load_fields`.
@@ -169,17 +122,25 @@ class Evaluator:
         ``field_keys[i]`` are the field keys of ``designs[i]``'s finger. A design
         whose layout task failed gets None.
         """
-        from handeval.study.runner import LayoutContext
+        from handeval.study.layout_results import layout_key, points_identity, summary_from_dataset
+        from handeval.study.runner import LayoutContext, LayoutJob, layout_task, region_settings
         from handeval.study.stage import Task
 
         if not designs:
             return []
-        goal = self.problem.objective.goal
-        jobs = [LayoutInput(d, keys[r], r, goal) for d, keys in zip(designs, field_keys) for r in self.problem.objective.radii]
-        tasks = [Task(self.layout_key(j), layout_volume, j, label=f"r={j.radius * 1e3:g} mm") for j in jobs]
+        if self._hand_identity is None:
+            self._hand_identity = points_identity(self.hand_points)
+        settings = region_settings(self.study([self.problem.design]))
+        # one name for every design, so that equal layouts share their stored result (the name is in the key)
+        named = [d.replace(name=self.problem.design.name) for d in designs]
+        jobs = [LayoutJob(i, d, keys[r], r) for i, (d, keys) in enumerate(zip(named, field_keys))
+                for r in self.problem.objective.radii]
+        tasks = [Task(layout_key(field=self._identities[j.field_key], design=j.design, radius=j.radius,
+                                 hand_points=self._hand_identity, region=settings),
+                      layout_task, j, label=f"layout {designs[j.case_index].name}, r={j.radius * 1e3:g} mm") for j in jobs]
         used = {j.field_key for j in jobs}
         context = LayoutContext.build(self.hand_points, self.triangulation, {k: self._fields[k] for k in used},
-                                      self.grid.level)
+                                      self.grid.level, self.grid.goal)
         results = self.session.run(stage, tasks, shared=context)
         self.layouts_evaluated += len(jobs)
         out: list[dict[float, float] | None] = []
@@ -187,7 +148,7 @@ class Evaluator:
         for i in range(len(designs)):
             chunk = results[i * n : (i + 1) * n]
             out.append(None if any(r is None for r in chunk)
-                       else {j.radius: float(r.attrs["volume_m3"]) for j, r in zip(jobs[i * n : (i + 1) * n], chunk)})
+                       else {j.radius: float(summary_from_dataset(r)["volume_m3"]) for j, r in zip(jobs[i * n : (i + 1) * n], chunk)})
         return out
 
     def evaluate(self, designs: Sequence[HandDesign], stage: str = "layouts") -> list[dict[float, float] | None]:

@@ -16,7 +16,7 @@ An optimisation file (TOML; docs/optimize.md, ``examples/optimize_paper_hand.tom
     weights = [1, 1, 1, 1]                # default equal
     combine = "weighted-mean"             # or "worst"
     normalise = "base"                    # volumes / the base design's (or "object": / the sphere's volume)
-    goal = "stable"                       # the acquisition measure: "stable" or "paper"
+    goal = "stable"                       # the acquisition measure: "stable" (default) or "paper"
 
     [constraints]
     finger_contact = "rest"               # forbid finger-finger contact: "rest" (default), "closing" (along the
@@ -58,6 +58,7 @@ from handeval.design.errors import DesignError
 from handeval.design.toml_format import load_design, read_toml_file
 from handeval.design.types import HandDesign
 from handeval.design.units import parse_list, parse_scalar
+from handeval.region.goal import DEFAULT_GOAL, GOAL_NAMES
 from handeval.study.sweep import DISPLAY_UNITS, _finish, _table, paper_layout_of, path_dimension, set_value
 
 SAMPLERS = ("tpe", "cmaes", "random")
@@ -177,14 +178,15 @@ class Objective:
         Each volume divided by the base design's volume for that object (at the same resolution;
         the sphere's volume where the base design's is 0), or by the sphere's volume.
     goal : {"stable", "paper"}
-        The acquisition measure (``handeval.region.goal_for``; "paper" is :class:`~handeval.region.PalmGoal`).
+        The acquisition measure (:func:`handeval.region.goal_for`): "stable" (default) counts paths that end
+        at a stable rest against the palm; "paper" is the paper's disc (:class:`~handeval.region.PalmGoal`).
     """
 
     radii: tuple[float, ...]
     weights: tuple[float, ...]
     combine: str = "weighted-mean"
     normalise: str = "base"
-    goal: str = "paper"
+    goal: str = DEFAULT_GOAL
 
     def value(self, normalised: "dict[float, float]") -> float:
         """The objective from the normalised volume of each radius."""
@@ -397,7 +399,7 @@ def parameter_from_toml(path: str, raw: Any, design: HandDesign) -> SearchParame
     return SearchParameter(path, dimension, low, high, step)
 
 
-def objective_from_toml(data: Any, design: HandDesign, default_goal: str) -> Objective:
+def objective_from_toml(data: Any, design: HandDesign) -> Objective:
     table = _table(data, "objective")
     if "object_radii" in table:
         radii = parse_list(table.pop("object_radii"), "length", "objective.object_radii")
@@ -412,11 +414,9 @@ def objective_from_toml(data: Any, design: HandDesign, default_goal: str) -> Obj
         raise DesignError("objective.weights", weights, f"{len(radii)} weights >= 0, not all 0 (one per radius)")
     combine = _choice(table, "combine", "objective", "weighted-mean", COMBINES)
     normalise = _choice(table, "normalise", "objective", "base", NORMALISATIONS)
-    goal = table.pop("goal", default_goal)
-    from handeval.optimize.goals import goal_names
-
-    if goal not in goal_names():
-        raise DesignError("objective.goal", goal, f"one of {', '.join(goal_names())}")
+    goal = table.pop("goal", DEFAULT_GOAL)
+    if goal not in GOAL_NAMES:
+        raise DesignError("objective.goal", goal, f"one of {', '.join(GOAL_NAMES)}")
     _finish(table, "objective")
     return Objective(tuple(radii), tuple(float(w) for w in weights), combine, normalise, goal)
 
@@ -473,8 +473,6 @@ def search_from_toml(data: Any) -> SearchSettings:
 
 def problem_from_dict(data: dict[str, Any], base_dir: Path, default_name: str = "optimize", source: str = "") -> OptimizationProblem:
     """An :class:`OptimizationProblem` from parsed TOML; the design path is relative to ``base_dir``."""
-    from handeval.optimize.goals import default_goal
-
     root = _table(data, "")
     name = root.pop("name", default_name)
     if not isinstance(name, str) or not name.strip():
@@ -487,7 +485,7 @@ def problem_from_dict(data: dict[str, Any], base_dir: Path, default_name: str = 
     if not raw_parameters:
         raise DesignError("parameters", {}, "at least one parameter to search")
     parameters = tuple(parameter_from_toml(path, raw, design) for path, raw in raw_parameters.items())
-    objective = objective_from_toml(root.pop("objective", {}), design, default_goal())
+    objective = objective_from_toml(root.pop("objective", {}), design)
     constraints = constraints_from_toml(root.pop("constraints", {}))
     search = search_from_toml(root.pop("search", {}))
     _finish(root, "")
