@@ -204,7 +204,8 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
         gain = w.confirmed_value / c.baseline.confirmed_value - 1 if c.baseline.confirmed_value > 0 else math.nan
         if c.gain_survived:
             lines += ["", f"**Winner: {w.label}** ({_layout_text(w.design)}): confirmed objective {_fmt(w.confirmed_value)} "
-                      f"against the baseline's {_fmt(c.baseline.confirmed_value)} ({gain * 100:+.1f} %). "
+                      f"against the baseline's {_fmt(c.baseline.confirmed_value)} "
+                      f"({f'{gain * 100:+.1f} %' if math.isfinite(gain) else 'whose region is empty'}). "
                       f"`best_design.toml` is this design."]
         else:
             lines += ["", f"**No confirmed gain**: `best_design.toml` is the baseline, {c.baseline.label}, confirmed "
