@@ -193,3 +193,8 @@ BROWSER_MIN_COLOURS = 16
 # 3-D scene still shows its shaded axis planes (about a quarter of the scene), so 2% is
 # far below a drawn one and far above a blank one (0).
 BROWSER_MIN_INK_FRACTION = 0.02
+
+# --- optimize ------------------------------------------------------------------
+# The toy objective (a smooth Gaussian peak over theta and s) is reached to within this fraction
+# by 32 seeded TPE trials: a sampler's resolution at that budget, not physics.
+OPTIMIZE_TOY_REL = 0.05

@@ -1,0 +1,158 @@
+"""Region volumes of many designs at one resolution, through the study's executor and result store.
+
+A batch of designs costs, per distinct finger design and object radius, one
+single-finger field (the study runner's field stage: chunks keyed by content,
+so a finger seen before, in this run or any other study on the same store, is
+not simulated again), and per design and radius one *layout task*: the study
+runner's own (``handeval.study.runner.layout_task``, stored under
+``handeval.study.layout_results.layout_key``): superposition of that field at
+the design's fingers and the acquisition region, under both goals, on hand
+points shared by every design (triangulated once). So a resumed search, or a
+layout ``handeval study`` already computed on the same points, costs nothing.
+
+The hand points are fixed for a problem and resolution: within the largest
+palm radius and up to the longest finger the parameter bounds allow, so that
+every design is measured on the same points whatever the batch holds.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from handeval.design.types import HandDesign
+from handeval.optimize.problem import OptimizationProblem, Resolution, SearchParameter
+from handeval.study.sweep import GridSpec, Series, Study
+
+def _upper(parameters: Sequence[SearchParameter], path_start: str, default: float) -> float:
+    """The largest value the parameters whose path starts with ``path_start`` allow (``default`` if none)."""
+    values = [max(p.choices) if p.choices is not None else p.high
+              for p in parameters if p.path.startswith(path_start) and p.dimension]
+    return max([default, *values])
+
+
+def largest_finger(problem: OptimizationProblem) -> float:
+    """The longest finger plus base height the bounds allow, m (capped by ``total_length_max``)."""
+    design = problem.design
+    total = 0.0
+    for i, phalanx in enumerate(design.finger.phalanges):
+        total += max(_upper(problem.parameters, f"finger.phalanges[{i}].length", phalanx.length),
+                     _upper(problem.parameters, "finger.phalanges[*].length", phalanx.length))
+    if problem.constraints.total_length_max is not None:
+        total = min(total, problem.constraints.total_length_max)
+    return total + _upper(problem.parameters, "palm.base_height", design.palm.base_height)
+
+
+def grid_spec(problem: OptimizationProblem, res: Resolution) -> GridSpec:
+    """The study grid of ``res`` with hand points fixed for every design of ``problem``."""
+    radius = _upper(problem.parameters, "palm.radius", problem.design.palm.radius)
+    top = largest_finger(problem) + max(problem.objective.radii)
+    return GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, hand_radius=radius,
+                    hand_top=top, mirror=True, goal=problem.objective.goal)
+
+
+class Evaluator:
+    """Volumes of designs at one resolution (see the module docstring).
+
+    Parameters
+    ----------
+    problem : OptimizationProblem
+    res : Resolution
+    session : handeval.study.StudySession
+        Its executor, store and progress run every stage.
+    """
+
+    def __init__(self, problem: OptimizationProblem, res: Resolution, session: Any):
+        self.problem = problem
+        self.res = res
+        self.session = session
+        self.grid = grid_spec(problem, res)
+        self.field_summaries: list[dict[str, Any]] = []
+        self.layouts_evaluated = 0
+        self._hand_points: np.ndarray | None = None
+        self._triangulation: Any = None
+        self._fields: dict[str, Any] = {}
+        self._identities: dict[str, dict[str, list[str]]] = {}
+        self._hand_identity: Any = None
+
+    def study(self, designs: Sequence[HandDesign]) -> Study:
+        """A study of one series per design (its radii the objective's)."""
+        series = tuple(Series(f"d{i}", d, self.problem.objective.radii) for i, d in enumerate(designs))
+        return Study(f"{self.problem.name}-{self.res.name}", series, self.grid)
+
+    @property
+    def hand_points(self) -> np.ndarray:
+        """(n, 3) m, hand frame: the points every design is measured on."""
+        if self._hand_points is None:
+            from handeval.study.runner import hand_point_set
+
+            self._hand_points = hand_point_set(self.study([self.problem.design]))
+        return self._hand_points
+
+    @property
+    def triangulation(self) -> Any:
+        if self._triangulation is None:
+            from handeval.region import Triangulation
+
+            self._triangulation = Triangulation(self.hand_points)
+        return self._triangulation
+
+    def load_fields(self, designs: Sequence[HandDesign]) -> list[dict[float, str]]:
+        """Compute (or take from the store) the finger fields of ``designs``; their keys per design and radius.
+
+        Only the fields of the latest call are kept in memory.
+        """
+        from handeval.study.runner import field_specs, run_fields
+
+        specs, keys, _ = field_specs(self.study(designs), self.res.tendon_levels)
+        identities: dict[str, dict[str, list[str]]] = {}
+        fields, _ = run_fields(specs, self.session.executor, store=self.session.store, progress=self.session.progress,
+                               summaries=self.field_summaries, identities=identities)
+        self._fields, self._identities = fields, identities
+        return [{r: keys[(i, r)] for r in self.problem.objective.radii} for i in range(len(designs))]
+
+    def field(self, key: str) -> Any:
+        """A field of the last :meth:`load_fields` by its key (an xarray Dataset, finger frame)."""
+        return self._fields[key]
+
+    def volumes(self, designs: Sequence[HandDesign], field_keys: Sequence[dict[float, str]], stage: str = "layouts") -> list[dict[float, float] | None]:
+        """Region volume (m^3) per radius of each design, on the fields of the last :meth:`load_fields`.
+
+        ``field_keys[i]`` are the field keys of ``designs[i]``'s finger. A design
+        whose layout task failed gets None.
+        """
+        from handeval.study.layout_results import layout_key, points_identity, summary_from_dataset
+        from handeval.study.runner import LayoutContext, LayoutJob, layout_task, region_settings
+        from handeval.study.stage import Task
+
+        if not designs:
+            return []
+        if self._hand_identity is None:
+            self._hand_identity = points_identity(self.hand_points)
+        settings = region_settings(self.study([self.problem.design]))
+        # one name for every design, so that equal layouts share their stored result (the name is in the key)
+        named = [d.replace(name=self.problem.design.name) for d in designs]
+        jobs = [LayoutJob(i, d, keys[r], r) for i, (d, keys) in enumerate(zip(named, field_keys))
+                for r in self.problem.objective.radii]
+        tasks = [Task(layout_key(field=self._identities[j.field_key], design=j.design, radius=j.radius,
+                                 hand_points=self._hand_identity, region=settings),
+                      layout_task, j, label=f"layout {designs[j.case_index].name}, r={j.radius * 1e3:g} mm") for j in jobs]
+        used = {j.field_key for j in jobs}
+        context = LayoutContext.build(self.hand_points, self.triangulation, {k: self._fields[k] for k in used},
+                                      self.grid.level, self.grid.goal)
+        results = self.session.run(stage, tasks, shared=context)
+        self.layouts_evaluated += len(jobs)
+        out: list[dict[float, float] | None] = []
+        n = len(self.problem.objective.radii)
+        for i in range(len(designs)):
+            chunk = results[i * n : (i + 1) * n]
+            out.append(None if any(r is None for r in chunk)
+                       else {j.radius: float(summary_from_dataset(r)["volume_m3"]) for j, r in zip(jobs[i * n : (i + 1) * n], chunk)})
+        return out
+
+    def evaluate(self, designs: Sequence[HandDesign], stage: str = "layouts") -> list[dict[float, float] | None]:
+        """Fields and volumes of ``designs`` in two stages."""
+        keys = self.load_fields(designs)
+        return self.volumes(designs, keys, stage)
+
