@@ -253,8 +253,10 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
     best_layout = paper_layout_of(layouts[index])
     label = "base design" if best_layout is None else (
         f"base design at its best grid layout (theta {math.degrees(best_layout[0]):.4g} deg, s {best_layout[1] * 1e3:.4g} mm)")
+    base_volumes = volumes[index]
+    assert base_volumes is not None  # scored holds evaluated layouts only
     baseline = Candidate(label, layouts[index].replace(name=f"{problem.design.name}_baseline"), None, math.nan,
-                         volumes[index], superposed_value=value)
+                         base_volumes, superposed_value=value)
 
     trials = top_trials(problem, result)
     designs = [design_with(problem.design, dict(t.params), name=f"{problem.name}_trial{t.number}") for t in trials]
@@ -287,7 +289,7 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
                          f"baseline's {baseline.confirmed_value:.4g} ({winner.method}); the gain did not survive")
         winner = baseline
 
-    direct = None
+    direct: dict[str, Any] | None = None
     if settings.direct_test and winner is not baseline:
         radius = settings.direct_radius
         if radius is None:

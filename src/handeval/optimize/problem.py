@@ -52,7 +52,7 @@ import dataclasses
 import math
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from handeval.design.errors import DesignError
 from handeval.design.toml_format import load_design, read_toml_file
@@ -307,7 +307,8 @@ def with_shape(design: HandDesign, shape: str) -> HandDesign:
             phalanges.append(dataclasses.replace(p, shape="box", width=size, depth=size, diameter=None))
         else:
             size = p.depth if p.depth is not None else p.diameter
-            phalanges.append(dataclasses.replace(p, shape=shape, diameter=size, width=None, depth=None))
+            # shape is one of the validated categorical choices (cylinder or capsule here)
+            phalanges.append(dataclasses.replace(p, shape=cast(Any, shape), diameter=size, width=None, depth=None))
     return design.replace(finger=dataclasses.replace(design.finger, phalanges=tuple(phalanges)))
 
 

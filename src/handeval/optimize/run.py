@@ -52,7 +52,8 @@ def optimize(problem: OptimizationProblem, out_dir: str | Path, session: Any, *,
         start = time.perf_counter()
         results.append(run_search(problem, out, session, sampler="random", log=log))
         timings["random search"] = time.perf_counter() - start
-    confirmation, panels = None, []
+    confirmation = None
+    panels: list[Any] = []
     if problem.search.confirm_top > 0 and results[0].best is not None:
         start = time.perf_counter()
         confirmation = confirm(problem, results[0], session, log=log)

@@ -363,15 +363,17 @@ class Search:
                     continue
                 value = objective_value(self.problem, vol, self.reference)
                 studies[f].tell(trial, value)
-                if best[f] is None or value > best[f][0]:
+                current = best[f]
+                if current is None or value > current[0]:
                     best[f] = (value, dict(trial.params), vol)
         out: list[tuple[float | None, dict[str, Any]]] = []
         for f in range(len(fingers)):
             attrs: dict[str, Any] = {"layouts": inner, "layouts_infeasible": infeasible[f]}
-            if best[f] is None:
+            entry = best[f]
+            if entry is None:
                 out.append((None, {**attrs, "reason": "no feasible layout found by the inner search"}))
                 continue
-            value, params, vol = best[f]
+            value, params, vol = entry
             out.append((value, {**attrs, "layout": params, "volumes": {repr(r): v for r, v in vol.items()}}))
         return out
 

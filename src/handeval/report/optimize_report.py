@@ -75,7 +75,7 @@ def slices_figure(out_dir: Path, problem: Any, result: Any) -> Path:
     floor = np.nanmin(values) if np.any(feasible) else 0.0
     for k, p in enumerate(problem.parameters):
         ax = axes[k // cols][k % cols]
-        x = [p.display(t.params.get(p.path, math.nan)) for t in result.trials]
+        x: Any = [p.display(t.params.get(p.path, math.nan)) for t in result.trials]
         if p.choices is not None and isinstance(p.choices[0], str):
             codes = {c: i for i, c in enumerate(p.choices)}
             x = [codes.get(v, math.nan) for v in x]
