@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from handeval.cli.app import app, output_path
-from handeval.study import cli_options as opt
+from handeval.cli import options as opt
 
 
 @app.command("optimize")
@@ -27,6 +27,13 @@ def optimize_command(
     regions.png, report.md and report.html (the regions interactive) into OUTPUT.
     """
     from handeval.design.errors import DesignError
+    from handeval.study.executors import check_executor_options
+
+    # the arguments first (one line, exit 2, nothing written), then the heavy imports
+    if trials is not None and trials < 1:
+        raise DesignError("--trials", trials, "at least one trial")
+    check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
+
     from handeval.optimize.problem import load_problem
     from handeval.optimize.run import optimize
     from handeval.report.optimize_report import write_optimize_outputs
@@ -34,8 +41,6 @@ def optimize_command(
 
     problem = load_problem(problem_file)
     if trials is not None:
-        if trials < 1:
-            raise DesignError("--trials", trials, "at least one trial")
         problem = problem.with_search(trials=trials)
     folder = output_path(output, folder=True)
     log = (lambda line: None) if quiet else (lambda line: typer.echo(line, err=True))
