@@ -74,8 +74,11 @@ class Rests:
         that leave, and for rests with no ring).
     inward_share : (k,) float
         Of the palm-level vertices of a rest's end elements where the force
-        along the palm is above the sink threshold, the share where it points
-        towards the rest (NaN where not computed; 1 when none has such a force).
+        along the palm is above the sink threshold (and outside the friction
+        cone), the share where it points towards the rest (NaN where not
+        computed). When no vertex has such a force the rest is neutral: 0
+        frictionless (nothing draws the object there), 1 with friction (the
+        cone holds it everywhere).
     stable : (k,) bool
         At the palm, not leaving, and ``stable_fraction >= threshold``.
     basin_volume : (k,) float, m^3 (m^2 in 2-D)
@@ -249,11 +252,14 @@ def find_rests(
     leaving = exits[terminal] & (successor[terminal] < 0)
     basin = np.bincount(comp[valid_idx], weights=vol[valid_idx], minlength=n_comp)
 
-    # Components whose places share a vertex (and are of one kind, leaving or staying) are one rest:
-    # the components of the bipartite graph component -- vertex of its place (leaving components
-    # link to a second copy of the vertices, so the kinds never join).
-    vertex_node = n_comp + tri.simplices[place] + np.where(leaving, tri.n_points, 0)[:, None]  # (n_comp, d+1)
-    n_nodes = n_comp + 2 * tri.n_points
+    # Components whose places share a vertex (and are of one kind) are one rest: the components of the
+    # bipartite graph component -- vertex of its place, with one copy of the vertices per kind.
+    # Three kinds never join: paths that stay (pressed, held), paths that leave, and paths that end in a
+    # sink (no force: a plateau where nothing holds the object must not lend its volume to a seat beside it).
+    sink_place = (np.linalg.norm(force[place], axis=1) <= threshold) & ~leaving
+    kind = np.where(leaving, 1, np.where(sink_place, 2, 0))
+    vertex_node = n_comp + tri.simplices[place] + (kind * tri.n_points)[:, None]  # (n_comp, d+1)
+    n_nodes = n_comp + 3 * tri.n_points
     link = sp.csr_matrix(
         (np.ones(n_comp * dp1, dtype=np.int8), (np.repeat(np.arange(n_comp), dp1), vertex_node.ravel())),
         shape=(n_nodes, n_nodes),
@@ -370,8 +376,10 @@ def _inward_share(
     inward = counted & (np.einsum("ij,ij->i", along, offset) < 0)
     n_counted = np.bincount(r[counted], minlength=k)
     n_inward = np.bincount(r[inward], minlength=k)
+    # No vertex with a force along the palm: frictionless, a neutral rest (nothing draws the object
+    # there: a plateau), not a stable one; with friction, every vertex inside the cone holds the object.
     with np.errstate(invalid="ignore", divide="ignore"):
-        share = np.where(n_counted > 0, n_inward / np.maximum(n_counted, 1), 1.0)
+        share = np.where(n_counted > 0, n_inward / np.maximum(n_counted, 1), 1.0 if friction > 0 else 0.0)
     out[at_palm] = share[at_palm]
     return out
 

@@ -120,9 +120,8 @@ def box_ratio(rows: Sequence[dict[str, Any]], cylinder: str = "cylinder", box: s
         box_by_s = {r["s_mm"]: r["volume_cm3"] for r in bx}
         cyl_best_s = max(sorted(cyl_by_s), key=lambda s: cyl_by_s[s])
         box_best_s = max(sorted(box_by_s), key=lambda s: box_by_s[s])
-        best_ratio = box_by_s[box_best_s] / cyl_by_s[cyl_best_s] if cyl_by_s[cyl_best_s] > 0 else math.nan
-        same_s = box_by_s.get(cyl_best_s, math.nan)
-        same_ratio = same_s / cyl_by_s[cyl_best_s] if cyl_by_s[cyl_best_s] > 0 else math.nan
+        best_ratio = _ratio(box_by_s[box_best_s], cyl_by_s[cyl_best_s])
+        same_ratio = _ratio(box_by_s.get(cyl_best_s, math.nan), cyl_by_s[cyl_best_s])
         per_radius[radius] = {
             "cylinder_best_s_mm": float(cyl_best_s),
             "cylinder_volume_cm3": float(cyl_by_s[cyl_best_s]),
@@ -137,6 +136,13 @@ def box_ratio(rows: Sequence[dict[str, Any]], cylinder: str = "cylinder", box: s
         "threshold": BOX_MUCH_LARGER,
         "agrees": bool(ratios and min(ratios) >= BOX_MUCH_LARGER),
     }
+
+
+def _ratio(box: float, cylinder: float) -> float:
+    """box / cylinder volume; infinite when only the box acquires anything, NaN when neither does."""
+    if cylinder > 0:
+        return box / cylinder
+    return math.inf if box > 0 else math.nan
 
 
 def paper_findings(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
