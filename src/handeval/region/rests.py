@@ -41,6 +41,12 @@ from scipy.sparse.csgraph import connected_components
 
 from handeval.region.triangulation import Triangulation
 
+#: A stable rest needs more than this share of its palm-level vertices pushing towards it along the
+#: palm: a majority. At a saddle half of them push away; at a corner where paths only stall, most of
+#: them. (Not the ring's 3/4: a rest on a coarse grid has few vertices, e.g. 3 on Analysis I's 20 mm grid,
+#: and the element-wise rest position is off by up to an element, which turns one of them.)
+INWARD_MAJORITY = 0.5
+
 #: Kinds of a rest (see :attr:`Rests.kind`): its paths leave the sampled space; they end where
 #: no force acts (the hand lets go of the object); they end at a rest the field holds.
 REST_KINDS = ("leaves", "free", "rest")
@@ -225,9 +231,9 @@ def find_rests(
     clearance : float, m
         A rest is at the palm when it lies at most this far from ``seat_height``.
     stable_fraction : float
-        Volume fraction of the ring that must flow into a stable rest, and
-        share of the rest's palm-level vertices whose force along the palm
-        points towards it.
+        Volume fraction of the ring that must flow into a stable rest (and more
+        than :data:`INWARD_MAJORITY` of the rest's palm-level vertices must
+        push towards it along the palm).
     point_force : (n, d) float, N, optional
         The field at the points (the vertex forces the element forces are means
         of); without it the inward test is skipped.
@@ -321,7 +327,7 @@ def find_rests(
     if at_palm.any() and point_force is not None:
         inward = _inward_share(tri, place, rest, at_palm, position, point_force, palm_center, palm_normal,
                                seat_height, clearance, threshold, friction)
-    converging = np.nan_to_num(inward, nan=1.0) >= stable_fraction
+    converging = np.nan_to_num(inward, nan=1.0) > INWARD_MAJORITY
     stable = at_palm & (np.nan_to_num(fraction, nan=0.0) >= stable_fraction) & converging
     end_element = np.full(m, -1, dtype=np.int64)
     end_element[valid] = place[comp[valid]]
