@@ -148,8 +148,12 @@ def write_paper_report(
         f"{', '.join(_f(v) for v in scat['volumes_cm3'])} | {_pct(scat['spread'])} |")
     add("")
     target = 0.02
-    add(f"Target for scattered points: spread below {_pct(target)}: "
-        f"{'met' if scat['spread'] < target else '**not met**'}.")
+    if not scat["volume_cm3"] > 0:
+        add("The region of this layout is empty on the scattered points: there are no sectors to compare, and the "
+            "grid artefact **cannot be measured** here (an empty region is not a symmetric one).")
+    else:
+        add(f"Target for scattered points: spread below {_pct(target)}: "
+            f"{'met' if scat['spread'] < target else '**not met**'}.")
     add("")
 
     add("## Convergence")
