@@ -67,9 +67,13 @@ def test_verdicts_are_computed_from_each_readings_own_results(readings_run):
 def test_the_readings_differ_where_they_should(readings_run):
     """Different fingers, sizes, tilts and heights give different results (a run that ignored a reading would not)."""
     tables = {name: read_csv(readings_run / name / "results.csv") for name in READING_NAMES}
-    base = [(r["series"], r["theta_deg"], r["s_mm"], r["volume_cm3"]) for r in tables["as-written"]]
+    # both goals' volumes: at the test resolution every stable region may be empty in two readings alike
+    def key(r):
+        return (r["series"], r["theta_deg"], r["s_mm"], r["volume_stable_cm3"], r["volume_paper_cm3"])
+
+    base = [key(r) for r in tables["as-written"]]
     for name in READING_NAMES[1:]:
-        rows = [(r["series"], r["theta_deg"], r["s_mm"], r["volume_cm3"]) for r in tables[name]]
+        rows = [key(r) for r in tables[name]]
         assert rows != base, name
     assert max(r["s_mm"] for r in tables["as-written"]) > 70.0  # the sweep goes past the paper's range
 
