@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 import html.parser
 
 import pytest
@@ -124,3 +125,13 @@ def test_an_image_outside_the_folder_is_refused(tmp_path):
         write_html_report(tmp_path / "run", title="t", figures=[outside])
     with pytest.raises(ValueError, match="expected a ReportFigure"):
         write_html_report(tmp_path / "run", title="t", figures=[42])
+
+
+def test_a_relative_output_folder_takes_its_figures_as_the_commands_name_them(tmp_path, monkeypatch):
+    """`handeval paper -o out/paper` names its figures out/paper/fig9.png (relative to the working directory)."""
+    monkeypatch.chdir(tmp_path)
+    out = Path("out") / "paper"
+    out.mkdir(parents=True)
+    (out / "fig9.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    page = write_html_report(out, title="t", markdown="# t\n", figures=[out / "fig9.png", Path("fig9.png")])
+    assert page.read_text().count('src="fig9.png"') == 2

@@ -204,7 +204,9 @@ def _figure_html(out_dir: Path, item: ReportFigure, index: int) -> str:
 
 
 def _local_name(out_dir: Path, path: Path) -> str:
-    full = path if path.is_absolute() else out_dir / path
+    # a relative path names a file in the output folder, or one relative to the working directory
+    # (as the commands pass their outputs when -o is relative, e.g. out/paper/fig9.png)
+    full = path if path.is_absolute() or (path.is_file() and not (out_dir / path).is_file()) else out_dir / path
     try:
         rel = full.resolve().relative_to(out_dir.resolve())
     except ValueError:
