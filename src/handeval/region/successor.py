@@ -446,13 +446,15 @@ def _prefer_walls_at_start(
     the force along the palm moves it on. The wall comes first: the force is
     projected onto the palm, and the object slides on. Rewrites ``face`` in place.
     """
-    # The rows whose ray leaves within round-off of where it is (the chosen face's coordinate ~ 0).
-    lam_all = np.einsum("ekj,ej->ek", grad, x - v0)
-    lam_all[:, 0] += 1.0
-    rows = np.flatnonzero(np.take_along_axis(lam_all, face[:, None], axis=1)[:, 0] <= ON_FACE_LAMBDA)
+    # The rows whose ray leaves within round-off of where it is: the chosen face's coordinate, step x its
+    # falling rate (the clamped coordinate _leaving_face divided), is ~ 0. Only those rows are looked at.
+    rate_at = np.take_along_axis(neg_rate, face[:, None], axis=1)[:, 0]
+    with np.errstate(invalid="ignore"):
+        rows = np.flatnonzero(step * rate_at <= ON_FACE_LAMBDA)
     if not len(rows):
         return
-    lam = lam_all[rows]
+    lam = np.einsum("ekj,ej->ek", grad[rows], x[rows] - v0[rows])
+    lam[:, 0] += 1.0
     # Faces the ray leaves through at once: on the face with a falling coordinate.
     at_once = (lam <= ON_FACE_LAMBDA) & (floor[rows] == 0.0) & (neg_rate[rows] > 0.0)
     walls = (face_code[el[rows, None] * dp1 + np.arange(dp1)] & 1).astype(bool)
