@@ -207,6 +207,26 @@ def _where(mask: np.ndarray, centroids: np.ndarray, volume: np.ndarray, design: 
     }
 
 
+def region_overlap(method1: np.ndarray, method3: np.ndarray, volume: np.ndarray) -> dict[str, float]:
+    """Volumes (m^3) of two element masks (m,) and of their overlap; Jaccard, precision and recall of method 3.
+
+    Precision: the share of method 3's volume that method 1 acquires; recall: the share of method 1's
+    volume that method 3 predicts (NaN when the divisor is 0); Jaccard NaN when both are empty.
+    """
+    from handeval.methods.superposition import region_jaccard
+
+    both = float(volume[method1 & method3].sum())
+    v1, v3 = float(volume[method1].sum()), float(volume[method3].sum())
+    return {
+        "method1_volume": v1,
+        "method3_volume": v3,
+        "both_volume": both,
+        "jaccard": region_jaccard(method1, method3, volume),
+        "precision": both / v3 if v3 > 0 else math.nan,
+        "recall": both / v1 if v1 > 0 else math.nan,
+    }
+
+
 def region_comparison(
     design: HandDesign,
     object_radius: float,
@@ -236,7 +256,6 @@ def region_comparison(
         The Coulomb coefficient of the case: under the stable goal the object
         sticks on the palm inside the friction cone.
     """
-    from handeval.methods.superposition import region_jaccard
     from handeval.region import Triangulation, acquisition_region, goal_for
 
     tri = triangulation or Triangulation(points)
@@ -261,8 +280,7 @@ def region_comparison(
     vertices = np.unique(simplices[only3])
     vertices = vertices[~acquired[vertices]]
     outcomes = {name: int(np.sum(outcome[vertices] == code)) for code, name in OUTCOME_NAMES.items()}
-    both = float(vol[m1 & m3].sum())
-    v1, v3 = float(vol[m1].sum()), float(vol[m3].sum())
+    overlap = region_overlap(m1, m3, vol)
     return RegionComparison(
         method1=m1,
         method3=m3,
@@ -270,12 +288,12 @@ def region_comparison(
         element_volume=vol,
         centroids=centroids,
         goal=goal,
-        jaccard=region_jaccard(m1, m3, vol),
-        precision=both / v3 if v3 > 0 else math.nan,
-        recall=both / v1 if v1 > 0 else math.nan,
-        method1_volume=float(vol[m1].sum()),
-        method3_volume=float(vol[m3].sum()),
-        both_volume=float(vol[m1 & m3].sum()),
+        jaccard=overlap["jaccard"],
+        precision=overlap["precision"],
+        recall=overlap["recall"],
+        method1_volume=overlap["method1_volume"],
+        method3_volume=overlap["method3_volume"],
+        both_volume=overlap["both_volume"],
         method3_only_volume=float(vol[only3].sum()),
         method1_only_volume=float(vol[only1].sum()),
         excluded_method1=int((failed & ~region.excluded).sum()),

@@ -264,18 +264,17 @@ def _counts(outcome: np.ndarray) -> dict[str, int]:
 
 
 def _reading(m1: np.ndarray, m3: np.ndarray, compared: np.ndarray, tri, case: CrossvalCase, grid: SuiteGrid) -> dict:
-    from handeval.methods.superposition import region_jaccard
+    from handeval.methods.compare import region_overlap
 
     vol = tri.volumes
-    both = float(vol[m1 & m3].sum())
-    v1, v3 = float(vol[m1].sum()), float(vol[m3].sum())
+    overlap = region_overlap(m1, m3, vol)
     return {
-        "method1_volume_cm3": v1 * 1e6,
-        "method3_volume_cm3": v3 * 1e6,
-        "jaccard": region_jaccard(m1, m3, vol),
-        "precision": both / v3 if v3 > 0 else math.nan,
-        "recall": both / v1 if v1 > 0 else math.nan,
-        "nothing_to_compare": bool(v1 == 0 and v3 == 0),
+        "method1_volume_cm3": overlap["method1_volume"] * 1e6,
+        "method3_volume_cm3": overlap["method3_volume"] * 1e6,
+        "jaccard": overlap["jaccard"],
+        "precision": overlap["precision"],
+        "recall": overlap["recall"],
+        "nothing_to_compare": bool(overlap["method1_volume"] == 0 and overlap["method3_volume"] == 0),
         "compared_elements": int(compared.sum()),
         "method3_only_cm3": where_they_disagree(m3 & ~m1, tri.centroids, vol, case.design, case.radius, grid),
         "method1_only_cm3": where_they_disagree(m1 & ~m3, tri.centroids, vol, case.design, case.radius, grid),
