@@ -36,6 +36,11 @@ if TYPE_CHECKING:
 
 #: Height bands for "where": the lower half of the grid (near the palm) and the upper half.
 HEIGHT_BANDS = ("near the palm", "upper half")
+#: Method 1's starts are released this far off the grid, m, in a seeded direction each
+#: (:func:`handeval.methods.direct.direct_test`'s ``symmetry_break``): a start on the palm axis of a
+#: symmetric hand must not stay at a seat the field shows is unstable only because nothing breaks
+#: the symmetry. A fraction of a millimetre, 1/50 of the finest comparison grid (10 mm).
+SYMMETRY_BREAK = 0.2e-3
 
 
 @dataclass(frozen=True)
@@ -238,6 +243,7 @@ def region_comparison(
     triangulation=None,
     goal: str = "stable",
     friction: float = 0.0,
+    held_on_palm: np.ndarray | None = None,
 ) -> RegionComparison:
     """Compare method 1 outcomes and a method 3 field given at the same points.
 
@@ -255,6 +261,12 @@ def region_comparison(
     friction : float
         The Coulomb coefficient of the case: under the stable goal the object
         sticks on the palm inside the friction cone.
+    held_on_palm : (n,) bool or None
+        Method 1's starts at rest on the palm, anywhere on it
+        (:attr:`DirectTestResult.held_on_palm`). Under the stable goal these are
+        method 1's acquired starts, as the stable goal counts a rest anywhere
+        on the palm; the paper's goal keeps ``outcome``'s (its disc). None: the
+        outcome's acquired starts under both goals.
     """
     from handeval.region import Triangulation, acquisition_region, goal_for
 
@@ -264,6 +276,9 @@ def region_comparison(
     )
     simplices = tri.simplices
     acquired = outcome == ACQUIRED
+    if goal == "stable" and held_on_palm is not None:
+        # The stable goal counts a rest anywhere on the palm; so does method 1 then (not only the disc).
+        acquired = np.asarray(held_on_palm, dtype=bool)
     # An element is method 1's when at least half its vertices are acquired: each start stands for
     # the volume around it. (Requiring every vertex shrinks the region by a whole element layer:
     # 2.5 against about 57 cm^3 of acquired starts on a 10 mm grid, see docs/methods.md.)
@@ -555,12 +570,13 @@ def compare_methods(
         tag = case_tag(mu)
         hand = with_friction(design, mu)
         say(f"method 1, mu = {mu:g}: {len(points)} starts")
-        direct = timed(f"method1_{tag}", lambda: direct_test(hand, object_radius=object_radius, starts=points, friction=mu, medium=medium, run=res.run))
+        direct = timed(f"method1_{tag}", lambda: direct_test(hand, object_radius=object_radius, starts=points, friction=mu, medium=medium, run=res.run,
+                                                                   symmetry_break=SYMMETRY_BREAK))
         say(f"method 3 (whole hand), mu = {mu:g}: {len(points)} points")
         field3 = timed(f"method3_{tag}", lambda: force_field(hand, object_radius=object_radius, points=points, tendon_levels=res.tendon_levels, settle=settle))
         force, valid = field3.dataset["force"].values[:, -1], field3.valid[:, -1]
         by_goal = {g: region_comparison(design, object_radius, points, direct.outcome, force, valid, triangulation=tri,
-                                        goal=g, friction=mu)
+                                        goal=g, friction=mu, held_on_palm=direct.held_on_palm)
                    for g in GOAL_NAMES}
         say(f"method 2, mu = {mu:g}: {res.n_directions} directions")
         pull = timed(f"method2_{tag}", lambda: pullout_test(hand, object_radius=object_radius, directions=res.n_directions, friction=mu, medium=medium, pull=res.pull))

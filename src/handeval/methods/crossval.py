@@ -205,7 +205,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     """
     from handeval.field import force_field
     from handeval.field.engine import SettleSettings
-    from handeval.methods.compare import region_comparison
+    from handeval.methods.compare import SYMMETRY_BREAK, region_comparison
     from handeval.methods.direct import direct_test
     from handeval.methods.freebody import with_friction
     from handeval.region import Triangulation
@@ -220,7 +220,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     seconds = {}
     t0 = time.perf_counter()
     m1 = direct_test(hand, object_radius=case.radius, starts=sim_points, friction=case.friction, medium=medium,
-                     run=run, nthread=nthread)
+                     run=run, nthread=nthread, symmetry_break=SYMMETRY_BREAK)
     seconds["method1"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     settle = dataclasses.replace(SettleSettings(), nthread=nthread)
@@ -232,6 +232,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     forces = m3.dataset["force"].values[index] * sign
     valid = m3.valid[index]
     outcome = m1.outcome[index]
+    held_on_palm = m1.held_on_palm[index]
     tri = Triangulation(points)
     out: dict[str, Any] = {
         "name": case.name,
@@ -246,7 +247,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     compared = None
     for goal in ("stable", "paper"):
         cmp = region_comparison(case.design, case.radius, points, outcome, forces[:, -1], valid[:, -1],
-                                triangulation=tri, goal=goal, friction=case.friction)
+                                triangulation=tri, goal=goal, friction=case.friction, held_on_palm=held_on_palm)
         out["readings"][goal] = _reading(cmp.method1, cmp.method3, cmp.compared, tri, case, grid)
         if goal == "stable":
             method1, compared = cmp.method1, cmp.compared

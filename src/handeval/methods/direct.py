@@ -40,6 +40,11 @@ from handeval.model.settings import EngineSettings
 ACQUIRED, HELD, EJECTED, MISSED, FAILED = 0, 1, 2, 3, 4
 OUTCOME_NAMES: dict[int, str] = {ACQUIRED: "acquired", HELD: "held", EJECTED: "ejected", MISSED: "missed", FAILED: "failed"}
 
+#: An object at rest whose centre is at most this far above its seat (one radius above the palm)
+#: touches the palm, m: contact penetrations and gaps at rest are well under a millimetre
+#: (docs/methods.md), a grid spacing is 10 mm or more.
+PALM_CONTACT_GAP = 2e-3
+
 #: Default engine for the free-object methods: the design's stiff contacts at a 1 ms step.
 DEFAULT_ENGINE = EngineSettings(timestep=0.001)
 #: With friction, the notes' advice: a small step, elliptic cones and noslip iterations.
@@ -135,6 +140,23 @@ class DirectTestResult:
         return self.outcome == ACQUIRED
 
     @property
+    def held_on_palm(self) -> np.ndarray:
+        """(n,) bool: at rest on the palm, anywhere on it, with a finger pressing it there.
+
+        The direct test's counterpart of the stable goal, which counts a rest
+        wherever on the palm the hand holds the object, not only in the paper's
+        disc around the palm centre: acquired or held, the object's centre at
+        most :data:`PALM_CONTACT_GAP` above its seat (it touches the palm) and
+        within the palm's radius of the palm axis, and a finger in contact at
+        the end.
+        """
+        at_rest = (self.outcome == ACQUIRED) | (self.outcome == HELD)
+        height = self.final_position[:, 2] - self.object_radius
+        rho = np.hypot(self.final_position[:, 0], self.final_position[:, 1])
+        return (at_rest & (height <= PALM_CONTACT_GAP) & (rho <= self.design.palm.radius)
+                & self.finger_contact.any(axis=1))
+
+    @property
     def valid(self) -> np.ndarray:
         """(n,) bool: starts that did not fail."""
         return self.outcome != FAILED
@@ -186,6 +208,14 @@ def _check_starts(starts: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(starts)):
         raise DesignError("starts", "non-finite values", "finite start positions in m")
     return starts
+
+
+def release_offsets(n: int, distance: float, seed: int = 0) -> np.ndarray:
+    """(n, 3) offsets, m: ``distance`` in the palm plane, in a direction per start drawn from ``default_rng(seed)``."""
+    if distance == 0.0:
+        return np.zeros((n, 3))
+    angle = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, n)
+    return distance * np.column_stack([np.cos(angle), np.sin(angle), np.zeros(n)])
 
 
 def start_overlaps(fm: FreeObjectModel, starts: np.ndarray) -> np.ndarray:
@@ -258,6 +288,8 @@ def direct_test(
     engine: EngineSettings | None = None,
     nthread: int = 1,
     quasi_static: bool = False,
+    symmetry_break: float = 0.0,
+    seed: int = 0,
 ) -> DirectTestResult:
     """Method 1: release a free sphere at each start and classify where it ends.
 
@@ -289,6 +321,16 @@ def direct_test(
         drag) and :data:`QUASI_STATIC_RUN` (a slow ramp) unless ``medium`` or
         ``run`` are given otherwise. The object then moves along the force,
         as method 3's region assumes.
+    symmetry_break : float
+        m. Each start is released this far from where ``starts`` puts it, in the
+        palm plane, in a direction drawn per start from ``numpy.random.default_rng(seed)``
+        (deterministic). A real object is never exactly on a symmetry plane of
+        the hand: without it, a frictionless sphere released on the palm axis of
+        a symmetric hand can stay at an unstable seat because nothing breaks the
+        symmetry. 0 (default): released exactly at ``starts``. The result's
+        ``starts`` are the nominal ones.
+    seed : int
+        Seed of the directions of ``symmetry_break``.
 
     Returns
     -------
@@ -300,6 +342,10 @@ def direct_test(
     check_friction(friction)
     if not object_radius > 0:
         raise DesignError("object_radius", object_radius, "a positive radius in m")
+    if not (np.isfinite(symmetry_break) and 0.0 <= symmetry_break < object_radius):
+        raise DesignError("symmetry_break", symmetry_break, "a distance in m, >= 0 and below the object radius")
+    nominal = starts
+    starts = starts + release_offsets(len(starts), symmetry_break, seed)
     if quasi_static:
         medium = "quasi-static" if medium == "water" else medium
         run = run or QUASI_STATIC_RUN
@@ -373,7 +419,7 @@ def direct_test(
     flags[warned] |= motion.FLAG_WARNING
 
     final = qpos[:, fm.object_qpos][:, :3].copy()
-    final[infeasible] = starts[infeasible]
+    final[infeasible] = nominal[infeasible]
     contact = fm.finger_contact(monitor.last_sensors)
     in_goal = goal.contains(final, PALM_CENTER, PALM_NORMAL) & ~beyond
     through_palm = (final[:, 2] < object_radius - tunnel) & (np.hypot(final[:, 0], final[:, 1]) < fm.design.palm.radius)
@@ -403,7 +449,7 @@ def direct_test(
     reason[unsettled & (flags & motion.FLAG_LIMIT_CYCLE > 0)] = "limit-cycle"
     reason[unsettled & (flags & motion.FLAG_CREEP > 0)] = "creep"
     return DirectTestResult(
-        starts=starts,
+        starts=nominal,
         outcome=outcome,
         reason=reason.astype(str),
         flags=flags,

@@ -10,7 +10,7 @@ import numpy as np
 from handeval.design.errors import DesignError
 from handeval.region.goal import PalmGoal, StableGoal, goal_elements_from_points
 from handeval.region.reach import reaches_goal
-from handeval.region.rests import Rests, find_rests
+from handeval.region.rests import PALM_HEIGHT_TOLERANCE_M, Rests, find_rests
 from handeval.region.successor import LOOKAHEAD, element_forces, successors
 from handeval.region.triangulation import Triangulation, _validated_points
 
@@ -331,9 +331,6 @@ def acquisition_region(
         rests=rests,
     )
 
-
-#: Round-off allowance when a hull face is tested against the palm height, m.
-PALM_HEIGHT_TOLERANCE_M = 1e-9
 
 
 def wall_faces(

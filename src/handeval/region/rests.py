@@ -47,6 +47,10 @@ from handeval.region.triangulation import Triangulation
 #: and the element-wise rest position is off by up to an element, which turns one of them.)
 INWARD_MAJORITY = 0.5
 
+#: Round-off allowance when a point is tested against the palm height (the palm's wall faces, the
+#: vertices where friction acts), m.
+PALM_HEIGHT_TOLERANCE_M = 1e-9
+
 #: Kinds of a rest (see :attr:`Rests.kind`): its paths leave the sampled space; they end where
 #: no force acts (the hand lets go of the object); they end at a rest the field holds.
 REST_KINDS = ("leaves", "free", "rest")
@@ -85,8 +89,17 @@ class Rests:
         computed). When no vertex has such a force the rest is neutral: 0
         frictionless (nothing draws the object there), 1 with friction (the
         cone holds it everywhere).
+    sticks : (k,) bool
+        With friction: the rest is at the palm and friction holds the object
+        there. At least one palm-level vertex of its end elements is pressed
+        onto the palm (by more than the sink threshold) with its force along
+        the palm inside the friction cone: the object placed there does not
+        move, and the paths that end at the rest ended by sticking. Always
+        False frictionless.
     stable : (k,) bool
-        At the palm, not leaving, and ``stable_fraction >= threshold``.
+        At the palm, not leaving, and either converging (``stable_fraction >=
+        threshold`` and a majority of inward vertices) or held by friction
+        (``sticks``).
     basin_volume : (k,) float, m^3 (m^2 in 2-D)
         Volume of the elements whose paths end at the rest.
     height : (k,) float, m
@@ -102,6 +115,7 @@ class Rests:
     at_palm: np.ndarray
     stable_fraction: np.ndarray
     inward_share: np.ndarray
+    sticks: np.ndarray
     stable: np.ndarray
     basin_volume: np.ndarray
     height: np.ndarray
@@ -328,7 +342,11 @@ def find_rests(
         inward = _inward_share(tri, place, rest, at_palm, position, point_force, palm_center, palm_normal,
                                seat_height, clearance, threshold, friction)
     converging = np.nan_to_num(inward, nan=1.0) > INWARD_MAJORITY
-    stable = at_palm & (np.nan_to_num(fraction, nan=0.0) >= stable_fraction) & converging
+    sticks = np.zeros(k, dtype=bool)
+    if friction > 0 and at_palm.any() and point_force is not None:
+        sticks = _sticks(tri, place, rest, at_palm, point_force, palm_center, palm_normal, seat_height, threshold,
+                         friction)
+    stable = at_palm & (((np.nan_to_num(fraction, nan=0.0) >= stable_fraction) & converging) | sticks)
     end_element = np.full(m, -1, dtype=np.int64)
     end_element[valid] = place[comp[valid]]
     return Rests(
@@ -341,6 +359,7 @@ def find_rests(
         at_palm=at_palm,
         stable_fraction=fraction,
         inward_share=inward,
+        sticks=sticks,
         stable=stable,
         basin_volume=basin_volume,
         height=height,
@@ -388,6 +407,33 @@ def _inward_share(
         share = np.where(n_counted > 0, n_inward / np.maximum(n_counted, 1), 1.0 if friction > 0 else 0.0)
     out[at_palm] = share[at_palm]
     return out
+
+
+def _sticks(
+    tri: Triangulation, place: np.ndarray, rest: np.ndarray, at_palm: np.ndarray, point_force: np.ndarray,
+    palm_center: np.ndarray, palm_normal: np.ndarray, seat_height: float, threshold: float, friction: float,
+) -> np.ndarray:
+    """Per rest: friction holds the object at it (:attr:`Rests.sticks`), (k,) bool.
+
+    A frictional rest is no seat that draws the object in: it is a patch of the
+    palm where the force along it stays inside the cone, and the paths that
+    reach the patch stop. The ring and inward tests of a frictionless seat do
+    not apply to it: the patch's own edge is where the cone gives way, so part of
+    its ring slides off outward, and the vertices beyond the edge push away.
+    """
+    k = int(rest.max()) + 1 if len(rest) else 0
+    cand = np.flatnonzero(at_palm[rest])
+    pairs = np.unique(np.column_stack([np.repeat(rest[cand], tri.simplices.shape[1]),
+                                       tri.simplices[place[cand]].ravel()]), axis=0)
+    r, v = pairs[:, 0], pairs[:, 1]
+    # Only where the object touches the palm does the cone act: the vertices of the palm's wall faces.
+    height = (tri.points[v] - palm_center) @ palm_normal
+    low = height <= seat_height + PALM_HEIGHT_TOLERANCE_M
+    f = point_force[v]
+    into = -(f @ palm_normal)
+    along = np.linalg.norm(f - (f @ palm_normal)[:, None] * palm_normal, axis=1)
+    holds = low & (into > threshold) & (along <= friction * into)
+    return np.bincount(r[holds], minlength=k) > 0
 
 
 def _where_text(position: np.ndarray, height: float, palm_center: np.ndarray, palm_normal: np.ndarray) -> str:
