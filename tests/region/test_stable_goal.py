@@ -116,3 +116,28 @@ def test_friction_holds_what_slides_out_without_it():
     assert slides.count == 0
     seat_el = int(tri.find_simplex(np.array([0.0, 0.0, OBJECT_RADIUS + H / 4])))
     assert sticks.reaches_goal[seat_el] and sticks.volume > 0.5 * tri.volumes.sum()
+
+
+def test_a_patch_where_friction_holds_is_a_stable_rest():
+    """The real hand's frictional seat: the push along the palm grows outward from the axis
+    (33 N/m x rho against 1 N into the palm), so friction 0.5 holds the object within 15 mm of the
+    axis and lets it slide out beyond. The patch is a stable rest although its edge pushes away
+    (no inward majority) and part of its ring slides off; frictionless nothing holds."""
+    pts = palm_grid()
+    k = 0.5 * PRESS_N / 0.015  # N/m: the cone gives way 15 mm from the axis
+    force = np.column_stack([k * pts[:, 0], k * pts[:, 1], np.full(len(pts), -PRESS_N)])
+    tri = Triangulation(pts)
+    slides = acquisition_region(None, force, StableGoal(OBJECT_RADIUS), triangulation=tri)
+    sticks = acquisition_region(None, force, StableGoal(OBJECT_RADIUS, friction=0.5), triangulation=tri)
+    assert slides.count == 0
+    rests = sticks.rests
+    seat_el = int(tri.find_simplex(np.array([0.0, 0.0, OBJECT_RADIUS + H / 4])))
+    seat_rest = rests.label[seat_el]
+    assert sticks.reaches_goal[seat_el] and rests.sticks[seat_rest] and rests.stable[seat_rest]
+    assert not rests.inward_share[seat_rest] > 0.5  # the frictionless test alone would call it unstable
+    # Beyond the cone's edge the object on the palm slides out: not acquired.
+    centroid = tri.centroids
+    on_palm = centroid[:, 2] < OBJECT_RADIUS + H / 2
+    far = on_palm & (np.hypot(centroid[:, 0], centroid[:, 1]) > 0.02)
+    assert far.any() and not sticks.reaches_goal[far].any()
+    assert 0 < sticks.volume < 0.9 * tri.volumes.sum()
