@@ -37,6 +37,7 @@ def main() -> None:
     parser.add_argument("--spacing", help="grid spacing instead of the suite's, e.g. 20mm")
     parser.add_argument("--threads", type=int, default=2, help="MuJoCo batch threads")
     parser.add_argument("--json", help="write every number to this file")
+    parser.add_argument("--dump", help="write each case's simulated arrays to DIR/case-N.npz (run_case's dump)")
     args = parser.parse_args()
 
     import dataclasses
@@ -53,7 +54,11 @@ def main() -> None:
           f"height {grid.height * 1e3:g} mm")
     results = []
     for case in cases:
-        res = run_case(case, grid, nthread=args.threads)
+        dump = None
+        if args.dump:
+            Path(args.dump).mkdir(parents=True, exist_ok=True)
+            dump = Path(args.dump) / f"case-{len(results)}.npz"
+        res = run_case(case, grid, nthread=args.threads, dump=dump)
         results.append(res)
         outcomes = ", ".join(f"{k} {v}" for k, v in res["method1_outcomes"].items() if v)
         print(f"\n{res['name']}: {res['points']} points ({res['simulated_starts']} simulated), method 1: {outcomes}; "

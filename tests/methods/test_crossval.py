@@ -35,9 +35,14 @@ def test_the_shipped_suite_has_what_the_issue_asks(suite):
 
 
 @pytest.fixture(scope="module")
-def tiny_results(suite):
+def tiny_dump(tmp_path_factory):
+    return tmp_path_factory.mktemp("crossval") / "case-1.npz"
+
+
+@pytest.fixture(scope="module")
+def tiny_results(suite, tiny_dump):
     _, cases = suite
-    return [run_case(case, TINY) for case in cases]
+    return [run_case(case, TINY, dump=tiny_dump if i == 1 else None) for i, case in enumerate(cases)]
 
 
 def test_the_suite_runs_at_a_tiny_size(suite, tiny_results):
@@ -58,6 +63,22 @@ def test_the_suite_runs_at_a_tiny_size(suite, tiny_results):
     summary = suite_summary(tiny_results)
     for per in summary.values():
         assert per["frictionless"]["cases"] + per["friction"]["cases"] == len(cases)
+
+
+def test_a_dumped_case_gives_the_same_readings_without_simulating(suite, tiny_results, tiny_dump):
+    """The arrays run_case dumps reproduce its readings (the stable goal on held_on_palm, the paper's on outcome)."""
+    from handeval.methods.compare import region_comparison
+
+    _, cases = suite
+    case, arrays = cases[1], np.load(tiny_dump)
+    assert arrays["force"].shape == (18, arrays["valid"].shape[1], 3) and float(arrays["friction"]) == case.friction
+    for goal in ("stable", "paper"):
+        cmp = region_comparison(case.design, case.radius, arrays["points"], arrays["outcome"], arrays["force"][:, -1],
+                                arrays["valid"][:, -1], goal=goal, friction=case.friction,
+                                held_on_palm=arrays["held_on_palm"])
+        reading = tiny_results[1]["readings"][goal]
+        assert cmp.method1_volume * 1e6 == pytest.approx(reading["method1_volume_cm3"], abs=1e-9)
+        assert cmp.method3_volume * 1e6 == pytest.approx(reading["method3_volume_cm3"], abs=1e-9)
 
 
 def test_the_mirror_maps_every_start_to_a_simulated_image():

@@ -195,13 +195,20 @@ def where_they_disagree(mask: np.ndarray, centroids: np.ndarray, volume: np.ndar
             for name, part in zip(DISAGREEMENT_PLACES, (near_palm, edge, between, front))}
 
 
-def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water") -> dict[str, Any]:
+def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
+             dump: "str | Path | None" = None) -> dict[str, Any]:
     """Method 1 against method 3 on one case; JSON-ready numbers (volumes cm^3).
 
     Returns ``name``, ``points``, ``simulated_starts``, ``method1_outcomes``,
     ``seconds`` and, per reading of method 3 (``"stable"``, ``"paper"``: the
     goal at full tension; ``"stable-ramp"``: the stable goal along the ramp),
     the volumes, Jaccard, precision, recall and where they disagree.
+
+    ``dump``: also write the simulations' arrays to this ``.npz`` file, so other
+    readings can be computed without simulating again: ``points`` (n, 3) m,
+    method 1's ``outcome`` (n,), ``held_on_palm`` (n,) and ``final_position``
+    (n, 3) m, method 3's ``force`` (n, levels, 3) N and ``valid`` (n, levels),
+    ``radius`` m and ``friction``.
     """
     from handeval.field import force_field
     from handeval.field.engine import SettleSettings
@@ -233,6 +240,10 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     valid = m3.valid[index]
     outcome = m1.outcome[index]
     held_on_palm = m1.held_on_palm[index]
+    if dump is not None:
+        np.savez_compressed(dump, points=points, outcome=outcome, held_on_palm=held_on_palm,
+                            final_position=m1.final_position[index], force=forces, valid=valid,
+                            radius=case.radius, friction=case.friction)
     tri = Triangulation(points)
     out: dict[str, Any] = {
         "name": case.name,
