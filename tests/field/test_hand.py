@@ -74,7 +74,9 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
     radius, levels = 0.04, 2
     rng = np.random.default_rng(5)
     hand = np.column_stack([rng.uniform(-0.09, 0.09, (14, 2)), rng.uniform(0.045, 0.13, 14)])
-    hand = np.vstack([hand, [[0.0, 0.0, 0.06], [0.02, 0.0, 0.12]]])
+    # and three points whose fingers meet (on the geoms, not only the bounding capsules): at the first
+    # level near the palm, at the second level high above it
+    hand = np.vstack([hand, [[0.0, 0.0, 0.06], [0.02, 0.0, 0.12], [0.012, -0.012, 0.045], [0.024, 0.012, 0.069], [-0.024, 0.0, 0.141]]])
     fields = [
         force_field(design, object_radius=radius, points=hand, tendon_levels=levels, settle=SettleSettings(nthread=t)).dataset
         for t in (1, 2)

@@ -159,6 +159,75 @@ def _near_object(geometry: _FingerGeometry, poses: np.ndarray, finger: int, cent
     return (dist < geometry.capsules.radius[None] + radius + FINGER_CLEARANCE).any(axis=1)
 
 
+class _ExactGap:
+    """Whether fingers meet, on the hand model's own geoms (``mj_geomDistance``), at poses the bounding capsules flag.
+
+    A bounding capsule reaches a cylinder's radius beyond its flat end, so two
+    fingertips the capsules put within :data:`FINGER_CLEARANCE` may be millimetres
+    apart. MuJoCo makes a contact between two geoms only when their distance is
+    below the pair's margin; a pose at which every pair that can collide keeps
+    margin + :data:`FINGER_CLEARANCE` has no finger-finger (or free finger-object)
+    contact, exactly as the capsule test's premise.
+    """
+
+    def __init__(self, hand_model: mujoco.MjModel, finger_model: mujoco.MjModel, adr: list[np.ndarray]):
+        self.model, self.data, self.adr = hand_model, mujoco.MjData(hand_model), adr
+        self.mocap = int(hand_model.body_mocapid[hand_model.body("object").id])
+        names = [finger_model.geom(g).name for g in range(finger_model.ngeom)]
+        local = [name.split("_", 1)[1] for name in names if name.startswith("f0_")]
+        geoms = [[hand_model.geom(f"f{i}_{part}").id for part in local] for i in range(len(adr))]
+        obj = hand_model.geom(OBJECT_GEOM).id
+        margin = _pair_margins(hand_model)
+        self.pairs = {  # (i, k): [(geom of i, geom of k, reach)] of every pair that can collide
+            (i, k): [(a, b, margin[a, b] + FINGER_CLEARANCE) for a in geoms[i] for b in geoms[k] if np.isfinite(margin[a, b])]
+            for i in range(len(adr))
+            for k in range(i + 1, len(adr))
+        }
+        self.to_object = [[(a, obj, margin[a, obj] + FINGER_CLEARANCE) for a in geoms[i] if np.isfinite(margin[a, obj])] for i in range(len(adr))]
+
+    def _close(self, pairs) -> bool:
+        return any(mujoco.mj_geomDistance(self.model, self.data, a, b, reach, None) < reach for a, b, reach in pairs)
+
+    def first_meeting(self, candidates: np.ndarray, poses: dict, jammed: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """(m,) int16: the first level at which fingers meet on the geoms (-1: never), checked where ``candidates`` (m, n_levels) is set.
+
+        ``poses``: finger i's settled poses (m, n_levels, nq) rad; ``jammed``
+        (nf, m): finger i closes freely in a jammed group (no check against the
+        other fingers of its group, a check against the object); ``positions``
+        (m, 3) m.
+        """
+        first = np.full(len(candidates), -1, dtype=np.int16)
+        data, nf = self.data, len(self.adr)
+        for row, level in zip(*np.nonzero(candidates)):
+            if first[row] >= 0:
+                continue  # an earlier level met
+            for i in range(nf):
+                data.qpos[self.adr[i]] = poses[i][row, level]
+            data.mocap_pos[self.mocap] = positions[row]
+            mujoco.mj_kinematics(self.model, data)
+            met = any(
+                self._close(pairs) for (i, k), pairs in self.pairs.items() if not (jammed[i, row] and jammed[k, row])
+            ) or any(self._close(self.to_object[i]) for i in range(nf) if jammed[i, row])
+            if met:
+                first[row] = level
+        return first
+
+
+def _pair_margins(model: mujoco.MjModel) -> np.ndarray:
+    """(ngeom, ngeom) float: the margin of each geom pair that can collide (explicit pair or contype/conaffinity), inf otherwise, m."""
+    n = model.ngeom
+    margin = np.full((n, n), np.inf)
+    for a in range(n):
+        for b in range(n):
+            body_a, body_b = model.geom_bodyid[a], model.geom_bodyid[b]
+            filtered = (model.geom_contype[a] & model.geom_conaffinity[b]) or (model.geom_contype[b] & model.geom_conaffinity[a])
+            if filtered and body_a != body_b:
+                margin[a, b] = max(model.geom_margin[a], model.geom_margin[b])
+    for a, b, value in zip(model.pair_geom1, model.pair_geom2, model.pair_margin):
+        margin[a, b] = margin[b, a] = value
+    return margin
+
+
 def _free_group_closing(design, group, object_radius, engine, tensions, settings) -> SettleResult:
     """The free closing (no object near) of a hand of just the fingers ``group``: one row, their joints in group order."""
     from handeval.field.model import build_field_model
@@ -206,9 +275,10 @@ def settle_hand(
         for i in range(nf)
     ]
     radius = float(finger_model.geom_size[finger_model.geom(OBJECT_GEOM).id][0])
+    exact = _ExactGap(hand_model, finger_model, adr)
     for lo in range(0, n, CHUNK_POINTS):
         rows = np.arange(lo, min(n, lo + CHUNK_POINTS))
-        _decomposed_chunk(design, geometry, finger_model, positions[rows], tensions, settings, engine, radius, adr, report, rows)
+        _decomposed_chunk(design, geometry, exact, finger_model, positions[rows], tensions, settings, engine, radius, adr, report, rows)
         if progress is not None:
             progress(int((~coupled[rows]).sum()))
     whole = np.flatnonzero(coupled)
@@ -225,7 +295,7 @@ def settle_hand(
     return report
 
 
-def _decomposed_chunk(design, geometry, finger_model, positions, tensions, settings, engine, radius, adr, report, rows) -> None:
+def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions, settings, engine, radius, adr, report, rows) -> None:
     """Settle one chunk of hand points finger by finger; mark in ``report.coupled`` the points whose fingers meet."""
     m, n_levels, nf = len(positions), len(tensions), design.n_fingers
     out = report.result
@@ -292,8 +362,9 @@ def _decomposed_chunk(design, geometry, finger_model, positions, tensions, setti
             ).reshape(len(rows_i), n_levels)
             meet[rows_i] |= near
     meet &= ~infeasible[:, None]
-    report.coupled[rows] = meet.any(axis=1)
-    report.coupled_level[rows] = np.where(meet.any(axis=1), meet.argmax(axis=1), -1)
+    first = exact.first_meeting(meet, poses, jammed, positions)  # the bounding capsules' candidates, checked on the geoms
+    report.coupled[rows] = first >= 0
+    report.coupled_level[rows] = first
     # the decomposed points: the holding fingers' forces, rotated into the hand frame, added
     force = np.zeros((m, n_levels, 3))
     moment = np.zeros((m, n_levels, 3))
