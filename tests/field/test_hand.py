@@ -100,3 +100,28 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
                 assert group[k] >> i & 1 and group[k] >> j & 1, (hand[k], level, i, j)
             checked += 1
     assert checked >= 8
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "capsule", "box"])
+def test_mirrored_finger_points_are_bit_identical(paper_design, shape):
+    """A finger point with y < 0 simulated as its mirror image (settle_mirrored) gives what simulating it gives, bit for bit."""
+    from dataclasses import replace
+
+    from handeval.field import FIELD_ENGINE, build_field_model, settle_levels
+    from handeval.field.hand import mirror_symmetric, settle_mirrored
+
+    size = dict(width=0.012, depth=0.01) if shape == "box" else dict(diameter=0.01)
+    finger = replace(paper_design.finger, phalanges=tuple(replace(p, shape=shape, **size) for p in paper_design.finger.phalanges))
+    design = paper_design.replace(finger=finger)
+    model = build_field_model(design, object_radius=0.03, finger=0, engine=FIELD_ENGINE)
+    assert mirror_symmetric(model)
+    rng = np.random.default_rng(2)
+    half = np.column_stack([rng.uniform(-0.02, 0.12, 20), rng.uniform(0.0, 0.03, 20), rng.uniform(0.0, 0.13, 20)])
+    points = np.vstack([half, half * [1, -1, 1]])  # each point and its mirror image
+    tensions = np.array([[15.0], [40.0]])
+    direct = settle_levels(model, points, tensions, SettleSettings(nthread=1))
+    mirrored = settle_mirrored(model, points, tensions, SettleSettings(nthread=1), True)
+    assert mirrored.simulated_steps < direct.simulated_steps  # the mirror images were not simulated again
+    for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
+        assert np.array_equal(getattr(direct, name), getattr(mirrored, name)), name
+    assert (direct.contact_count > 0).sum() >= 10  # enough points that press on the object

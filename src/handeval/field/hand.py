@@ -89,6 +89,77 @@ class HandSettleResult:
     groups: dict = field(default_factory=dict)
 
 
+def mirror_symmetric(model: mujoco.MjModel) -> bool:
+    """Whether a single-finger model is its own mirror image in its x-z plane (y -> -y), exactly.
+
+    True when every body, geom and site lies in the plane (y = 0) and turns only
+    about y, every joint turns about y (or slides in the plane), and gravity lies in the plane.
+    """
+    def in_plane_rotation(quat: np.ndarray) -> bool:  # (k, 4) w, x, y, z: a rotation about y has x = z = 0
+        return bool((quat[:, 1] == 0).all() and (quat[:, 3] == 0).all())
+
+    return bool(
+        (model.body_pos[:, 1] == 0).all()
+        and (model.body_ipos[:, 1] == 0).all()
+        and in_plane_rotation(model.body_quat)
+        and in_plane_rotation(model.body_iquat)
+        and (model.geom_pos[:, 1] == 0).all()
+        and in_plane_rotation(model.geom_quat)
+        and (model.site_pos[:, 1] == 0).all()
+        and in_plane_rotation(model.site_quat)
+        and (model.jnt_pos[:, 1] == 0).all()
+        and all(
+            (kind == mujoco.mjtJoint.mjJNT_HINGE and axis[0] == 0 and axis[2] == 0)
+            or (kind == mujoco.mjtJoint.mjJNT_SLIDE and axis[1] == 0)
+            for kind, axis in zip(model.jnt_type, model.jnt_axis)
+        )
+        and model.opt.gravity[1] == 0
+    )
+
+
+def settle_mirrored(
+    model: mujoco.MjModel, positions: np.ndarray, tensions: np.ndarray, settings: SettleSettings, symmetric: bool
+) -> SettleResult:
+    """:func:`settle_levels` of a finger at ``positions`` (n, 3) m, each distinct point simulated once.
+
+    With ``symmetric`` (:func:`mirror_symmetric`) a point with y < 0 is
+    simulated as its mirror image (y -> -y) and mirrored back: the same joint
+    poses, statuses and steps, the force's y negated, the moment's x and z
+    negated (a pseudovector). MuJoCo's arithmetic is mirror exact on such a model
+    (tests/field/test_hand.py compares bit for bit), so the result is that of
+    simulating every point; a hand's mirror-symmetric layout on a mirror-symmetric
+    grid simulates about half of its finger points. Points that coincide exactly
+    (after the mirroring) are simulated once.
+    """
+    canonical = positions + 0.0  # a copy, -0.0 made 0.0
+    flip = np.zeros(len(positions), dtype=bool)
+    if symmetric:
+        flip = canonical[:, 1] < 0
+        canonical[:, 1] = np.abs(canonical[:, 1])
+    unique, index, inverse = np.unique(canonical, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    order = np.argsort(index)  # the distinct points in their first appearance's order (a stable, input-only order)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    settled = settle_levels(model, unique[order], tensions, settings)
+    pick = rank[inverse]
+    out = SettleResult(
+        force=settled.force[pick],
+        moment=settled.moment[pick],
+        contact_count=settled.contact_count[pick],
+        status=settled.status[pick],
+        qpos=settled.qpos[pick],
+        steps=settled.steps[pick],
+        max_depth=settled.max_depth[pick],
+        timestep=settled.timestep[pick],
+        simulated_steps=settled.simulated_steps,
+    )
+    out.force[flip, :, 1] *= -1.0
+    out.moment[flip, :, 0] *= -1.0
+    out.moment[flip, :, 2] *= -1.0
+    return out
+
+
 def _segment_distance(p0, d1, q0, d2):
     """Distance between segments ``p0 + s d1`` and ``q0 + t d2`` (s, t in [0, 1]); arrays (..., 3), m."""
     r = p0 - q0
@@ -115,6 +186,7 @@ class _FingerGeometry:
         self.model = finger_model
         self.capsules = object_capsules(finger_model, finger_model.geom(OBJECT_GEOM).id)
         self.transforms = finger_transforms(design)
+        self.mirror_symmetric = mirror_symmetric(finger_model)
 
     def segments(self, poses: np.ndarray, finger: int) -> tuple[np.ndarray, np.ndarray]:
         """Capsule segments (start, direction), two (P, G, 3) arrays in the hand frame, m, for finger poses (P, nq) rad."""
@@ -301,7 +373,7 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
     out = report.result
     transforms = geometry.transforms
     local = np.concatenate([t.inverse().apply(positions) for t in transforms])
-    fingers = settle_levels(finger_model, local, tensions[:, None], settings)
+    fingers = settle_mirrored(finger_model, local, tensions[:, None], settings, geometry.mirror_symmetric)
     report.finger_steps += fingers.simulated_steps
 
     def part(name, i):
