@@ -86,6 +86,7 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
     ds = fields[0]
     coupled = ds["coupled"].values.astype(bool)
     assert coupled.any() and (~coupled).any()
+    assert (ds["coupled_level"].values[coupled] >= 1).any()  # a point that continues from the level before they meet
     for name in ("force", "moment", "qpos", "max_depth"):
         assert np.isfinite(ds[name].values).all(), name
     assert set(np.unique(ds["status"].values)) <= {0, 1, 2, 3, 4}

@@ -118,7 +118,7 @@ def default_penetration_limit(model: mujoco.MjModel) -> float:
     return 0.5 * min(sizes)
 
 
-def start_overlaps(model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarray) -> np.ndarray:
+def start_overlaps(model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarray, depth: float = START_OVERLAP_DEPTH) -> np.ndarray:
     """Which object positions overlap the hand (or palm) at the start pose.
 
     Parameters
@@ -134,7 +134,7 @@ def start_overlaps(model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarr
     -------
     (n,) bool
         True where the sphere overlaps a finger geom or the palm deeper than
-        :data:`START_OVERLAP_DEPTH`.
+        ``depth`` (m; default :data:`START_OVERLAP_DEPTH`).
     """
     data = mujoco.MjData(model)
     obj = model.geom(OBJECT_GEOM).id
@@ -146,7 +146,7 @@ def start_overlaps(model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarr
         data.mocap_pos[mocap] = position
         mujoco.mj_kinematics(model, data)
         for g in others:
-            if mujoco.mj_geomDistance(model, data, g, obj, 0.0, None) < -START_OVERLAP_DEPTH:
+            if mujoco.mj_geomDistance(model, data, g, obj, 0.0, None) < -depth:
                 out[i] = True
                 break
     return out
@@ -181,6 +181,7 @@ def settle_levels(
     *,
     initial_qpos: np.ndarray | None = None,
     progress: Callable[[int], None] | None = None,
+    start_overlap_depth: float = START_OVERLAP_DEPTH,
 ) -> SettleResult:
     """Settle a fixed object at each position through a ramp of tendon tensions.
 
@@ -202,6 +203,9 @@ def settle_levels(
         A caller iterating on the tension can restart from its last poses.
     progress : callable or None
         Called with the number of points finished, as they finish.
+    start_overlap_depth : float
+        A start pose whose object overlap is deeper than this is infeasible, m
+        (a caller continuing from settled poses in contact passes the penetration limit).
 
     Returns
     -------
@@ -222,7 +226,7 @@ def settle_levels(
         model.dof_damping[:] = settings.joint_damping
     n_levels = tensions.shape[1]
     result = SettleResult.empty(n, n_levels, model.nq)
-    infeasible = start_overlaps(model, positions, qpos0)
+    infeasible = start_overlaps(model, positions, qpos0, start_overlap_depth)
     result.status[infeasible] = INFEASIBLE_START
     result.qpos[infeasible] = qpos0[infeasible][:, None, :]
     result.timestep[:] = model.opt.timestep

@@ -48,7 +48,7 @@ from mujoco import batch as mjbatch
 
 from handeval.design.layout import finger_transforms
 from handeval.design.types import HandDesign
-from handeval.field.engine import SettleSettings, settle_levels
+from handeval.field.engine import SettleSettings, default_penetration_limit, settle_levels
 from handeval.field.free_closing import FAR_AWAY, object_capsules
 from handeval.field.sensors import OBJECT_GEOM
 from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
@@ -58,6 +58,10 @@ from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT
 # decomposition's premise (no finger-finger contact force) with room for the settle tolerance
 # (poses within ~3e-4 rad of the equilibrium move no finger point by 0.05 mm).
 FINGER_CLEARANCE = 1e-3
+
+# Finger points (after the mirroring) closer than this in every coordinate share one simulation, m:
+# a grid's mirror images differ by a few ulps (1e-17 m), far below anything the field resolves.
+MERGE_DISTANCE = 1e-12
 
 # Hand points per chunk: bounds the memory of the finger simulations and distance tests.
 CHUNK_POINTS = 4096
@@ -77,7 +81,9 @@ class HandSettleResult:
     (fingers meet), ``coupled_level`` (n,) int: the first level at which they
     meet (-1: never); ``free_group`` (n,) int: bit i set where finger i closes
     freely jammed with the others set (their group's own free closing; 0: none); ``finger_steps`` and ``hand_steps``: the steps simulated on the
-    single-finger model and on hand models (whole-hand points and free groups).
+    single-finger model and on hand models (whole-hand points and free groups);
+    ``warm_started`` (n,) bool: simulated whole from the level the fingers meet
+    at, continuing from the decomposed equilibrium of the level before.
     """
 
     result: SettleResult
@@ -87,6 +93,7 @@ class HandSettleResult:
     finger_steps: int = 0
     hand_steps: int = 0
     groups: dict = field(default_factory=dict)
+    warm_started: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def mirror_symmetric(model: mujoco.MjModel) -> bool:
@@ -128,20 +135,23 @@ def settle_mirrored(
     negated (a pseudovector). MuJoCo's arithmetic is mirror exact on such a model
     (tests/field/test_hand.py compares bit for bit), so the result is that of
     simulating every point; a hand's mirror-symmetric layout on a mirror-symmetric
-    grid simulates about half of its finger points. Points that coincide exactly
-    (after the mirroring) are simulated once.
+    grid simulates about half of its finger points. Points that coincide (after
+    the mirroring, within :data:`MERGE_DISTANCE` in every coordinate: a grid's
+    mirror images differ by rounding) are simulated once, at the first one's coordinates.
     """
     canonical = positions + 0.0  # a copy, -0.0 made 0.0
     flip = np.zeros(len(positions), dtype=bool)
     if symmetric:
         flip = canonical[:, 1] < 0
         canonical[:, 1] = np.abs(canonical[:, 1])
-    unique, index, inverse = np.unique(canonical, axis=0, return_index=True, return_inverse=True)
+    # coinciding within MERGE_DISTANCE: a grid's mirror images (-0.12 + 3 * 0.012 is not -(-0.12 + 17 * 0.012))
+    key = np.round(canonical / MERGE_DISTANCE)
+    _, index, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
     order = np.argsort(index)  # the distinct points in their first appearance's order (a stable, input-only order)
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
-    settled = settle_levels(model, unique[order], tensions, settings)
+    settled = settle_levels(model, canonical[index[order]], tensions, settings)  # each class's first point, exactly
     pick = rank[inverse]
     out = SettleResult(
         force=settled.force[pick],
@@ -353,16 +363,34 @@ def settle_hand(
         _decomposed_chunk(design, geometry, exact, finger_model, positions[rows], tensions, settings, engine, radius, adr, report, rows)
         if progress is not None:
             progress(int((~coupled[rows]).sum()))
-    whole = np.flatnonzero(coupled)
+    per_level = np.repeat(tensions[:, None], hand_model.nu, axis=1)
+    level = report.coupled_level.astype(int)
+    before = np.arange(n_levels)[None, :] < level[:, None]  # the levels before the fingers meet
+    settled = np.isin(out.status, (CONVERGED, NO_CONTACT)) | ~before
+    warm = coupled & (level >= 1) & settled.all(axis=1)
+    report.warm_started = warm
+    whole = np.flatnonzero(coupled & ~warm)
     if len(whole):
-        # from rest, on the hand model (its own shared free closing): a start from the decomposed
-        # equilibrium of the level before the fingers meet would overlap the object the holding
-        # fingers press on, which the engine takes as an infeasible start
-        per_level = np.repeat(tensions[:, None], hand_model.nu, axis=1)
+        # from rest, on the hand model (its own shared free closing)
         full = settle_levels(hand_model, positions[whole], per_level, settings, progress=progress)
         report.hand_steps += full.simulated_steps
         for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
             getattr(out, name)[whole] = getattr(full, name)
+    # fingers that first meet at level L >= 1 after settled levels: the decomposed equilibrium of level
+    # L - 1 is the whole hand's (no finger-finger force), so the hand continues from it at level L
+    # (at rest, the holding fingers pressing on the object within the penetration limit)
+    limit = settings.penetration_limit or default_penetration_limit(hand_model)
+    for first in np.unique(level[warm]).tolist():
+        rows = np.flatnonzero(warm & (level == first))
+        start = out.qpos[rows, first - 1]
+        part = settle_levels(
+            hand_model, positions[rows], per_level[first:], settings, initial_qpos=start, progress=progress,
+            start_overlap_depth=limit,
+        )
+        report.hand_steps += part.simulated_steps
+        for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+            getattr(out, name)[rows, first:] = getattr(part, name)
+        out.timestep[rows] = np.minimum(out.timestep[rows], part.timestep)
     out.simulated_steps = report.finger_steps + report.hand_steps
     return report
 
