@@ -1,28 +1,37 @@
 """Benchmark of the whole-hand field: the paper hand at theta = 120 deg, s = 70 mm, a 40 mm sphere, 8 levels.
 
 The points: a 12 mm grid over the palm disc (|xy| <= 120 mm), from 5 mm above
-the object resting on the palm up to z = 153 mm (3,130 points; the object clear
-of the palm). Prints points/s of ``force_field(design, finger=None)`` (the
-decomposed engine, handeval.field.hand), the steps it simulated on the
+the object resting on the palm up to z = 153 mm (3,170 points; the object clear
+of the palm). Prints points/s (wall and process CPU time, with the load average)
+of ``force_field(design, finger=None)`` (the decomposed engine,
+handeval.field.hand), the finger simulations run (distinct points after the
+mirroring) of the n_fingers x n mapped, the steps it simulated on the
 single-finger model and on hand models (points simulated whole where fingers
-meet, and free groups), the raw steps/s of both models (mujoco.batch stepping
-with the settle damping, no settling logic), and the ratio
+meet, those continued from the level before they meet, and free groups), the
+raw steps/s of both models (mujoco.batch stepping with the settle damping, no
+settling logic), and the ratio
 
     (finger steps / raw finger steps/s + hand steps / raw hand steps/s) / wall time
 
 (1 = no overhead beyond stepping; for one model it is points/s x steps/point /
 raw steps/s). The previous engine (``hand_engine="coupled"``: every point
 simulated whole) runs on a random subset in the same run, for the ratio of the
-two. Every figure is printed; with ``--memory`` also the traced memory beyond
-the output arrays at the grid and at twice as many points.
+two, and for the agreement of the two engines (relative force difference at
+the levels both converged, where either force is above 1e-3 of the largest).
+How the points simulated whole are checked: against their mirror images (the
+layout is symmetric about the hand's x-z plane: F(x, -y, z) is F(x, y, z) with
+y negated), and against a reference setting (half the time step, twice the step
+cap) on a subset. With ``--memory`` also the traced memory beyond the output
+arrays at the grid and at twice as many points.
 
-    python bench/hand_field.py [--threads N] [--baseline-points N] [--memory]
+    python bench/hand_field.py [--threads N] [--baseline-points N] [--reference-points N] [--memory]
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import math
 import os
 import platform
@@ -32,6 +41,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import xarray as xr
 
 import handeval
 from handeval.field import FIELD_ENGINE, SettleSettings, build_field_model, grid_points
@@ -56,17 +66,49 @@ def raw_rate(model, positions, tension, settle, nthread) -> float:
     return raw_steps_per_second(model, positions, tension, nthread)
 
 
+def force_difference(a, b, levels):
+    """Relative force differences |F_a - F_b| / max(|F_a|, |F_b|) at ``levels`` (n, n_levels) bool where either force is above 1e-3 of the largest."""
+    fa, fb = np.linalg.norm(a["force"].values, axis=-1), np.linalg.norm(b["force"].values, axis=-1)
+    scale = max(float(fa.max()), float(fb.max()), 1e-300)
+    use = levels & (np.maximum(fa, fb) > 1e-3 * scale)
+    diff = np.linalg.norm(a["force"].values - b["force"].values, axis=-1)
+    return diff[use] / np.maximum(fa, fb)[use]
+
+
+def summary(rel) -> str:
+    if not len(rel):
+        return "no levels compared"
+    return f"median {np.median(rel):.2e}, p95 {np.percentile(rel, 95):.2e}, max {rel.max():.2e} ({len(rel)} point-levels)"
+
+
+def both(a, b, code):
+    return (a["status"].values == code) & (b["status"].values == code)
+
+
+def contact_disagreements(a, b) -> int:
+    """Point-levels valid in both (converged or no-contact) where one touches the object and the other not."""
+    valid = np.isin(a["status"].values, (0, 2)) & np.isin(b["status"].values, (0, 2))
+    return int(((a["contact_count"].values > 0) != (b["contact_count"].values > 0))[valid].sum())
+
+
+def mirror_index(points: np.ndarray) -> np.ndarray:
+    """(n,) int: the index of each point's mirror image (x, -y, z) in ``points``, -1 where there is none."""
+    key = {tuple(np.round(p / 1e-9).astype(np.int64)): i for i, p in enumerate(points)}
+    return np.array([key.get(tuple(np.round(p * [1, -1, 1] / 1e-9).astype(np.int64)), -1) for p in points])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=0, help="batch threads (0: every CPU)")
     parser.add_argument("--baseline-points", type=int, default=300, help="points of the previous engine's run")
+    parser.add_argument("--reference-points", type=int, default=60, help="points simulated whole rerun at the reference setting")
     parser.add_argument("--memory", action="store_true", help="also trace the memory at 1x and 2x the points")
     args = parser.parse_args()
     design = handeval.with_layout(handeval.load_design(ROOT / "examples" / "paper_hand.toml"), math.radians(120), 0.07)
     points = hand_points()
     settle = SettleSettings(nthread=args.threads)
     threads = args.threads or len(os.sched_getaffinity(0))
-    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {threads} threads, mujoco {mujoco.__version__}")
+    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {threads} threads, mujoco {mujoco.__version__}, {time.strftime('%Y-%m-%d %H:%M')}")
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     handeval.force_field(design, object_radius=RADIUS, points=points[:8], tendon_levels=8, settle=settle)  # warm up
 
@@ -80,9 +122,10 @@ def main() -> None:
         return reports[-1]
 
     hand_module.settle_hand = recorded
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     field = handeval.force_field(design, object_radius=RADIUS, points=points, tendon_levels=8, settle=settle)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    load = os.getloadavg()[0]
     hand_module.settle_hand = settle_hand
     report = reports[-1]
     ds = field.dataset
@@ -96,9 +139,15 @@ def main() -> None:
     raw_finger = raw_rate(finger_model, local, tension, settle, args.threads)
     raw_hand = raw_rate(hand_model, points[coupled | feasible], tension, settle, args.threads)
     ideal = report.finger_steps / raw_finger + report.hand_steps / raw_hand
-    print(f"points: {n} ({feasible.sum()} feasible), 8 levels, in {wall:.2f} s")
-    print(f"points/s: {n / wall:.0f}")
-    print(f"points simulated whole (fingers meet): {coupled.sum()} ({coupled.sum() / max(feasible.sum(), 1):.1%} of the feasible)")
+    print(f"points: {n} ({feasible.sum()} feasible), 8 levels, in {wall:.2f} s wall, {cpu:.2f} s CPU (load average {load:.2f})")
+    print(f"points/s: {n / wall:.0f} wall, {n / cpu:.0f} per CPU second")
+    print(f"finger simulations: {report.finger_points} distinct of {design.n_fingers * n} mapped (mirror images and coinciding points simulated once)")
+    warm = report.warm_started
+    print(
+        f"points simulated whole (fingers meet): {coupled.sum()} ({coupled.sum() / max(feasible.sum(), 1):.1%} of the feasible);"
+        f" {warm.sum()} of them continued from the level before the fingers meet"
+    )
+    print(f"first level at which fingers meet: {np.bincount(ds['coupled_level'].values[coupled], minlength=8).tolist()}")
     print(f"free jammed groups: {sorted(report.groups)}; points with a jammed group: {(ds['free_group'].values > 0).sum()}")
     print(f"steps simulated per point: finger model {report.finger_steps / n:.0f}, hand models {report.hand_steps / n:.0f}")
     print(f"raw steps/s: finger model {raw_finger:.0f}, hand model {raw_hand:.0f}")
@@ -106,19 +155,42 @@ def main() -> None:
     print(f"wall time share of the points simulated whole (at the raw rate): {report.hand_steps / raw_hand / wall:.2f}")
     statuses = {name: int((ds["status"].values == code).sum()) for code, name in handeval.field.STATUS_NAMES.items()}
     print(f"statuses (point-levels): {statuses}")
-    # the previous engine, every point simulated whole, on a random subset of the same points
+    print(f"statuses of the points simulated whole: { {name: int((ds['status'].values[coupled] == code).sum()) for code, name in handeval.field.STATUS_NAMES.items()} }")
+    # the points simulated whole against their mirror images
+    mirror = mirror_index(points)
+    pairs = np.flatnonzero(coupled & (mirror >= 0) & (mirror != np.arange(n)))
+    a, b = ds.isel(point=pairs), ds.isel(point=mirror[pairs])
+    b = b.assign(force=b["force"] * xr.DataArray([1.0, -1.0, 1.0], dims="axis"))
+    print(f"points simulated whole against their mirror images ({len(pairs)} points), converged in both: {summary(force_difference(a, b, both(a, b, 0)))};"
+          f" contact / no contact disagreements {contact_disagreements(a, b)}")
+    # ... and against the reference setting (half the time step, twice the cap) on a subset
     rng = np.random.default_rng(0)
-    subset = points[np.sort(rng.choice(n, min(args.baseline_points, n), replace=False))]
+    whole = np.flatnonzero(coupled)
+    subset = np.sort(rng.choice(whole, min(args.reference_points, len(whole)), replace=False))
+    reference_engine = dataclasses.replace(FIELD_ENGINE, timestep=FIELD_ENGINE.timestep / 2)
     start = time.perf_counter()
-    handeval.force_field(design, object_radius=RADIUS, points=subset, tendon_levels=8, settle=settle, hand_engine="coupled")
-    base = time.perf_counter() - start
-    start = time.perf_counter()
-    handeval.force_field(design, object_radius=RADIUS, points=subset, tendon_levels=8, settle=settle)
-    new = time.perf_counter() - start
+    ref = handeval.force_field(
+        design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle.replace(max_steps=2 * settle.max_steps),
+        engine=reference_engine,
+    ).dataset
+    a = ds.isel(point=subset)
+    print(f"{len(subset)} points simulated whole against the reference setting (time step / 2, cap x 2; {time.perf_counter() - start:.0f} s),"
+          f" converged in both: {summary(force_difference(a, ref, both(a, ref, 0)))}; contact / no contact disagreements {contact_disagreements(a, ref)}")
+    # the previous engine, every point simulated whole, on a random subset of the same points
+    subset = np.sort(rng.choice(n, min(args.baseline_points, n), replace=False))
+    start, cpu = time.perf_counter(), time.process_time()
+    old = handeval.force_field(design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle, hand_engine="coupled").dataset
+    base, base_cpu = time.perf_counter() - start, time.process_time() - cpu
+    start, cpu = time.perf_counter(), time.process_time()
+    handeval.force_field(design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle)
+    new, new_cpu = time.perf_counter() - start, time.process_time() - cpu
     print(
         f"same {len(subset)} points: coupled engine {len(subset) / base:.0f} points/s, decomposed {len(subset) / new:.0f} points/s,"
-        f" ratio {base / new:.1f}"
+        f" ratio {base / new:.1f} (CPU time ratio {base_cpu / new_cpu:.1f}; load average {os.getloadavg()[0]:.2f})"
     )
+    a = ds.isel(point=subset)
+    apart = ~coupled[subset][:, None] & both(a, old, 0)
+    print(f"decomposed points against the coupled engine, converged in both: {summary(force_difference(a, old, apart))}")
     print("targets: points/s >= 400, ratio >= 0.7")
     if args.memory:
         for spec in (GRID, "x=-120:120:12mm,y=-120:120:6mm,z=45:153:12mm"):

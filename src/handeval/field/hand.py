@@ -7,7 +7,8 @@ hand's equilibrium at each tendon level is each finger's own equilibrium, so
 the engine does not step the hand model there: each hand point is mapped into
 every finger's frame and all ``n_fingers x n`` finger simulations run in one
 call of :func:`~handeval.field.engine.settle_levels` on the single-finger
-model (its batch scheduler, shared free closing and extrapolation), and the
+model (its batch scheduler, shared free closing and extrapolation; each
+distinct point once, mirror images included: :func:`settle_mirrored`), and the
 finger forces are rotated into the hand frame and added. Where the fingers
 meet, the point is simulated whole, on the hand model, whose finger-finger
 contacts MuJoCo resolves (the same engine, ``settle_levels`` on the hand).
@@ -24,9 +25,14 @@ no object (the group's force on the object is zero). A point is decomposed
 bounding capsules, :func:`~handeval.field.free_closing.object_capsules`) keep
 :data:`FINGER_CLEARANCE` from every other finger's, and the free fingers'
 from the object; otherwise it is simulated whole (``coupled = 1``). The
-check is made on the settled poses of every level, i.e. on the quasi-static
-path the engine samples: an equilibrium in which no two fingers touch needs no
-finger-finger force, so it is an equilibrium of the whole hand too. The test
+capsules are a first, vectorised pass; the poses they flag are checked on the
+hand model's own geoms (:class:`_ExactGap`). The check is made on the settled
+poses of every level, i.e. on the quasi-static path the engine samples: an
+equilibrium in which no two fingers touch needs no finger-finger force, so it
+is an equilibrium of the whole hand too. A point whose fingers first meet at
+level L >= 1, every level before settled, continues on the hand model from the
+decomposed equilibrium of level L - 1 (the whole hand's); the others are
+simulated whole from rest. The test
 ``tests/field/test_hand.py`` checks both halves: on a hand whose fingers never
 meet, the decomposed field equals ``handeval.superpose`` of the finger field
 within 1e-9; on a hand whose fingers meet, the coupled points are simulated
@@ -83,7 +89,9 @@ class HandSettleResult:
     freely jammed with the others set (their group's own free closing; 0: none); ``finger_steps`` and ``hand_steps``: the steps simulated on the
     single-finger model and on hand models (whole-hand points and free groups);
     ``warm_started`` (n,) bool: simulated whole from the level the fingers meet
-    at, continuing from the decomposed equilibrium of the level before.
+    at, continuing from the decomposed equilibrium of the level before;
+    ``finger_points``: the finger simulations run (distinct points after the
+    mirroring, of ``n_fingers x n``).
     """
 
     result: SettleResult
@@ -94,6 +102,14 @@ class HandSettleResult:
     hand_steps: int = 0
     groups: dict = field(default_factory=dict)
     warm_started: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    finger_points: int = 0
+
+
+@dataclass
+class _Mirrored(SettleResult):
+    """A :class:`SettleResult` of :func:`settle_mirrored`, and how many distinct points it simulated."""
+
+    distinct: int = 0
 
 
 def mirror_symmetric(model: mujoco.MjModel) -> bool:
@@ -126,7 +142,7 @@ def mirror_symmetric(model: mujoco.MjModel) -> bool:
 
 def settle_mirrored(
     model: mujoco.MjModel, positions: np.ndarray, tensions: np.ndarray, settings: SettleSettings, symmetric: bool
-) -> SettleResult:
+) -> "_Mirrored":
     """:func:`settle_levels` of a finger at ``positions`` (n, 3) m, each distinct point simulated once.
 
     With ``symmetric`` (:func:`mirror_symmetric`) a point with y < 0 is
@@ -153,7 +169,7 @@ def settle_mirrored(
     rank[order] = np.arange(len(order))
     settled = settle_levels(model, canonical[index[order]], tensions, settings)  # each class's first point, exactly
     pick = rank[inverse]
-    out = SettleResult(
+    out = _Mirrored(
         force=settled.force[pick],
         moment=settled.moment[pick],
         contact_count=settled.contact_count[pick],
@@ -164,6 +180,7 @@ def settle_mirrored(
         timestep=settled.timestep[pick],
         simulated_steps=settled.simulated_steps,
     )
+    out.distinct = len(order)
     out.force[flip, :, 1] *= -1.0
     out.moment[flip, :, 0] *= -1.0
     out.moment[flip, :, 2] *= -1.0
@@ -403,6 +420,7 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
     local = np.concatenate([t.inverse().apply(positions) for t in transforms])
     fingers = settle_mirrored(finger_model, local, tensions[:, None], settings, geometry.mirror_symmetric)
     report.finger_steps += fingers.simulated_steps
+    report.finger_points += fingers.distinct
 
     def part(name, i):
         return getattr(fingers, name)[i * m : (i + 1) * m]
