@@ -235,22 +235,40 @@ class _FingerGeometry:
         return start, direction
 
 
+def _distinct_segments(geometry: _FingerGeometry, poses: np.ndarray, finger: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finger ``finger``'s capsule segments at its distinct poses (the free closing's are shared by most points).
+
+    ``poses`` (P, nq) rad. Returns start and direction (D, G, 3) m in the hand
+    frame (:meth:`_FingerGeometry.segments` of the D distinct poses) and (P,) the
+    distinct pose of each row.
+    """
+    distinct, inverse = np.unique(poses, axis=0, return_inverse=True)
+    start, direction = geometry.segments(distinct, finger)
+    return start, direction, inverse.reshape(-1)
+
+
 def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np.ndarray:
-    """(P,) bool: two fingers' capsule segments (:meth:`_FingerGeometry.segments`, P poses each) come within FINGER_CLEARANCE."""
+    """(P,) bool: two fingers' capsule segments (:func:`_distinct_segments`, P poses each) come within FINGER_CLEARANCE.
+
+    Each distinct pair of distinct poses is measured once.
+    """
     caps = geometry.capsules
     reach = caps.radius[:, None] + caps.radius[None, :] + FINGER_CLEARANCE  # (G, G)
-    (si, di), (sk, dk) = first, second
+    (si, di, inv_i), (sk, dk, inv_k) = first, second
+    pair, back = np.unique(inv_i.astype(np.int64) * len(sk) + inv_k, return_inverse=True)
+    si, di, sk, dk = si[pair // len(sk)], di[pair // len(sk)], sk[pair % len(sk)], dk[pair % len(sk)]
     meet = np.zeros(len(si), dtype=bool)
     for lo in range(0, len(si), _FORWARD_SLOTS):  # (block, G, G) temporaries
         part = slice(lo, lo + _FORWARD_SLOTS)
         dist = _segment_distance(si[part, :, None], di[part, :, None], sk[part, None, :], dk[part, None, :])
         meet[part] = (dist < reach[None]).any(axis=(1, 2))
-    return meet
+    return meet[back.reshape(-1)]
 
 
 def _near_object(geometry: _FingerGeometry, poses: np.ndarray, finger: int, centres: np.ndarray, radius: float) -> np.ndarray:
     """(P,) bool: finger ``finger`` posed at ``poses`` (P, nq) comes within FINGER_CLEARANCE of the sphere at ``centres`` (P, 3)."""
-    start, direction = geometry.segments(poses, finger)
+    start, direction, inverse = _distinct_segments(geometry, poses, finger)
+    start, direction = start[inverse], direction[inverse]
     rel = centres[:, None, :] - start
     t = np.clip((rel * direction).sum(-1) / np.maximum((direction * direction).sum(-1), 1e-300), 0.0, 1.0)
     gap = rel - t[..., None] * direction
@@ -431,7 +449,7 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
     holding = np.stack([(part("contact_count", i) > 0).any(axis=1) for i in range(nf)])  # (nf, m)
     poses = {i: part("qpos", i).copy() for i in range(nf)}  # (m, n_levels, nq) each, replaced for jammed free groups
     flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
-    segments = {i: geometry.segments(flat[i], i) for i in range(nf)}  # each finger's capsules at its own poses
+    segments = {i: _distinct_segments(geometry, flat[i], i) for i in range(nf)}  # each finger's capsules at its own poses
     meet_single = {}  # (i, k) -> (m, n_levels) bool: the fingers' own settled poses meet
     for i in range(nf):
         for k in range(i + 1, nf):
@@ -461,7 +479,7 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
             status[i][members] = closing.status[0]
     # the check on the poses each finger takes: no two fingers meet, no free finger near the object
     flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
-    segments.update({i: geometry.segments(flat[i], i) for i in range(nf) if jammed[i].any()})
+    segments.update({i: _distinct_segments(geometry, flat[i], i) for i in range(nf) if jammed[i].any()})
     meet = np.zeros((m, n_levels), dtype=bool)
     for (i, k), own in meet_single.items():
         if jammed[i].any() or jammed[k].any():
