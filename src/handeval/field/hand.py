@@ -7,7 +7,8 @@ hand's equilibrium at each tendon level is each finger's own equilibrium, so
 the engine does not step the hand model there: each hand point is mapped into
 every finger's frame and all ``n_fingers x n`` finger simulations run in one
 call of :func:`~handeval.field.engine.settle_levels` on the single-finger
-model (its batch scheduler, shared free closing and extrapolation), and the
+model (its batch scheduler, shared free closing and extrapolation; each
+distinct point once, mirror images included: :func:`settle_mirrored`), and the
 finger forces are rotated into the hand frame and added. Where the fingers
 meet, the point is simulated whole, on the hand model, whose finger-finger
 contacts MuJoCo resolves (the same engine, ``settle_levels`` on the hand).
@@ -24,9 +25,14 @@ no object (the group's force on the object is zero). A point is decomposed
 bounding capsules, :func:`~handeval.field.free_closing.object_capsules`) keep
 :data:`FINGER_CLEARANCE` from every other finger's, and the free fingers'
 from the object; otherwise it is simulated whole (``coupled = 1``). The
-check is made on the settled poses of every level, i.e. on the quasi-static
-path the engine samples: an equilibrium in which no two fingers touch needs no
-finger-finger force, so it is an equilibrium of the whole hand too. The test
+capsules are a first, vectorised pass; the poses they flag are checked on the
+hand model's own geoms (:class:`_ExactGap`). The check is made on the settled
+poses of every level, i.e. on the quasi-static path the engine samples: an
+equilibrium in which no two fingers touch needs no finger-finger force, so it
+is an equilibrium of the whole hand too. A point whose fingers first meet at
+level L >= 1, every level before settled, continues on the hand model from the
+decomposed equilibrium of level L - 1 (the whole hand's); the others are
+simulated whole from rest. The test
 ``tests/field/test_hand.py`` checks both halves: on a hand whose fingers never
 meet, the decomposed field equals ``handeval.superpose`` of the finger field
 within 1e-9; on a hand whose fingers meet, the coupled points are simulated
@@ -48,7 +54,7 @@ from mujoco import batch as mjbatch
 
 from handeval.design.layout import finger_transforms
 from handeval.design.types import HandDesign
-from handeval.field.engine import SettleSettings, settle_levels
+from handeval.field.engine import SettleSettings, default_penetration_limit, settle_levels
 from handeval.field.free_closing import FAR_AWAY, object_capsules
 from handeval.field.sensors import OBJECT_GEOM
 from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
@@ -58,6 +64,10 @@ from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT
 # decomposition's premise (no finger-finger contact force) with room for the settle tolerance
 # (poses within ~3e-4 rad of the equilibrium move no finger point by 0.05 mm).
 FINGER_CLEARANCE = 1e-3
+
+# Finger points (after the mirroring) closer than this in every coordinate share one simulation, m:
+# a grid's mirror images differ by a few ulps (1e-17 m), far below anything the field resolves.
+MERGE_DISTANCE = 1e-12
 
 # Hand points per chunk: bounds the memory of the finger simulations and distance tests.
 CHUNK_POINTS = 4096
@@ -77,7 +87,11 @@ class HandSettleResult:
     (fingers meet), ``coupled_level`` (n,) int: the first level at which they
     meet (-1: never); ``free_group`` (n,) int: bit i set where finger i closes
     freely jammed with the others set (their group's own free closing; 0: none); ``finger_steps`` and ``hand_steps``: the steps simulated on the
-    single-finger model and on hand models (whole-hand points and free groups).
+    single-finger model and on hand models (whole-hand points and free groups);
+    ``warm_started`` (n,) bool: simulated whole from the level the fingers meet
+    at, continuing from the decomposed equilibrium of the level before;
+    ``finger_points``: the finger simulations run (distinct points after the
+    mirroring, of ``n_fingers x n``).
     """
 
     result: SettleResult
@@ -87,6 +101,90 @@ class HandSettleResult:
     finger_steps: int = 0
     hand_steps: int = 0
     groups: dict = field(default_factory=dict)
+    warm_started: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    finger_points: int = 0
+
+
+@dataclass
+class _Mirrored(SettleResult):
+    """A :class:`SettleResult` of :func:`settle_mirrored`, and how many distinct points it simulated."""
+
+    distinct: int = 0
+
+
+def mirror_symmetric(model: mujoco.MjModel) -> bool:
+    """Whether a single-finger model is its own mirror image in its x-z plane (y -> -y), exactly.
+
+    True when every body, geom and site lies in the plane (y = 0) and turns only
+    about y, every joint turns about y (or slides in the plane), and gravity lies in the plane.
+    """
+    def in_plane_rotation(quat: np.ndarray) -> bool:  # (k, 4) w, x, y, z: a rotation about y has x = z = 0
+        return bool((quat[:, 1] == 0).all() and (quat[:, 3] == 0).all())
+
+    return bool(
+        (model.body_pos[:, 1] == 0).all()
+        and (model.body_ipos[:, 1] == 0).all()
+        and in_plane_rotation(model.body_quat)
+        and in_plane_rotation(model.body_iquat)
+        and (model.geom_pos[:, 1] == 0).all()
+        and in_plane_rotation(model.geom_quat)
+        and (model.site_pos[:, 1] == 0).all()
+        and in_plane_rotation(model.site_quat)
+        and (model.jnt_pos[:, 1] == 0).all()
+        and all(
+            (kind == mujoco.mjtJoint.mjJNT_HINGE and axis[0] == 0 and axis[2] == 0)
+            or (kind == mujoco.mjtJoint.mjJNT_SLIDE and axis[1] == 0)
+            for kind, axis in zip(model.jnt_type, model.jnt_axis)
+        )
+        and model.opt.gravity[1] == 0
+    )
+
+
+def settle_mirrored(
+    model: mujoco.MjModel, positions: np.ndarray, tensions: np.ndarray, settings: SettleSettings, symmetric: bool
+) -> "_Mirrored":
+    """:func:`settle_levels` of a finger at ``positions`` (n, 3) m, each distinct point simulated once.
+
+    With ``symmetric`` (:func:`mirror_symmetric`) a point with y < 0 is
+    simulated as its mirror image (y -> -y) and mirrored back: the same joint
+    poses, statuses and steps, the force's y negated, the moment's x and z
+    negated (a pseudovector). MuJoCo's arithmetic is mirror exact on such a model
+    (tests/field/test_hand.py compares bit for bit), so the result is that of
+    simulating every point; a hand's mirror-symmetric layout on a mirror-symmetric
+    grid simulates about half of its finger points. Points that coincide (after
+    the mirroring, within :data:`MERGE_DISTANCE` in every coordinate: a grid's
+    mirror images differ by rounding) are simulated once, at the first one's coordinates.
+    """
+    canonical = positions + 0.0  # a copy, -0.0 made 0.0
+    flip = np.zeros(len(positions), dtype=bool)
+    if symmetric:
+        flip = canonical[:, 1] < 0
+        canonical[:, 1] = np.abs(canonical[:, 1])
+    # coinciding within MERGE_DISTANCE: a grid's mirror images (-0.12 + 3 * 0.012 is not -(-0.12 + 17 * 0.012))
+    key = np.round(canonical / MERGE_DISTANCE)
+    _, index, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    order = np.argsort(index)  # the distinct points in their first appearance's order (a stable, input-only order)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    settled = settle_levels(model, canonical[index[order]], tensions, settings)  # each class's first point, exactly
+    pick = rank[inverse]
+    out = _Mirrored(
+        force=settled.force[pick],
+        moment=settled.moment[pick],
+        contact_count=settled.contact_count[pick],
+        status=settled.status[pick],
+        qpos=settled.qpos[pick],
+        steps=settled.steps[pick],
+        max_depth=settled.max_depth[pick],
+        timestep=settled.timestep[pick],
+        simulated_steps=settled.simulated_steps,
+    )
+    out.distinct = len(order)
+    out.force[flip, :, 1] *= -1.0
+    out.moment[flip, :, 0] *= -1.0
+    out.moment[flip, :, 2] *= -1.0
+    return out
 
 
 def _segment_distance(p0, d1, q0, d2):
@@ -115,6 +213,7 @@ class _FingerGeometry:
         self.model = finger_model
         self.capsules = object_capsules(finger_model, finger_model.geom(OBJECT_GEOM).id)
         self.transforms = finger_transforms(design)
+        self.mirror_symmetric = mirror_symmetric(finger_model)
 
     def segments(self, poses: np.ndarray, finger: int) -> tuple[np.ndarray, np.ndarray]:
         """Capsule segments (start, direction), two (P, G, 3) arrays in the hand frame, m, for finger poses (P, nq) rad."""
@@ -136,27 +235,114 @@ class _FingerGeometry:
         return start, direction
 
 
+def _distinct_segments(geometry: _FingerGeometry, poses: np.ndarray, finger: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finger ``finger``'s capsule segments at its distinct poses (the free closing's are shared by most points).
+
+    ``poses`` (P, nq) rad. Returns start and direction (D, G, 3) m in the hand
+    frame (:meth:`_FingerGeometry.segments` of the D distinct poses) and (P,) the
+    distinct pose of each row.
+    """
+    distinct, inverse = np.unique(poses, axis=0, return_inverse=True)
+    start, direction = geometry.segments(distinct, finger)
+    return start, direction, inverse.reshape(-1)
+
+
 def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np.ndarray:
-    """(P,) bool: two fingers' capsule segments (:meth:`_FingerGeometry.segments`, P poses each) come within FINGER_CLEARANCE."""
+    """(P,) bool: two fingers' capsule segments (:func:`_distinct_segments`, P poses each) come within FINGER_CLEARANCE.
+
+    Each distinct pair of distinct poses is measured once.
+    """
     caps = geometry.capsules
     reach = caps.radius[:, None] + caps.radius[None, :] + FINGER_CLEARANCE  # (G, G)
-    (si, di), (sk, dk) = first, second
+    (si, di, inv_i), (sk, dk, inv_k) = first, second
+    pair, back = np.unique(inv_i.astype(np.int64) * len(sk) + inv_k, return_inverse=True)
+    si, di, sk, dk = si[pair // len(sk)], di[pair // len(sk)], sk[pair % len(sk)], dk[pair % len(sk)]
     meet = np.zeros(len(si), dtype=bool)
     for lo in range(0, len(si), _FORWARD_SLOTS):  # (block, G, G) temporaries
         part = slice(lo, lo + _FORWARD_SLOTS)
         dist = _segment_distance(si[part, :, None], di[part, :, None], sk[part, None, :], dk[part, None, :])
         meet[part] = (dist < reach[None]).any(axis=(1, 2))
-    return meet
+    return meet[back.reshape(-1)]
 
 
 def _near_object(geometry: _FingerGeometry, poses: np.ndarray, finger: int, centres: np.ndarray, radius: float) -> np.ndarray:
     """(P,) bool: finger ``finger`` posed at ``poses`` (P, nq) comes within FINGER_CLEARANCE of the sphere at ``centres`` (P, 3)."""
-    start, direction = geometry.segments(poses, finger)
+    start, direction, inverse = _distinct_segments(geometry, poses, finger)
+    start, direction = start[inverse], direction[inverse]
     rel = centres[:, None, :] - start
     t = np.clip((rel * direction).sum(-1) / np.maximum((direction * direction).sum(-1), 1e-300), 0.0, 1.0)
     gap = rel - t[..., None] * direction
     dist = np.sqrt((gap * gap).sum(-1))
     return (dist < geometry.capsules.radius[None] + radius + FINGER_CLEARANCE).any(axis=1)
+
+
+class _ExactGap:
+    """Whether fingers meet, on the hand model's own geoms (``mj_geomDistance``), at poses the bounding capsules flag.
+
+    A bounding capsule reaches a cylinder's radius beyond its flat end, so two
+    fingertips the capsules put within :data:`FINGER_CLEARANCE` may be millimetres
+    apart. MuJoCo makes a contact between two geoms only when their distance is
+    below the pair's margin; a pose at which every pair that can collide keeps
+    margin + :data:`FINGER_CLEARANCE` has no finger-finger (or free finger-object)
+    contact, exactly as the capsule test's premise.
+    """
+
+    def __init__(self, hand_model: mujoco.MjModel, finger_model: mujoco.MjModel, adr: list[np.ndarray]):
+        self.model, self.data, self.adr = hand_model, mujoco.MjData(hand_model), adr
+        self.mocap = int(hand_model.body_mocapid[hand_model.body("object").id])
+        names = [finger_model.geom(g).name for g in range(finger_model.ngeom)]
+        local = [name.split("_", 1)[1] for name in names if name.startswith("f0_")]
+        geoms = [[hand_model.geom(f"f{i}_{part}").id for part in local] for i in range(len(adr))]
+        obj = hand_model.geom(OBJECT_GEOM).id
+        margin = _pair_margins(hand_model)
+        self.pairs = {  # (i, k): [(geom of i, geom of k, reach)] of every pair that can collide
+            (i, k): [(a, b, margin[a, b] + FINGER_CLEARANCE) for a in geoms[i] for b in geoms[k] if np.isfinite(margin[a, b])]
+            for i in range(len(adr))
+            for k in range(i + 1, len(adr))
+        }
+        self.to_object = [[(a, obj, margin[a, obj] + FINGER_CLEARANCE) for a in geoms[i] if np.isfinite(margin[a, obj])] for i in range(len(adr))]
+
+    def _close(self, pairs) -> bool:
+        return any(mujoco.mj_geomDistance(self.model, self.data, a, b, reach, None) < reach for a, b, reach in pairs)
+
+    def first_meeting(self, candidates: np.ndarray, poses: dict, jammed: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """(m,) int16: the first level at which fingers meet on the geoms (-1: never), checked where ``candidates`` (m, n_levels) is set.
+
+        ``poses``: finger i's settled poses (m, n_levels, nq) rad; ``jammed``
+        (nf, m): finger i closes freely in a jammed group (no check against the
+        other fingers of its group, a check against the object); ``positions``
+        (m, 3) m.
+        """
+        first = np.full(len(candidates), -1, dtype=np.int16)
+        data, nf = self.data, len(self.adr)
+        for row, level in zip(*np.nonzero(candidates)):
+            if first[row] >= 0:
+                continue  # an earlier level met
+            for i in range(nf):
+                data.qpos[self.adr[i]] = poses[i][row, level]
+            data.mocap_pos[self.mocap] = positions[row]
+            mujoco.mj_kinematics(self.model, data)
+            met = any(
+                self._close(pairs) for (i, k), pairs in self.pairs.items() if not (jammed[i, row] and jammed[k, row])
+            ) or any(self._close(self.to_object[i]) for i in range(nf) if jammed[i, row])
+            if met:
+                first[row] = level
+        return first
+
+
+def _pair_margins(model: mujoco.MjModel) -> np.ndarray:
+    """(ngeom, ngeom) float: the margin of each geom pair that can collide (explicit pair or contype/conaffinity), inf otherwise, m."""
+    n = model.ngeom
+    margin = np.full((n, n), np.inf)
+    for a in range(n):
+        for b in range(n):
+            body_a, body_b = model.geom_bodyid[a], model.geom_bodyid[b]
+            filtered = (model.geom_contype[a] & model.geom_conaffinity[b]) or (model.geom_contype[b] & model.geom_conaffinity[a])
+            if filtered and body_a != body_b:
+                margin[a, b] = max(model.geom_margin[a], model.geom_margin[b])
+    for a, b, value in zip(model.pair_geom1, model.pair_geom2, model.pair_margin):
+        margin[a, b] = margin[b, a] = value
+    return margin
 
 
 def _free_group_closing(design, group, object_radius, engine, tensions, settings) -> SettleResult:
@@ -206,33 +392,53 @@ def settle_hand(
         for i in range(nf)
     ]
     radius = float(finger_model.geom_size[finger_model.geom(OBJECT_GEOM).id][0])
+    exact = _ExactGap(hand_model, finger_model, adr)
     for lo in range(0, n, CHUNK_POINTS):
         rows = np.arange(lo, min(n, lo + CHUNK_POINTS))
-        _decomposed_chunk(design, geometry, finger_model, positions[rows], tensions, settings, engine, radius, adr, report, rows)
+        _decomposed_chunk(design, geometry, exact, finger_model, positions[rows], tensions, settings, engine, radius, adr, report, rows)
         if progress is not None:
             progress(int((~coupled[rows]).sum()))
-    whole = np.flatnonzero(coupled)
+    per_level = np.repeat(tensions[:, None], hand_model.nu, axis=1)
+    level = report.coupled_level.astype(int)
+    before = np.arange(n_levels)[None, :] < level[:, None]  # the levels before the fingers meet
+    settled = np.isin(out.status, (CONVERGED, NO_CONTACT)) | ~before
+    warm = coupled & (level >= 1) & settled.all(axis=1)
+    report.warm_started = warm
+    whole = np.flatnonzero(coupled & ~warm)
     if len(whole):
-        # from rest, on the hand model (its own shared free closing): a start from the decomposed
-        # equilibrium of the level before the fingers meet would overlap the object the holding
-        # fingers press on, which the engine takes as an infeasible start
-        per_level = np.repeat(tensions[:, None], hand_model.nu, axis=1)
+        # from rest, on the hand model (its own shared free closing)
         full = settle_levels(hand_model, positions[whole], per_level, settings, progress=progress)
         report.hand_steps += full.simulated_steps
         for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
             getattr(out, name)[whole] = getattr(full, name)
+    # fingers that first meet at level L >= 1 after settled levels: the decomposed equilibrium of level
+    # L - 1 is the whole hand's (no finger-finger force), so the hand continues from it at level L
+    # (at rest, the holding fingers pressing on the object within the penetration limit)
+    limit = settings.penetration_limit or default_penetration_limit(hand_model)
+    for first in np.unique(level[warm]).tolist():
+        rows = np.flatnonzero(warm & (level == first))
+        start = out.qpos[rows, first - 1]
+        part = settle_levels(
+            hand_model, positions[rows], per_level[first:], settings, initial_qpos=start, progress=progress,
+            start_overlap_depth=limit,
+        )
+        report.hand_steps += part.simulated_steps
+        for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+            getattr(out, name)[rows, first:] = getattr(part, name)
+        out.timestep[rows] = np.minimum(out.timestep[rows], part.timestep)
     out.simulated_steps = report.finger_steps + report.hand_steps
     return report
 
 
-def _decomposed_chunk(design, geometry, finger_model, positions, tensions, settings, engine, radius, adr, report, rows) -> None:
+def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions, settings, engine, radius, adr, report, rows) -> None:
     """Settle one chunk of hand points finger by finger; mark in ``report.coupled`` the points whose fingers meet."""
     m, n_levels, nf = len(positions), len(tensions), design.n_fingers
     out = report.result
     transforms = geometry.transforms
     local = np.concatenate([t.inverse().apply(positions) for t in transforms])
-    fingers = settle_levels(finger_model, local, tensions[:, None], settings)
+    fingers = settle_mirrored(finger_model, local, tensions[:, None], settings, geometry.mirror_symmetric)
     report.finger_steps += fingers.simulated_steps
+    report.finger_points += fingers.distinct
 
     def part(name, i):
         return getattr(fingers, name)[i * m : (i + 1) * m]
@@ -243,7 +449,7 @@ def _decomposed_chunk(design, geometry, finger_model, positions, tensions, setti
     holding = np.stack([(part("contact_count", i) > 0).any(axis=1) for i in range(nf)])  # (nf, m)
     poses = {i: part("qpos", i).copy() for i in range(nf)}  # (m, n_levels, nq) each, replaced for jammed free groups
     flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
-    segments = {i: geometry.segments(flat[i], i) for i in range(nf)}  # each finger's capsules at its own poses
+    segments = {i: _distinct_segments(geometry, flat[i], i) for i in range(nf)}  # each finger's capsules at its own poses
     meet_single = {}  # (i, k) -> (m, n_levels) bool: the fingers' own settled poses meet
     for i in range(nf):
         for k in range(i + 1, nf):
@@ -273,7 +479,7 @@ def _decomposed_chunk(design, geometry, finger_model, positions, tensions, setti
             status[i][members] = closing.status[0]
     # the check on the poses each finger takes: no two fingers meet, no free finger near the object
     flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
-    segments.update({i: geometry.segments(flat[i], i) for i in range(nf) if jammed[i].any()})
+    segments.update({i: _distinct_segments(geometry, flat[i], i) for i in range(nf) if jammed[i].any()})
     meet = np.zeros((m, n_levels), dtype=bool)
     for (i, k), own in meet_single.items():
         if jammed[i].any() or jammed[k].any():
@@ -292,8 +498,9 @@ def _decomposed_chunk(design, geometry, finger_model, positions, tensions, setti
             ).reshape(len(rows_i), n_levels)
             meet[rows_i] |= near
     meet &= ~infeasible[:, None]
-    report.coupled[rows] = meet.any(axis=1)
-    report.coupled_level[rows] = np.where(meet.any(axis=1), meet.argmax(axis=1), -1)
+    first = exact.first_meeting(meet, poses, jammed, positions)  # the bounding capsules' candidates, checked on the geoms
+    report.coupled[rows] = first >= 0
+    report.coupled_level[rows] = first
     # the decomposed points: the holding fingers' forces, rotated into the hand frame, added
     force = np.zeros((m, n_levels, 3))
     moment = np.zeros((m, n_levels, 3))
