@@ -1,8 +1,20 @@
-"""Shared fixtures: paths to the shipped examples."""
+"""Shared fixtures: paths to the shipped examples; one BLAS kernel for every machine."""
 
+import os
+import platform
+import sys
 from pathlib import Path
 
-import pytest
+# OpenBLAS picks its kernels by CPU (SkylakeX on AVX-512 machines, Haswell on AVX2 ones), and their
+# results differ in the last bits. The successor rule breaks geometric ties exactly, so its pinned
+# results (tests/region/test_successor_pin.py) hold on one kernel only: they pass with Haswell and
+# Zen kernels and fail with SkylakeX's. Pin the kernel that every x86-64 CPU with AVX2 runs, before
+# NumPy and SciPy load their OpenBLAS (subprocesses of the tests inherit it).
+if platform.machine() in ("x86_64", "AMD64"):
+    assert "numpy" not in sys.modules, "numpy was imported before tests/conftest.py could pin OpenBLAS's kernel"
+    os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
+
+import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
