@@ -1,0 +1,178 @@
+"""The exact-statics field engine: a single finger's field against a frictionless sphere, compiled.
+
+Where it applies (one finger, a frictionless contact, gravity off: exactly what
+:mod:`handeval.statics` models), a finger field is the exact quasi-static
+equilibrium of the ramp at each point instead of a settled MuJoCo simulation.
+It is the same SQP as :func:`handeval.statics.solve_points` (continuation from
+the rest pose, level by level), compiled with numba point by point
+(:mod:`handeval.field.statics_kernel`) and run on ``nthread`` threads, each
+solving its own points; a point's numbers depend on its inputs only, so the
+field is bit-identical at any thread count and in any chunking.
+
+``force_field(..., field_engine=...)`` picks the engine (:data:`FIELD_ENGINES`):
+``"auto"`` (the default) takes this one where it applies and MuJoCo's
+settling engine (:func:`handeval.field.engine.settle_levels`) elsewhere
+(friction, gravity, a whole hand). The field's ``field_engine`` attribute says
+which one made it. See docs/field-format.md, "Engines".
+
+Not modelled here, as in the reference: contact between the finger's own
+phalanges (MuJoCo collides non-adjacent phalanges; the paper finger's
+equilibria keep them >= 25 mm apart).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import namedtuple
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable
+
+import numpy as np
+
+from handeval.design.errors import DesignError
+from handeval.design.types import HandDesign
+from handeval.field.settle_result import INFEASIBLE_START, SettleResult
+
+# The engines a finger field can be computed with; "auto" resolves to one of the other two.
+FIELD_ENGINES = ("auto", "statics", "mujoco")
+STATICS, MUJOCO = "statics", "mujoco"
+
+# Points one thread solves before it reports progress and takes the next block (the
+# blocks never change a number: each point is solved on its own).
+BLOCK_POINTS = 64
+
+_Geometry = namedtuple(
+    "_Geometry",
+    "lengths shapes half_depth half_width stiffness springref pulley_radii lower upper rest reach palm_height base_tilt",
+)
+_Palm = namedtuple("_Palm", "phalanx local offset")
+
+
+def statics_unsupported(design: HandDesign, finger: int | None) -> str | None:
+    """Why the exact-statics engine cannot compute this field (None: it can)."""
+    if finger is None:
+        return "a whole-hand field (the exact statics solves one finger)"
+    if design.contact.friction != 0:
+        return f"friction {design.contact.friction:g} (the exact statics is frictionless)"
+    if design.gravity:
+        return "gravity on (the exact statics has no gravity term)"
+    return None
+
+
+def resolve_field_engine(field_engine: str, design: HandDesign, finger: int | None) -> str:
+    """The engine a field is computed with: ``"statics"`` or ``"mujoco"``.
+
+    ``"auto"`` is the exact statics wherever it applies (:func:`statics_unsupported`),
+    MuJoCo elsewhere; ``"statics"`` where it does not apply is a DesignError.
+    """
+    if field_engine not in FIELD_ENGINES:
+        raise DesignError("field_engine", field_engine, f"one of {', '.join(FIELD_ENGINES)}")
+    reason = statics_unsupported(design, finger)
+    if field_engine == "auto":
+        return MUJOCO if reason else STATICS
+    if field_engine == STATICS and reason:
+        raise DesignError("field_engine", field_engine, f"'mujoco' or 'auto' for {reason}")
+    return field_engine
+
+
+def _thread_count(nthread: int) -> int:
+    if nthread > 0:
+        return nthread
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def settle_statics(
+    design: HandDesign,
+    object_radius: float,
+    positions: np.ndarray,
+    tensions: np.ndarray,
+    *,
+    nthread: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> SettleResult:
+    """The exact quasi-static equilibrium of ``design.finger`` at each point and level, as a :class:`SettleResult`.
+
+    Parameters
+    ----------
+    design : HandDesign
+        Frictionless, gravity off (:func:`statics_unsupported`).
+    object_radius : float
+        Sphere radius, m.
+    positions : (n, 3) float
+        Sphere centres in the finger frame, m.
+    tensions : (n_levels,) float
+        Tendon tension of each level, N.
+    nthread : int
+        Threads (0: every CPU the process may use); never changes a number.
+    progress : callable or None
+        Called with the number of points finished, as they finish.
+
+    Returns
+    -------
+    SettleResult
+        ``force`` is the resultant normal force on the object, ``moment`` its
+        moment about the centre (zero to round-off: every normal passes through
+        the centre), ``contact_count`` the phalanges pushing on the object
+        (normal force above ``handeval.statics.solver.CONTACT_FORCE_THRESHOLD``),
+        ``status`` converged, no-contact (converged, no phalanx pushing),
+        step-capped (the SQP did not converge within its iteration cap) or
+        infeasible-start (the sphere overlaps the finger at rest or the palm
+        plane), ``steps`` the SQP iterations of each level, ``max_depth`` the
+        deepest penetration of the solved pose into the sphere or the palm
+        plane (0 to round-off), ``timestep`` 0 (no time step) and
+        ``simulated_steps`` 0.
+    """
+    from handeval.field import statics_kernel as kernel  # numba: loaded only when this engine runs
+    from handeval.statics import FingerStatics
+
+    statics = FingerStatics(design, object_radius)
+    g, palm = statics.geometry, statics.palm_points
+    geometry = _Geometry(
+        np.ascontiguousarray(g.lengths, dtype=float),
+        np.array([kernel.SHAPE_CODES[s] for s in g.shapes], dtype=np.int64),
+        *(np.ascontiguousarray(getattr(g, name), dtype=float)
+          for name in ("half_depth", "half_width", "stiffness", "springref", "pulley_radii", "lower", "upper", "rest", "reach")),
+        float(g.palm_height),
+        float(g.base_tilt),
+    )  # fmt: skip
+    palm_rows = _Palm(
+        np.ascontiguousarray(palm.phalanx, dtype=np.int64),
+        np.ascontiguousarray(palm.local, dtype=float).reshape(-1, 2),
+        np.ascontiguousarray(palm.offset, dtype=float),
+    )
+    positions = np.ascontiguousarray(positions, dtype=float)
+    tensions = np.ascontiguousarray(tensions, dtype=float).reshape(-1)
+    n, n_levels, nq = len(positions), len(tensions), g.n
+    result = SettleResult.empty(n, n_levels, nq)
+    result.qpos[:] = g.rest
+    infeasible = statics.rest_overlap(positions) if n else np.zeros(0, dtype=bool)
+    result.status[infeasible] = INFEASIBLE_START
+    if progress is not None and infeasible.any():
+        progress(int(infeasible.sum()))
+    todo = np.flatnonzero(~infeasible).astype(np.int64)
+    depth = result.max_depth
+    blocks = [todo[i : i + BLOCK_POINTS] for i in range(0, len(todo), BLOCK_POINTS)]
+
+    def solve(block: np.ndarray) -> int:
+        kernel.solve_block(
+            geometry, palm_rows, positions, block, float(object_radius), float(statics.max_step), tensions,
+            result.qpos, result.force, result.moment, result.contact_count, result.status, result.steps, depth,
+        )  # fmt: skip
+        return len(block)
+
+    threads = min(_thread_count(nthread), max(1, len(blocks)))
+    if threads == 1:
+        for block in blocks:
+            done = solve(block)
+            if progress is not None:
+                progress(done)
+    else:
+        # each thread writes only the rows of its own points (the kernel releases the GIL)
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            for done in pool.map(solve, blocks):
+                if progress is not None:
+                    progress(done)
+    return result

@@ -1,0 +1,762 @@
+"""The compiled kernel of the exact-statics field engine (numba; imported only when that engine runs).
+
+A point-by-point transcription of :mod:`handeval.statics` (the SQP of
+:class:`handeval.statics.solver.FingerStatics`, the gaps of
+:mod:`handeval.statics.geometry` and the QP of :mod:`handeval.statics.qp`):
+the same steps, the same constants and the same decisions, one point at a
+time in compiled loops instead of all points in lock-step NumPy. Each point's
+numbers depend on that point's inputs only, so a point gives the same bits
+whichever thread, block or batch it is solved in.
+
+Round-off differs from the NumPy reference (sums and small linear solves in
+another order), so the two agree to round-off on a converged answer and may
+in rare cases take a different branch at a snap-through; the tests compare
+them (tests/field/test_statics_engine.py).
+
+Compiled with ``cache=True``: the first call of a fresh installation compiles
+(measured in bench/force_field.py) and writes the machine code to numba's
+cache (``__pycache__`` beside this file, or numba's user cache directory when
+that is not writable; ``NUMBA_CACHE_DIR`` overrides both); later processes load it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from handeval.statics.qp import DEPENDENCE_TOL, FEASIBILITY_TOL
+from handeval.statics.solver import (
+    ACCEPT_RESIDUAL,
+    AUGMENT_WITHIN_RAD,
+    AUGMENTATION_FACTORS,
+    CONTACT_FORCE_THRESHOLD,
+    LINE_SEARCH_HALVINGS,
+    MAX_ITERATIONS,
+    NEWTON_ZONE,
+    NOISE_STEP,
+    STEP_TOLERANCE,
+)
+
+# The shape codes of FingerGeometry.shapes.
+SHAPE_CODES = {"capsule": 0, "cylinder": 1, "box": 2}
+
+_SINGULAR = 1e-12  # handeval.statics.geometry._SINGULAR_DISTANCE
+_F0, _F1, _F2 = AUGMENTATION_FACTORS
+_QP_UPDATES = 6  # solve_qp_batch's default
+_QP_MAX_CHANGES = 100  # solve_qp's default
+
+# numpy's error model: a division by zero gives inf or nan as in the NumPy reference, never an exception.
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
+
+
+# -- geometry (handeval.statics.geometry) ------------------------------------------------------------
+@njit(**_JIT)
+def _local_distance(shape, length, hd, hw, u, y, w, out):
+    """The distance from (u, y, w) in a phalanx frame to the phalanx, its gradient and (u, w) Hessian, into out[7]."""
+    if shape == 0:  # capsule
+        t = min(max(w, 0.0), length)
+        dw = w - t
+        s = math.sqrt(u * u + y * y + dw * dw)
+        ss = max(s, _SINGULAR)
+        singular = s < _SINGULAR
+        nu = 1.0 if singular else u / ss
+        ny, nw = y / ss, dw / ss
+        interior = (w > 0.0) and (w < length)
+        out[0] = s - hd
+        out[1], out[2], out[3] = nu, ny, nw
+        out[4] = 0.0 if singular else (1.0 - nu * nu) / ss
+        out[5] = -nu * nw / ss
+        out[6] = 0.0 if (interior or singular) else (1.0 - nw * nw) / ss
+    elif shape == 1:  # cylinder
+        r = math.sqrt(u * u + y * y)
+        rs = max(r, _SINGULAR)
+        r_u = 1.0 if r < _SINGULAR else u / rs
+        r_y = y / rs
+        r_uu = y * y / (rs * rs * rs)
+        within = (w >= 0.0) and (w <= length)
+        outside_radius = r >= hd
+        if within and outside_radius:  # side
+            out[0], out[1], out[2], out[3] = r - hd, r_u, r_y, 0.0
+            out[4], out[5], out[6] = r_uu, 0.0, 0.0
+        elif within:  # inside
+            depth_side, depth_low, depth_high = hd - r, w, length - w
+            if depth_side <= min(depth_low, depth_high):
+                out[0], out[1], out[2], out[3] = -depth_side, r_u, r_y, 0.0
+            elif depth_low <= depth_high:
+                out[0], out[1], out[2], out[3] = -depth_low, 0.0, 0.0, -1.0
+            else:
+                out[0], out[1], out[2], out[3] = -depth_high, 0.0, 0.0, 1.0
+            out[4], out[5], out[6] = 0.0, 0.0, 0.0
+        else:
+            e = w if w < 0.0 else w - length
+            if not outside_radius:  # flat end
+                out[0], out[1], out[2], out[3] = abs(e), 0.0, 0.0, (-1.0 if e < 0.0 else 1.0)
+                out[4], out[5], out[6] = 0.0, 0.0, 0.0
+            else:  # rim
+                a = r - hd
+                d = max(math.sqrt(a * a + e * e), _SINGULAR)
+                d3 = d * d * d
+                d_r, d_e = a / d, e / d
+                out[0], out[1], out[2], out[3] = d, d_r * r_u, d_r * r_y, d_e
+                out[4] = (e * e / d3) * r_u * r_u + d_r * r_uu
+                out[5] = (-a * e / d3) * r_u
+                out[6] = a * a / d3
+    else:  # box
+        half0, half1, half2 = hd, hw, 0.5 * length
+        rel0, rel1, rel2 = u, y, w - 0.5 * length
+        diff0 = rel0 - min(max(rel0, -half0), half0)
+        diff1 = rel1 - min(max(rel1, -half1), half1)
+        diff2 = rel2 - min(max(rel2, -half2), half2)
+        d = math.sqrt(diff0 * diff0 + diff1 * diff1 + diff2 * diff2)
+        if d > 0.0:
+            ds = max(d, _SINGULAR)
+            nu, ny, nw = diff0 / ds, diff1 / ds, diff2 / ds
+            out[0], out[1], out[2], out[3] = d, nu, ny, nw
+            out[4] = ((1.0 if diff0 != 0.0 else 0.0) - nu * nu) / ds
+            out[5] = -nu * nw / ds
+            out[6] = ((1.0 if diff2 != 0.0 else 0.0) - nw * nw) / ds
+        else:
+            x0, x1, x2 = abs(rel0) - half0, abs(rel1) - half1, abs(rel2) - half2
+            face, depth, side = 0, x0, rel0
+            if x1 > depth:
+                face, depth, side = 1, x1, rel1
+            if x2 > depth:
+                face, depth, side = 2, x2, rel2
+            sign = -1.0 if side < 0.0 else 1.0
+            out[0] = depth
+            out[1] = sign if face == 0 else 0.0
+            out[2] = sign if face == 1 else 0.0
+            out[3] = sign if face == 2 else 0.0
+            out[4], out[5], out[6] = 0.0, 0.0, 0.0
+
+
+@njit(**_JIT)
+def _evaluate(geo, palm, center, radius, q, gap, grad, hess, normal, point, kin, local):
+    """Gaps (sphere rows, then palm rows), their gradients and Hessians at pose q (n,) for one centre.
+
+    ``kin`` (6, n + 1, 2) is scratch: ez, ex, origin, sum_ex as (x, z) pairs, then per phalanx E.ex, E.ez and d(u, w)/dq; ``local`` (7,) scratch.
+    """
+    lengths, shapes, half_depth, half_width = geo.lengths, geo.shapes, geo.half_depth, geo.half_width
+    n = len(lengths)
+    ox, oz, sx, sz = 0.0, 0.0, 0.0, 0.0
+    kin[2, 0, 0] = 0.0
+    kin[2, 0, 1] = 0.0
+    kin[3, 0, 0] = 0.0
+    kin[3, 0, 1] = 0.0
+    cum = 0.0
+    for j in range(n):
+        cum += q[j]
+        theta = cum - geo.base_tilt
+        s, c = math.sin(theta), math.cos(theta)
+        kin[0, j, 0], kin[0, j, 1] = s, c
+        kin[1, j, 0], kin[1, j, 1] = c, -s
+        ox += lengths[j] * s
+        oz += lengths[j] * c
+        sx += lengths[j] * c
+        sz += lengths[j] * -s
+        kin[2, j + 1, 0], kin[2, j + 1, 1] = ox, oz
+        kin[3, j + 1, 0], kin[3, j + 1, 1] = sx, sz
+    cx, cy, cz = center[0], center[1], center[2]
+    for j in range(n):
+        ezx, ezz = kin[0, j, 0], kin[0, j, 1]
+        exx, exz = kin[1, j, 0], kin[1, j, 1]
+        vx, vz = cx - kin[2, j, 0], cz - kin[2, j, 1]
+        u = vx * exx + vz * exz
+        w = vx * ezx + vz * ezz
+        _local_distance(shapes[j], lengths[j], half_depth[j], half_width[j], u, cy, w, local)
+        D, Du, Dy, Dw, Duu, Duw, Dww = local[0], local[1], local[2], local[3], local[4], local[5], local[6]
+        nx = Du * exx + Dw * ezx
+        nz = Du * exz + Dw * ezz
+        normal[j, 0], normal[j, 1], normal[j, 2] = nx, Dy, nz
+        point[j, 0], point[j, 1], point[j, 2] = cx - D * nx, cy - D * Dy, cz - D * nz
+        gap[j] = D - radius
+        for k in range(j + 1):
+            Ex = kin[3, j, 0] - kin[3, k, 0]
+            Ez = kin[3, j, 1] - kin[3, k, 1]
+            e_ex = Ex * exx + Ez * exz
+            e_ez = Ex * ezx + Ez * ezz
+            kin[4, k, 0], kin[4, k, 1] = e_ex, e_ez
+            gu, gw = -e_ex - w, -e_ez + u
+            kin[5, k, 0], kin[5, k, 1] = gu, gw
+            grad[j, k] = Du * gu + Dw * gw
+        for k in range(j + 1, n):
+            grad[j, k] = 0.0
+        for k in range(n):
+            for l in range(n):
+                if k > j or l > j:
+                    hess[j, k, l] = 0.0
+                    continue
+                m = max(k, l)
+                Fx = kin[2, j, 0] - kin[2, m, 0]
+                Fz = kin[2, j, 1] - kin[2, m, 1]
+                f_ex = Fx * exx + Fz * exz
+                f_ez = Fx * ezx + Fz * ezz
+                gu_k, gw_k = kin[5, k, 0], kin[5, k, 1]
+                gu_l, gw_l = kin[5, l, 0], kin[5, l, 1]
+                huu = f_ex + kin[4, k, 1] + kin[4, l, 1] - u
+                hww = f_ez - kin[4, k, 0] - kin[4, l, 0] - w
+                hess[j, k, l] = (
+                    Duu * gu_k * gu_l + Duw * (gu_k * gw_l + gw_k * gu_l) + Dww * gw_k * gw_l + Du * huu + Dw * hww
+                )
+    # palm rows: the plane z = -palm_height
+    for i in range(len(palm.phalanx)):
+        j = palm.phalanx[i]
+        up, wp = palm.local[i, 0], palm.local[i, 1]
+        ex_z, ez_z = kin[1, j, 1], kin[0, j, 1]
+        row = n + i
+        gap[row] = kin[2, j, 1] + up * ex_z + wp * ez_z + geo.palm_height - palm.offset[i]
+        for k in range(n):
+            grad[row, k] = (kin[3, j, 1] - kin[3, k, 1] + (wp * ex_z - up * ez_z)) if k <= j else 0.0
+        for k in range(n):
+            for l in range(n):
+                if k <= j and l <= j:
+                    hess[row, k, l] = kin[2, max(k, l), 1] - kin[2, j, 1] - (up * ex_z + wp * ez_z)
+                else:
+                    hess[row, k, l] = 0.0
+
+
+# -- small dense linear algebra ------------------------------------------------------------------------
+@njit(**_JIT)
+def _lu_solve(M, rhs, size, x):
+    """Solve M[:size, :size] x = rhs[:size] by Gaussian elimination with partial pivoting (M, rhs overwritten).
+
+    Returns False for a singular matrix (an exactly zero pivot, as LAPACK's getrf reports it).
+    """
+    for c in range(size):
+        p, best = c, abs(M[c, c])
+        for r in range(c + 1, size):
+            if abs(M[r, c]) > best:
+                p, best = r, abs(M[r, c])
+        if best == 0.0:
+            return False
+        if p != c:
+            for k in range(size):
+                M[c, k], M[p, k] = M[p, k], M[c, k]
+            rhs[c], rhs[p] = rhs[p], rhs[c]
+        for r in range(c + 1, size):
+            f = M[r, c] / M[c, c]
+            if f != 0.0:
+                for k in range(c + 1, size):
+                    M[r, k] -= f * M[c, k]
+                rhs[r] -= f * rhs[c]
+    for r in range(size - 1, -1, -1):
+        s = rhs[r]
+        for k in range(r + 1, size):
+            s -= M[r, k] * x[k]
+        x[r] = s / M[r, r]
+    return True
+
+
+@njit(**_JIT)
+def _min_eigenvalue_below(M, floor, L):
+    """Whether the smallest eigenvalue of the symmetric M (n, n) is below ``floor`` (Cholesky of M - floor I fails).
+
+    ``L`` (n, n) is scratch.
+    """
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            s = M[i, j] - (floor if i == j else 0.0)
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            if i == j:
+                if not s > 0.0:
+                    return True
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    return False
+
+
+@njit(**_JIT)
+def _independent(A, rows, count, new):
+    """Whether row ``new`` of A is independent of rows ``rows[:count]`` (the least-squares residual test of qp)."""
+    n = A.shape[1]
+    basis = np.zeros((count, n))
+    kept = 0
+    for i in range(count):
+        v = A[rows[i]].copy()
+        norm0 = math.sqrt(np.sum(v * v))
+        for _ in range(2):  # Gram-Schmidt, twice for round-off
+            for b in range(kept):
+                d = np.sum(basis[b] * v)
+                v -= d * basis[b]
+        norm = math.sqrt(np.sum(v * v))
+        if norm > 1e-13 * norm0 and norm > 0.0:
+            basis[kept] = v / norm
+            kept += 1
+    v = A[new].copy()
+    norm0 = math.sqrt(np.sum(v * v))
+    for _ in range(2):
+        for b in range(kept):
+            d = np.sum(basis[b] * v)
+            v -= d * basis[b]
+    return math.sqrt(np.sum(v * v)) > DEPENDENCE_TOL**0.5 * norm0
+
+
+# -- the QP (handeval.statics.qp) -------------------------------------------------------------------------
+@njit(**_JIT)
+def _solve_on_active_set(H, g, A, b, active, x, u, corrected, rows, M, rhs, sol):
+    """One equality-constrained solve on ``active``; fills x, u (>= 0) and the corrected set; returns solved.
+
+    ``rows`` (m,) int, ``M`` (n + m, n + m), ``rhs`` and ``sol`` (n + m,) are scratch.
+    """
+    n, m = len(g), len(b)
+    k = 0
+    for i in range(m):
+        if active[i]:
+            rows[k] = i
+            k += 1
+    size = n + k
+    for i in range(size):
+        for j in range(size):
+            M[i, j] = 0.0
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = H[i, j]
+        rhs[i] = -g[i]
+    for a in range(k):
+        r = rows[a]
+        for j in range(n):
+            M[j, n + a] = -A[r, j]
+            M[n + a, j] = A[r, j]
+        rhs[n + a] = b[r]
+    finite = _lu_solve(M, rhs, size, sol)
+    if finite:
+        for i in range(size):
+            if not math.isfinite(sol[i]):
+                finite = False
+    for i in range(m):
+        u[i] = 0.0
+        corrected[i] = active[i]
+    if not finite:
+        for i in range(n):
+            x[i] = np.nan
+        return False
+    for i in range(n):
+        x[i] = sol[i]
+    negative = False
+    for a in range(k):
+        u[rows[a]] = sol[n + a]
+        if sol[n + a] < 0.0:
+            negative = True
+            corrected[rows[a]] = False
+    worst, least = -1, np.inf
+    for i in range(m):
+        if active[i]:
+            continue
+        s = -b[i]
+        for j in range(n):
+            s += A[i, j] * x[j]
+        if s < least:
+            worst, least = i, s
+    violated = worst >= 0 and least < -FEASIBILITY_TOL
+    if violated:
+        count = 0
+        for i in range(m):
+            if corrected[i]:
+                rows[count] = i
+                count += 1
+        if count == 0 or _independent(A, rows, count, worst):
+            corrected[worst] = True
+    for i in range(m):
+        u[i] = max(u[i], 0.0)
+    return not violated and not negative
+
+
+@njit(**_JIT)
+def _solve_dual(H, g, A, b, x, multipliers, active_out):
+    """The dual active-set method of Goldfarb and Idnani from the unconstrained minimum; returns feasible."""
+    n, m = len(g), len(b)
+    # H^-1 from the Cholesky factor
+    L = np.linalg.cholesky(H)
+    L_inv = np.linalg.inv(L)
+    H_inv = L_inv.T @ L_inv
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s -= H_inv[i, j] * g[j]
+        x[i] = s
+    active = np.empty(m, dtype=np.int64)
+    n_active = 0
+    u = np.zeros(m + 1)
+    u_plus = np.zeros(m + 1)
+    is_active = np.zeros(m, dtype=np.bool_)
+    for i in range(m):
+        multipliers[i] = 0.0
+        active_out[i] = False
+    changes = 0
+    z = np.zeros(n)
+    r = np.zeros(m + 1)
+    while changes < _QP_MAX_CHANGES:
+        p, least = -1, np.inf
+        for i in range(m):
+            if is_active[i]:
+                continue
+            s = -b[i]
+            for j in range(n):
+                s += A[i, j] * x[j]
+            if s < least:
+                p, least = i, s
+        if m == 0 or p < 0 or least >= -FEASIBILITY_TOL:
+            break
+        normal = A[p]
+        for i in range(n_active):
+            u_plus[i] = u[i]
+        u_plus[n_active] = 0.0
+        added = False
+        while changes < _QP_MAX_CHANGES:
+            changes += 1
+            H_inv_n = H_inv @ normal
+            if n_active:
+                N = np.empty((n_active, n))
+                for a in range(n_active):
+                    N[a] = A[active[a]]
+                NH = N @ H_inv
+                G = NH @ N.T
+                rhs = NH @ normal
+                sol = np.zeros(n_active)
+                if not _lu_solve(G, rhs, n_active, sol):
+                    return False
+                for a in range(n_active):
+                    r[a] = sol[a]
+                zz = H_inv_n - NH.T @ sol
+                for i in range(n):
+                    z[i] = zz[i]
+            else:
+                for i in range(n):
+                    z[i] = H_inv_n[i]
+            t1, k = np.inf, -1
+            for i in range(n_active):
+                if r[i] > 0.0:
+                    ratio = u_plus[i] / r[i]
+                    if ratio < t1:
+                        t1, k = ratio, i
+            zn = 0.0
+            nHn = 0.0
+            for i in range(n):
+                zn += z[i] * normal[i]
+                nHn += normal[i] * H_inv_n[i]
+            if zn > DEPENDENCE_TOL * nHn:
+                nx = 0.0
+                for i in range(n):
+                    nx += normal[i] * x[i]
+                t2 = -(nx - b[p]) / zn
+            else:
+                t2 = np.inf
+            t = min(t1, t2)
+            if not math.isfinite(t):
+                for a in range(n_active):
+                    active_out[active[a]] = True
+                return False
+            if math.isfinite(t2):
+                for i in range(n):
+                    x[i] = x[i] + t * z[i]
+            for i in range(n_active):
+                u_plus[i] -= t * r[i]
+            u_plus[n_active] += t
+            if t == t2:
+                active[n_active] = p
+                is_active[p] = True
+                n_active += 1
+                for i in range(n_active):
+                    u[i] = u_plus[i]
+                added = True
+                break
+            is_active[active[k]] = False
+            for i in range(k, n_active - 1):
+                active[i] = active[i + 1]
+            for i in range(k, n_active):
+                u_plus[i] = u_plus[i + 1]
+            n_active -= 1
+        if not added:
+            for i in range(n_active):
+                u[i] = u_plus[i]
+    for a in range(n_active):
+        multipliers[active[a]] = max(u[a], 0.0)
+        active_out[active[a]] = True
+    return True
+
+
+@njit(**_JIT)
+def _solve_qp(H, g, A, b, guess, x, u, active, work, corrected, rows, M, rhs, sol):
+    """solve_qp_batch for one problem: the guessed active set corrected up to 6 times, then the dual method.
+
+    ``work``, ``corrected`` (m,) bool and the last four (see :func:`_solve_on_active_set`) are scratch.
+    """
+    m = len(b)
+    work[:] = guess
+    for _ in range(_QP_UPDATES + 1):
+        if _solve_on_active_set(H, g, A, b, work, x, u, corrected, rows, M, rhs, sol):
+            for i in range(m):
+                active[i] = work[i]
+            return True
+        for i in range(m):
+            work[i] = corrected[i]
+    return _solve_dual(H, g, A, b, x, u, active)
+
+
+# -- the SQP (handeval.statics.solver) ------------------------------------------------------------------
+@njit(**_JIT)
+def _convexify(W, A, rows_active, floor, out, sigma, Ws, base, L):
+    """handeval.statics.solver._convexify for one point: fills out (n, n) and sigma (m,); Ws, L (n, n), base (m,) scratch."""
+    n, m = W.shape[0], A.shape[0]
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.5 * (W[i, j] + W[j, i])
+    for i in range(n):
+        for j in range(n):
+            scale = max(scale, abs(out[i, j]))
+    Ws[:] = out
+    for i in range(m):
+        norm = 0.0
+        for j in range(n):
+            norm += A[i, j] * A[i, j]
+        base[i] = scale / max(norm, 1e-18) if (rows_active[i] and norm > 1e-18) else 0.0
+    for attempt in range(3):
+        factor = _F0 if attempt == 0 else (_F1 if attempt == 1 else _F2)
+        for i in range(m):
+            sigma[i] = factor * base[i]
+        for k in range(n):
+            for l in range(n):
+                s = Ws[k, l]
+                for i in range(m):
+                    if sigma[i] != 0.0:
+                        s += sigma[i] * A[i, k] * A[i, l]
+                out[k, l] = s
+        if not _min_eigenvalue_below(out, floor, L):
+            return
+    vals, vecs = np.linalg.eigh(out)
+    top = 0.0
+    for i in range(n):
+        top = max(top, abs(vals[i]))
+    low = max(floor, 1e-8 * top)
+    for i in range(n):
+        vals[i] = max(vals[i], low)
+    for k in range(n):
+        for l in range(n):
+            s = 0.0
+            for j in range(n):
+                s += vecs[k, j] * vals[j] * vecs[l, j]
+            out[k, l] = s
+
+
+@njit(**_JIT)
+def _merit(geo, q, gap, n_general, tension, weight):
+    n = len(q)
+    energy = 0.0
+    work = 0.0
+    for j in range(n):
+        d = q[j] - geo.springref[j]
+        energy += geo.stiffness[j] * d * d
+        work += q[j] * geo.pulley_radii[j]
+    violation = 0.0
+    for i in range(n_general):
+        violation += max(-gap[i], 0.0)
+    return 0.5 * energy - tension * work + weight * violation
+
+
+@njit(**_JIT)
+def _workspace(n, ng):
+    """The scratch arrays of :func:`_newton_step` for n joints and ng sphere and palm rows."""
+    m = ng + 2 * n
+    A = np.zeros((m, n))
+    for k in range(n):  # the joint-limit rows never change
+        A[ng + k, k] = 1.0
+        A[ng + n + k, k] = -1.0
+    floats = (np.empty(n), np.empty((n, n)), A, np.empty(m), np.empty((n, n)), np.empty(m), np.empty(n), np.empty(m),
+              np.empty((n, n)), np.empty(m), np.empty((n, n)), np.empty((n + m, n + m)), np.empty(n + m), np.empty(n + m))
+    flags = (np.empty(m, dtype=np.bool_), np.empty(m, dtype=np.bool_), np.empty(m, dtype=np.bool_))
+    return floats, flags, np.empty(m, dtype=np.int64)
+
+
+@njit(**_JIT)
+def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, lam, act, ws):
+    """The SQP step at pose q; fills step (n,), lam (m,), act (m,); returns (feasible, relative residual).
+
+    ``ws`` is a :func:`_workspace`.
+    """
+    floats, flags, rows = ws
+    grad_u, W, A, b, H, sigma, g_aug, qp_u, Ws, base, L, M, rhs, sol = floats
+    near, work, corrected = flags
+    n = len(q)
+    ng = len(gap)
+    m = ng + 2 * n
+    for j in range(n):
+        grad_u[j] = geo.stiffness[j] * (q[j] - geo.springref[j]) - tension * geo.pulley_radii[j]
+    W[:] = 0.0
+    for i in range(ng):
+        c = -multipliers[i]
+        if c != 0.0:
+            for k in range(n):
+                for l in range(n):
+                    W[k, l] += c * hess[i, k, l]
+    for k in range(n):
+        W[k, k] += geo.stiffness[k]
+    for i in range(ng):
+        for k in range(n):
+            A[i, k] = grad[i, k]
+        b[i] = -gap[i]
+    for k in range(n):
+        b[ng + k] = geo.lower[k] - q[k]
+        b[ng + n + k] = q[k] - geo.upper[k]
+    for i in range(m):
+        if active[i]:
+            norm = 0.0
+            for k in range(n):
+                norm += A[i, k] * A[i, k]
+            near[i] = abs(b[i]) / max(math.sqrt(norm), 1e-300) <= AUGMENT_WITHIN_RAD
+        else:
+            near[i] = False
+    smallest_k = np.inf
+    for k in range(n):
+        smallest_k = min(smallest_k, geo.stiffness[k])
+    _convexify(W, A, near, 1e-6 * smallest_k, H, sigma, Ws, base, L)
+    g_aug[:] = grad_u
+    for i in range(m):
+        if sigma[i] != 0.0:
+            for k in range(n):
+                g_aug[k] -= sigma[i] * b[i] * A[i, k]
+    feasible = _solve_qp(H, g_aug, A, b, active, step, qp_u, act, work, corrected, rows, M, rhs, sol)
+    for i in range(m):
+        if act[i]:
+            ax = 0.0
+            for k in range(n):
+                ax += A[i, k] * step[k]
+            lam[i] = max(qp_u[i] - sigma[i] * (ax - b[i]), 0.0)
+        else:
+            lam[i] = 0.0
+    top_t = 0.0
+    top_s = 0.0
+    worst = 0.0
+    for k in range(n):
+        res = grad_u[k]
+        for i in range(m):
+            if lam[i] != 0.0:
+                res -= A[i, k] * lam[i]
+        worst = max(worst, abs(res))
+        top_t = max(top_t, abs(tension * geo.pulley_radii[k]))
+        top_s = max(top_s, abs(grad_u[k] + tension * geo.pulley_radii[k]))
+    return feasible, worst / max(max(top_t, top_s), 1e-300)
+
+
+@njit(**_JIT)
+def _solve_point(geo, palm, center, radius, max_step, tensions, out_q, out_force, out_moment, out_count,
+                 out_status, out_iterations, out_depth):  # fmt: skip
+    """Every level of one feasible point, by continuation from rest; fills row ``[level]`` of each output."""
+    n = len(geo.lengths)
+    ng = n + len(palm.phalanx)
+    m = ng + 2 * n
+    kin = np.zeros((6, n + 1, 2))
+    local = np.zeros(7)
+    q = geo.rest.copy()
+    gap = np.empty(ng)
+    grad = np.empty((ng, n))
+    hess = np.empty((ng, n, n))
+    normal = np.empty((n, 3))
+    point = np.empty((n, 3))
+    t_q = np.empty(n)
+    t_gap = np.empty(ng)
+    t_grad = np.empty((ng, n))
+    t_hess = np.empty((ng, n, n))
+    t_normal = np.empty((n, 3))
+    t_point = np.empty((n, 3))
+    _evaluate(geo, palm, center, radius, q, gap, grad, hess, normal, point, kin, local)
+    multipliers = np.zeros(m)
+    active = np.zeros(m, dtype=np.bool_)
+    step = np.empty(n)
+    lam = np.empty(m)
+    act = np.empty(m, dtype=np.bool_)
+    ws = _workspace(n, ng)
+    for level in range(len(tensions)):
+        tension = tensions[level]
+        converged = False
+        iterations = 0
+        weight = 1.0
+        previous = np.inf
+        for _ in range(MAX_ITERATIONS):
+            iterations += 1
+            feasible, residual = _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, lam, act, ws)
+            size = 0.0
+            for k in range(n):
+                size = max(size, abs(step[k]))
+            small = (size <= STEP_TOLERANCE) or ((size <= NOISE_STEP) and (size > 0.1 * previous))
+            done = feasible and small and residual <= ACCEPT_RESIDUAL
+            if feasible and small and not done:  # a spoiled Hessian: restart from the springs alone
+                for i in range(m):
+                    lam[i] = 0.0
+                    act[i] = False
+            for i in range(m):
+                multipliers[i] = lam[i]
+                active[i] = act[i]
+            previous = size
+            if done:
+                converged = True
+            if not feasible or done:
+                break
+            displacement = 0.0
+            for k in range(n):
+                displacement += abs(step[k]) * geo.reach[k]
+            least_gap = np.inf
+            for j in range(n):
+                least_gap = min(least_gap, gap[j])
+            allowed = max(max_step, 0.9 * least_gap)
+            alpha = min(1.0, allowed / displacement)
+            top = -np.inf
+            for i in range(ng):
+                top = max(top, lam[i])
+            weight = max(weight, 2.0 * top + 1.0)
+            merit0 = _merit(geo, q, gap, ng, tension, weight)
+            for attempt in range(LINE_SEARCH_HALVINGS + 1):
+                for k in range(n):
+                    t_q[k] = min(max(q[k] + alpha * step[k], geo.lower[k]), geo.upper[k])
+                _evaluate(geo, palm, center, radius, t_q, t_gap, t_grad, t_hess, t_normal, t_point, kin, local)
+                accept = alpha * size < NEWTON_ZONE
+                if not accept:
+                    accept = _merit(geo, t_q, t_gap, ng, tension, weight) <= merit0
+                if accept or attempt == LINE_SEARCH_HALVINGS:
+                    q[:] = t_q
+                    gap[:] = t_gap
+                    grad[:] = t_grad
+                    hess[:] = t_hess
+                    normal[:] = t_normal
+                    point[:] = t_point
+                    break
+                alpha *= 0.5
+        # the level's answer
+        fx, fy, fz = 0.0, 0.0, 0.0
+        mx, my, mz = 0.0, 0.0, 0.0
+        count = 0
+        for j in range(n):
+            lj = multipliers[j]
+            if lj > CONTACT_FORCE_THRESHOLD:
+                count += 1
+            px, py, pz = lj * normal[j, 0], lj * normal[j, 1], lj * normal[j, 2]
+            fx += px
+            fy += py
+            fz += pz
+            ax, ay, az = point[j, 0] - center[0], point[j, 1] - center[1], point[j, 2] - center[2]
+            mx += ay * pz - az * py
+            my += az * px - ax * pz
+            mz += ax * py - ay * px
+        depth = 0.0
+        for i in range(ng):
+            depth = max(depth, -gap[i])
+        out_q[level] = q
+        out_force[level, 0], out_force[level, 1], out_force[level, 2] = fx, fy, fz
+        out_moment[level, 0], out_moment[level, 1], out_moment[level, 2] = mx, my, mz
+        out_count[level] = count
+        out_status[level] = 0 if converged and count > 0 else (2 if converged else 1)
+        out_iterations[level] = iterations
+        out_depth[level] = depth
+
+
+@njit(**_JIT)
+def solve_block(geo, palm, centers, todo, radius, max_step, tensions, q, force, moment, count, status, iterations, depth):
+    """Solve the points ``todo`` (indices into ``centers`` and the outputs), one after the other."""
+    for p in todo:
+        _solve_point(geo, palm, centers[p], radius, max_step, tensions, q[p], force[p], moment[p], count[p], status[p],
+                     iterations[p], depth[p])  # fmt: skip
