@@ -47,6 +47,10 @@ STATICS_PENETRATION_M = 1e-12
 STATICS_ENERGY_SLACK_J = 1e-13
 
 # --- field (method 3) --------------------------------------------------------
+# The compiled exact-statics engine against handeval.statics.solve_points (forces relative to the largest
+# force, poses in rad): the same SQP in another order of float64 operations, both converged to a 1e-12 rad
+# step, so round-off only (measured 1.8e-13 relative on the 2,205 benchmark points).
+STATICS_ENGINE_RTOL = 1e-9
 # Closed form of a one-phalanx finger: the settled pose sits deeper than the
 # rigid one by the stiff contact's penetration (~10 um at these forces), which
 # moves the lever arm by ~1e-4 relative; 1e-3 leaves room for the settle tolerance.

@@ -16,7 +16,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = str(ROOT / "examples" / "paper_hand.toml")
-HEAVY = ("mujoco", "xarray", "matplotlib", "plotly", "scipy")
+HEAVY = ("mujoco", "xarray", "matplotlib", "plotly", "scipy", "numba")
 # Not heavy by the measure, but a bad argument needs it no more than --help does.
 NUMPY = ("numpy",)
 # Every package whose public names load on first use (handeval._lazy).

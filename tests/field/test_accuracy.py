@@ -22,7 +22,7 @@ def both(paper_design):
     points = np.column_stack(
         [rng.uniform(0.03, 0.14, N_POINTS), rng.uniform(-0.03, 0.03, N_POINTS), rng.uniform(0.0, 0.15, N_POINTS)]
     )
-    field = force_field(paper_design, object_radius=0.04, points=points, finger=0).dataset
+    field = force_field(paper_design, object_radius=0.04, points=points, finger=0, field_engine="mujoco").dataset
     exact = solve_points(paper_design, points, 0.04, field["tension"].values)
     return field, exact
 

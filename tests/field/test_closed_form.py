@@ -19,10 +19,13 @@ def closed_form(center, object_radius, link_radius, tension, pulley, stiffness):
     return q, magnitude, normal
 
 
+@pytest.mark.parametrize("engine", ["mujoco", "statics"])
 @pytest.mark.parametrize("center", [(0.06, 0.0, 0.06), (0.05, 0.0, 0.08), (0.07, 0.0, 0.04)])
-def test_one_phalanx_force_matches_closed_form(one_phalanx, center):
+def test_one_phalanx_force_matches_closed_form(one_phalanx, center, engine):
     radius = 0.02
-    field = force_field(one_phalanx, object_radius=radius, points=np.array([center]), finger=0, tendon_levels=4)
+    field = force_field(one_phalanx, object_radius=radius, points=np.array([center]), finger=0, tendon_levels=4,
+                        field_engine=engine)
+    assert field.attrs["field_engine"] == engine
     ds = field.dataset
     joint = one_phalanx.finger.joints[0]
     touching = 0

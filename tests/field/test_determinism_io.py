@@ -32,7 +32,8 @@ def test_batch_threaded_and_single_are_bit_identical(paper_design, sample_points
 
 
 def test_save_load_round_trip(paper_design, tmp_path):
-    field = force_field(paper_design, object_radius=0.04, points="x=40:100:30mm,y=0mm,z=40:100:30mm", finger=0)
+    field = force_field(paper_design, object_radius=0.04, points="x=40:100:30mm,y=0mm,z=40:100:30mm", finger=0,
+                        field_engine="mujoco")
     path = field.save(tmp_path / "f.nc")
     loaded = load_field(path)
     assert loaded.dataset.identical(field.dataset)
@@ -83,7 +84,8 @@ def test_bad_inputs(paper_design):
 
 def test_settings_left_unset_survive_the_round_trip(paper_design, tmp_path):
     settle = SettleSettings(release_check_calls=None, release_check_timestep_factor=None, joint_damping=None)
-    field = force_field(paper_design, object_radius=0.04, points="x=60:90:30mm,y=0mm,z=60mm", finger=0, settle=settle)
+    field = force_field(paper_design, object_radius=0.04, points="x=60:90:30mm,y=0mm,z=60mm", finger=0, settle=settle,
+                        field_engine="mujoco")
     loaded = load_field(field.save(tmp_path / "f.nc"))
     assert loaded.dataset.attrs["settle_release_check_calls"] == "none"
     assert loaded.dataset.identical(field.dataset)

@@ -35,7 +35,7 @@ def test_whole_hand_equals_superposition_where_no_two_fingers_touch(far_apart):
     full = force_field(far_apart, object_radius=radius, points=hand, tendon_levels=levels).dataset
     assert not full["coupled"].values.any()  # these fingers never meet
     local = np.concatenate([t.inverse().apply(hand) for t in finger_transforms(far_apart)])
-    finger = force_field(far_apart, object_radius=radius, points=local, finger=0, tendon_levels=levels)
+    finger = force_field(far_apart, object_radius=radius, points=local, finger=0, tendon_levels=levels, field_engine="mujoco")
     compared = 0
     for level in range(levels):
         sup = superpose(finger, far_apart, hand, level=level)

@@ -12,7 +12,8 @@ def mirrored_fields(paper_design):
     rng = np.random.default_rng(3)
     points = np.column_stack([rng.uniform(0.03, 0.12, 24), rng.uniform(0.002, 0.03, 24), rng.uniform(0.03, 0.13, 24)])
     mirror = points * np.array([1.0, -1.0, 1.0])
-    field = force_field(paper_design, object_radius=0.04, points=np.vstack([points, mirror]), finger=0)
+    field = force_field(paper_design, object_radius=0.04, points=np.vstack([points, mirror]), finger=0,
+                        field_engine="mujoco")
     return field.dataset, len(points)
 
 

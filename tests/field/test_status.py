@@ -17,7 +17,7 @@ def test_far_points_no_contact_and_overlaps_infeasible(paper_design):
     overlapping = [(0.0, 0.0, 0.06), (0.02, 0.0, 0.1)]  # the sphere contains part of the straight finger
     below_palm = [(0.1, 0.0, -0.02)]  # the sphere cuts the palm plate
     points = np.array(far + overlapping + below_palm)
-    ds = force_field(paper_design, object_radius=0.04, points=points, finger=0).dataset
+    ds = force_field(paper_design, object_radius=0.04, points=points, finger=0, field_engine="mujoco").dataset
     status = ds["status"].values
     assert (status[:3] == 2).all()
     assert (ds["force"].values[:3] == 0).all() and (ds["contact_count"].values[:3] == 0).all()
@@ -35,13 +35,15 @@ def test_tunnelling_is_caught_as_penetrated():
 
     settle = SettleSettings(retries=0, joint_damping=0.0)
     ds = force_field(
-        design, object_radius=0.015, points=np.array([(0.04, 0.0, 0.06)]), finger=0, engine=engine, settle=settle
+        design, object_radius=0.015, points=np.array([(0.04, 0.0, 0.06)]), finger=0, engine=engine, settle=settle,
+        field_engine="mujoco",
     ).dataset
     status = ds["status"].values[0]
     assert (status == 4).any(), status
     assert (ds["force"].values[0][status == 4] == 0).all()
     # the same point with the default engine settles in contact
-    ok = force_field(design, object_radius=0.015, points=np.array([(0.04, 0.0, 0.06)]), finger=0).dataset
+    ok = force_field(design, object_radius=0.015, points=np.array([(0.04, 0.0, 0.06)]), finger=0,
+                    field_engine="mujoco").dataset
     assert (ok["status"].values[0] == 0).all()
 
 

@@ -78,3 +78,20 @@ def test_a_failing_point_is_flagged_and_the_rest_is_computed(tmp_path):
     good = force_field(common.design(), finger=0, object_radius=common.RADIUS, points=points[4:8],
                        tendon_levels=common.LEVELS, settle=common.settle())
     assert np.array_equal(field.force.values[4:8], good.force.values)
+
+
+def test_the_field_engine_is_part_of_the_chunk_key_and_of_the_study_grid():
+    from handeval.design.errors import DesignError
+    from handeval.study.field_chunks import field_chunk_tasks
+    from handeval.study.sweep import GridSpec, grid_from_dict
+
+    kwargs = common.field_kwargs()
+    keys = {
+        engine: [t.key for t in field_chunk_tasks(common.design(), field_engine=engine, **kwargs)]
+        for engine in ("auto", "statics", "mujoco")
+    }
+    assert keys["auto"] == keys["statics"]  # "auto" is the engine it resolves to
+    assert not set(keys["statics"]) & set(keys["mujoco"])
+    assert GridSpec().field_engine == "auto" and grid_from_dict({"field_engine": "mujoco"}).field_engine == "mujoco"
+    with pytest.raises(DesignError, match="grid.field_engine"):
+        grid_from_dict({"field_engine": "exact"})

@@ -11,6 +11,9 @@ from handeval.cli import options as opt
 from handeval.cli.app import UsageError, app, output_path, quantity_option
 from handeval.design.errors import DesignError
 
+# force_field's field_engine values (handeval.field.statics_engine.FIELD_ENGINES; not imported: NumPy)
+ENGINE_CHOICES = ("auto", "statics", "mujoco")
+
 
 def _field_in_chunks(design, store_dir: Optional[Path], progress, *, executor_options: dict, **field_options):
     """One finger's field computed in chunks through an executor and a store (a temporary one without ``store_dir``).
@@ -73,6 +76,10 @@ def field_command(
     check: int = typer.Option(0, "--check", help="Re-solve this many random points with the exact statics."),
     seed: int = typer.Option(0, "--seed", help="Seed for the --check sample."),
     threads: int = typer.Option(0, "--threads", help="Batch threads (0: every CPU)."),
+    engine: str = typer.Option(
+        "auto", "--engine",
+        help="auto (exact statics for a frictionless finger without gravity, else MuJoCo), statics or mujoco.",
+    ),
     workers: Optional[int] = opt.WORKERS,
     scheduler: Optional[str] = opt.SCHEDULER,
     cluster: Optional[Path] = opt.CLUSTER,
@@ -95,6 +102,8 @@ def field_command(
         raise DesignError("--levels", levels, "at least one level")
     if threads < 0:
         raise DesignError("--threads", threads, "0 (every CPU) or a positive thread count")
+    if engine not in ENGINE_CHOICES:
+        raise UsageError(f"--engine: got {engine!r}, expected one of {', '.join(ENGINE_CHOICES)}")
     in_chunks = workers is not None or scheduler is not None or cluster is not None
     if in_chunks and finger is None:
         raise UsageError("--workers, --scheduler and --cluster need --finger: a single finger's field runs in chunks")
@@ -109,6 +118,12 @@ def field_command(
     points = grid_points(grid) if grid is not None else load_points(points_file)  # type: ignore[arg-type]
     design = load_design(design_file)
     check_finger_option(design, finger)
+    from handeval.field.statics_engine import resolve_field_engine
+
+    try:
+        resolve_field_engine(engine, design, finger)
+    except DesignError as error:
+        raise DesignError("--engine", engine, error.expected) from None
     if in_chunks:
         from handeval.study.executors import check_executor_options
 
@@ -121,7 +136,7 @@ def field_command(
     if in_chunks:
         field = _field_in_chunks(
             design, store_dir, progress, object_radius=object_radius, points=points, tendon_levels=levels, settle=settle,
-            executor_options={"workers": workers, "scheduler": scheduler, "cluster": cluster},
+            field_engine=engine, executor_options={"workers": workers, "scheduler": scheduler, "cluster": cluster},
         )  # fmt: skip
     else:
         with progress.stage("field", len(points)) as bar:
@@ -133,13 +148,17 @@ def field_command(
                 finger=finger,
                 settle=settle,
                 progress=bar.advance,
+                field_engine=engine,
             )
     field.save(output_path(output))
     from handeval.field import STATUS_NAMES
 
     status = field.dataset["status"].values[:, -1]
     counts = ", ".join(f"{name} {int((status == code).sum())}" for code, name in STATUS_NAMES.items())
-    typer.echo(f"wrote {output}: {len(points)} points x {levels} levels (last level: {counts})")
+    typer.echo(
+        f"wrote {output}: {len(points)} points x {levels} levels, engine {field.dataset.attrs['field_engine']} "
+        f"(last level: {counts})"
+    )
     if check:
         _check_against_statics(field, design, check, seed)
 

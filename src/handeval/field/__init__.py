@@ -21,6 +21,8 @@ if TYPE_CHECKING:
     from handeval.field.grid import grid_points as grid_points
     from handeval.field.grid import load_points as load_points
     from handeval.field.model import build_field_model as build_field_model
+    from handeval.field.statics_engine import FIELD_ENGINES as FIELD_ENGINES
+    from handeval.field.statics_engine import settle_statics as settle_statics
 
 _EXPORTS = {
     "FIELD_ENGINE": "handeval.field.api",
@@ -36,6 +38,8 @@ _EXPORTS = {
     "grid_points": "handeval.field.grid",
     "load_points": "handeval.field.grid",
     "build_field_model": "handeval.field.model",
+    "FIELD_ENGINES": "handeval.field.statics_engine",
+    "settle_statics": "handeval.field.statics_engine",
 }
 __all__ = list(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -29,6 +29,7 @@ from handeval.field.dataset import AXES, ForceField
 from handeval.field.engine import SettleSettings, default_penetration_limit, settle_levels
 from handeval.field.grid import grid_points
 from handeval.field.model import build_field_model
+from handeval.field.statics_engine import STATICS, resolve_field_engine
 from handeval.model.settings import EngineSettings
 
 DEFAULT_LEVELS = 8
@@ -105,6 +106,7 @@ def force_field(
     settle: SettleSettings | None = None,
     progress: Callable[[int], None] | None = None,
     hand_engine: str = "decomposed",
+    field_engine: str = "auto",
 ) -> ForceField:
     """The resultant contact force on a fixed sphere at each point, for each tendon level.
 
@@ -135,6 +137,15 @@ def force_field(
         where fingers meet (:mod:`handeval.field.hand`; the field's ``coupled``
         variable says which); ``"coupled"`` simulates the hand whole at every
         point. Ignored with ``finger``.
+    field_engine : {"auto", "statics", "mujoco"}
+        What computes the field (docs/field-format.md, "Engines"):
+        ``"statics"`` the exact quasi-static equilibrium, compiled
+        (:mod:`handeval.field.statics_engine`: one finger, frictionless, gravity
+        off); ``"mujoco"`` the settling engine (:func:`settle_levels`);
+        ``"auto"`` (default) the exact statics where it applies, MuJoCo
+        elsewhere. The field's ``field_engine`` attribute names the one used.
+        ``engine`` and ``settle`` are the MuJoCo engine's (only
+        ``settle.nthread`` matters to the statics engine).
 
     Returns
     -------
@@ -152,6 +163,7 @@ def force_field(
         )
     if hand_engine not in HAND_ENGINES:
         raise DesignError("hand_engine", hand_engine, f"one of {', '.join(HAND_ENGINES)}")
+    used = resolve_field_engine(field_engine, design, finger)
     engine = engine or FIELD_ENGINE
     settle = settle or SettleSettings()
     positions = _points(points)
@@ -164,6 +176,10 @@ def force_field(
         finger_model = build_field_model(design, object_radius=object_radius, finger=0, engine=engine)
         hand = settle_hand(design, model, finger_model, positions, tensions, settle, engine, progress=progress)
         result, coupled = hand.result, (hand.coupled, hand.coupled_level, hand.free_group)
+    elif used == STATICS:
+        from handeval.field.statics_engine import settle_statics
+
+        result = settle_statics(design, object_radius, positions, tensions, nthread=settle.nthread, progress=progress)
     else:
         per_level = np.repeat(tensions[:, None], model.nu, axis=1)
         result = settle_levels(model, positions, per_level, settle, progress=progress)
@@ -185,6 +201,7 @@ def force_field(
         coords={"axis": list(AXES), "level": np.arange(len(tensions)), "joint": joints},
         attrs=_attrs(design, object_radius, finger, engine, settle, limit),
     )
+    dataset.attrs["field_engine"] = used
     if finger is None:
         dataset.attrs["hand_engine"] = hand_engine
     if coupled is not None:

@@ -115,7 +115,7 @@ def settle_statics(
     SettleResult
         ``force`` is the resultant normal force on the object, ``moment`` its
         moment about the centre (zero to round-off: every normal passes through
-        the centre), ``contact_count`` the phalanges pushing on the object
+        the centre), both zero where no phalanx pushes, ``contact_count`` the phalanges pushing on the object
         (normal force above ``handeval.statics.solver.CONTACT_FORCE_THRESHOLD``),
         ``status`` converged, no-contact (converged, no phalanx pushing),
         step-capped (the SQP did not converge within its iteration cap) or
@@ -130,14 +130,24 @@ def settle_statics(
 
     statics = FingerStatics(design, object_radius)
     g, palm = statics.geometry, statics.palm_points
+    def floats(name: str) -> np.ndarray:
+        return np.ascontiguousarray(getattr(g, name), dtype=float)
+
     geometry = _Geometry(
-        np.ascontiguousarray(g.lengths, dtype=float),
-        np.array([kernel.SHAPE_CODES[s] for s in g.shapes], dtype=np.int64),
-        *(np.ascontiguousarray(getattr(g, name), dtype=float)
-          for name in ("half_depth", "half_width", "stiffness", "springref", "pulley_radii", "lower", "upper", "rest", "reach")),
-        float(g.palm_height),
-        float(g.base_tilt),
-    )  # fmt: skip
+        lengths=floats("lengths"),
+        shapes=np.array([kernel.SHAPE_CODES[s] for s in g.shapes], dtype=np.int64),
+        half_depth=floats("half_depth"),
+        half_width=floats("half_width"),
+        stiffness=floats("stiffness"),
+        springref=floats("springref"),
+        pulley_radii=floats("pulley_radii"),
+        lower=floats("lower"),
+        upper=floats("upper"),
+        rest=floats("rest"),
+        reach=floats("reach"),
+        palm_height=float(g.palm_height),
+        base_tilt=float(g.base_tilt),
+    )
     palm_rows = _Palm(
         np.ascontiguousarray(palm.phalanx, dtype=np.int64),
         np.ascontiguousarray(palm.local, dtype=float).reshape(-1, 2),

@@ -48,11 +48,11 @@ _QP_UPDATES = 6  # solve_qp_batch's default
 _QP_MAX_CHANGES = 100  # solve_qp's default
 
 # numpy's error model: a division by zero gives inf or nan as in the NumPy reference, never an exception.
-_JIT = dict(cache=True, nogil=True, error_model="numpy")
+_jit = njit(cache=True, nogil=True, error_model="numpy")
 
 
 # -- geometry (handeval.statics.geometry) ------------------------------------------------------------
-@njit(**_JIT)
+@_jit
 def _local_distance(shape, length, hd, hw, u, y, w, out):
     """The distance from (u, y, w) in a phalanx frame to the phalanx, its gradient and (u, w) Hessian, into out[7]."""
     if shape == 0:  # capsule
@@ -132,7 +132,7 @@ def _local_distance(shape, length, hd, hw, u, y, w, out):
             out[4], out[5], out[6] = 0.0, 0.0, 0.0
 
 
-@njit(**_JIT)
+@_jit
 def _evaluate(geo, palm, center, radius, q, gap, grad, hess, normal, point, kin, local):
     """Gaps (sphere rows, then palm rows), their gradients and Hessians at pose q (n,) for one centre.
 
@@ -184,20 +184,20 @@ def _evaluate(geo, palm, center, radius, q, gap, grad, hess, normal, point, kin,
         for k in range(j + 1, n):
             grad[j, k] = 0.0
         for k in range(n):
-            for l in range(n):
-                if k > j or l > j:
-                    hess[j, k, l] = 0.0
+            for col in range(n):
+                if k > j or col > j:
+                    hess[j, k, col] = 0.0
                     continue
-                m = max(k, l)
+                m = max(k, col)
                 Fx = kin[2, j, 0] - kin[2, m, 0]
                 Fz = kin[2, j, 1] - kin[2, m, 1]
                 f_ex = Fx * exx + Fz * exz
                 f_ez = Fx * ezx + Fz * ezz
                 gu_k, gw_k = kin[5, k, 0], kin[5, k, 1]
-                gu_l, gw_l = kin[5, l, 0], kin[5, l, 1]
-                huu = f_ex + kin[4, k, 1] + kin[4, l, 1] - u
-                hww = f_ez - kin[4, k, 0] - kin[4, l, 0] - w
-                hess[j, k, l] = (
+                gu_l, gw_l = kin[5, col, 0], kin[5, col, 1]
+                huu = f_ex + kin[4, k, 1] + kin[4, col, 1] - u
+                hww = f_ez - kin[4, k, 0] - kin[4, col, 0] - w
+                hess[j, k, col] = (
                     Duu * gu_k * gu_l + Duw * (gu_k * gw_l + gw_k * gu_l) + Dww * gw_k * gw_l + Du * huu + Dw * hww
                 )
     # palm rows: the plane z = -palm_height
@@ -210,15 +210,15 @@ def _evaluate(geo, palm, center, radius, q, gap, grad, hess, normal, point, kin,
         for k in range(n):
             grad[row, k] = (kin[3, j, 1] - kin[3, k, 1] + (wp * ex_z - up * ez_z)) if k <= j else 0.0
         for k in range(n):
-            for l in range(n):
-                if k <= j and l <= j:
-                    hess[row, k, l] = kin[2, max(k, l), 1] - kin[2, j, 1] - (up * ex_z + wp * ez_z)
+            for col in range(n):
+                if k <= j and col <= j:
+                    hess[row, k, col] = kin[2, max(k, col), 1] - kin[2, j, 1] - (up * ex_z + wp * ez_z)
                 else:
-                    hess[row, k, l] = 0.0
+                    hess[row, k, col] = 0.0
 
 
 # -- small dense linear algebra ------------------------------------------------------------------------
-@njit(**_JIT)
+@_jit
 def _lu_solve(M, rhs, size, x):
     """Solve M[:size, :size] x = rhs[:size] by Gaussian elimination with partial pivoting (M, rhs overwritten).
 
@@ -249,7 +249,7 @@ def _lu_solve(M, rhs, size, x):
     return True
 
 
-@njit(**_JIT)
+@_jit
 def _min_eigenvalue_below(M, floor, L):
     """Whether the smallest eigenvalue of the symmetric M (n, n) is below ``floor`` (Cholesky of M - floor I fails).
 
@@ -270,7 +270,25 @@ def _min_eigenvalue_below(M, floor, L):
     return False
 
 
-@njit(**_JIT)
+@_jit
+def _dot(a, b):
+    s = 0.0
+    for i in range(len(a)):
+        s += a[i] * b[i]
+    return s
+
+
+@_jit
+def _orthogonalise(v, basis, kept):
+    """v minus its projections on the orthonormal rows basis[:kept], twice (round-off)."""
+    for _ in range(2):
+        for r in range(kept):
+            d = _dot(basis[r], v)
+            for i in range(len(v)):
+                v[i] -= d * basis[r, i]
+
+
+@_jit
 def _independent(A, rows, count, new):
     """Whether row ``new`` of A is independent of rows ``rows[:count]`` (the least-squares residual test of qp)."""
     n = A.shape[1]
@@ -278,26 +296,90 @@ def _independent(A, rows, count, new):
     kept = 0
     for i in range(count):
         v = A[rows[i]].copy()
-        norm0 = math.sqrt(np.sum(v * v))
-        for _ in range(2):  # Gram-Schmidt, twice for round-off
-            for b in range(kept):
-                d = np.sum(basis[b] * v)
-                v -= d * basis[b]
-        norm = math.sqrt(np.sum(v * v))
+        norm0 = math.sqrt(_dot(v, v))
+        _orthogonalise(v, basis, kept)
+        norm = math.sqrt(_dot(v, v))
         if norm > 1e-13 * norm0 and norm > 0.0:
-            basis[kept] = v / norm
+            for k in range(n):
+                basis[kept, k] = v[k] / norm
             kept += 1
     v = A[new].copy()
-    norm0 = math.sqrt(np.sum(v * v))
-    for _ in range(2):
-        for b in range(kept):
-            d = np.sum(basis[b] * v)
-            v -= d * basis[b]
-    return math.sqrt(np.sum(v * v)) > DEPENDENCE_TOL**0.5 * norm0
+    norm0 = math.sqrt(_dot(v, v))
+    _orthogonalise(v, basis, kept)
+    return math.sqrt(_dot(v, v)) > DEPENDENCE_TOL**0.5 * norm0
+
+
+@_jit
+def _inverse_spd(H, out):
+    """out = H^-1 for a symmetric positive definite H (n, n), from its Cholesky factor; False if H is not."""
+    n = H.shape[0]
+    L = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            s = H[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            if i == j:
+                if not s > 0.0:
+                    return False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    Li = np.zeros((n, n))  # L^-1, lower triangular
+    for c in range(n):
+        Li[c, c] = 1.0 / L[c, c]
+        for i in range(c + 1, n):
+            s = 0.0
+            for k in range(c, i):
+                s -= L[i, k] * Li[k, c]
+            Li[i, c] = s / L[i, i]
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for k in range(max(i, j), n):
+                s += Li[k, i] * Li[k, j]
+            out[i, j] = s
+    return True
+
+
+@_jit
+def _jacobi_eigh(M, vals, vecs):
+    """Eigenvalues (vals, n) and eigenvectors (columns of vecs) of the symmetric M (n, n), by cyclic Jacobi rotations."""
+    n = M.shape[0]
+    a = M.copy()
+    for i in range(n):
+        for j in range(n):
+            vecs[i, j] = 1.0 if i == j else 0.0
+    for _ in range(100):
+        off = 0.0
+        for i in range(n):
+            for j in range(i + 1, n):
+                off += a[i, j] * a[i, j]
+        if off == 0.0:
+            break
+        for p in range(n):
+            for q in range(p + 1, n):
+                if a[p, q] == 0.0:
+                    continue
+                theta = (a[q, q] - a[p, p]) / (2.0 * a[p, q])
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                sn = t * c
+                for k in range(n):
+                    akp, akq = a[k, p], a[k, q]
+                    a[k, p], a[k, q] = c * akp - sn * akq, sn * akp + c * akq
+                for k in range(n):
+                    apk, aqk = a[p, k], a[q, k]
+                    a[p, k], a[q, k] = c * apk - sn * aqk, sn * apk + c * aqk
+                for k in range(n):
+                    vkp, vkq = vecs[k, p], vecs[k, q]
+                    vecs[k, p], vecs[k, q] = c * vkp - sn * vkq, sn * vkp + c * vkq
+    for i in range(n):
+        vals[i] = a[i, i]
 
 
 # -- the QP (handeval.statics.qp) -------------------------------------------------------------------------
-@njit(**_JIT)
+@_jit
 def _solve_on_active_set(H, g, A, b, active, x, u, corrected, rows, M, rhs, sol):
     """One equality-constrained solve on ``active``; fills x, u (>= 0) and the corrected set; returns solved.
 
@@ -366,14 +448,17 @@ def _solve_on_active_set(H, g, A, b, active, x, u, corrected, rows, M, rhs, sol)
     return not violated and not negative
 
 
-@njit(**_JIT)
+@_jit
 def _solve_dual(H, g, A, b, x, multipliers, active_out):
     """The dual active-set method of Goldfarb and Idnani from the unconstrained minimum; returns feasible."""
     n, m = len(g), len(b)
-    # H^-1 from the Cholesky factor
-    L = np.linalg.cholesky(H)
-    L_inv = np.linalg.inv(L)
-    H_inv = L_inv.T @ L_inv
+    for i in range(m):
+        multipliers[i] = 0.0
+        active_out[i] = False
+    H_inv = np.empty((n, n))
+    if not _inverse_spd(H, H_inv):
+        return False
+    H_inv_n = np.zeros(n)
     for i in range(n):
         s = 0.0
         for j in range(n):
@@ -384,9 +469,6 @@ def _solve_dual(H, g, A, b, x, multipliers, active_out):
     u = np.zeros(m + 1)
     u_plus = np.zeros(m + 1)
     is_active = np.zeros(m, dtype=np.bool_)
-    for i in range(m):
-        multipliers[i] = 0.0
-        active_out[i] = False
     changes = 0
     z = np.zeros(n)
     r = np.zeros(m + 1)
@@ -409,22 +491,32 @@ def _solve_dual(H, g, A, b, x, multipliers, active_out):
         added = False
         while changes < _QP_MAX_CHANGES:
             changes += 1
-            H_inv_n = H_inv @ normal
+            for i in range(n):
+                H_inv_n[i] = _dot(H_inv[i], normal)
             if n_active:
-                N = np.empty((n_active, n))
+                NH = np.empty((n_active, n))  # N H^-1, N the active rows
                 for a in range(n_active):
-                    N[a] = A[active[a]]
-                NH = N @ H_inv
-                G = NH @ N.T
-                rhs = NH @ normal
+                    for j in range(n):
+                        s = 0.0
+                        for k in range(n):
+                            s += A[active[a], k] * H_inv[k, j]
+                        NH[a, j] = s
+                G = np.empty((n_active, n_active))
+                rhs = np.empty(n_active)
+                for a in range(n_active):
+                    for c in range(n_active):
+                        G[a, c] = _dot(NH[a], A[active[c]])
+                    rhs[a] = _dot(NH[a], normal)
                 sol = np.zeros(n_active)
                 if not _lu_solve(G, rhs, n_active, sol):
                     return False
                 for a in range(n_active):
                     r[a] = sol[a]
-                zz = H_inv_n - NH.T @ sol
                 for i in range(n):
-                    z[i] = zz[i]
+                    s = H_inv_n[i]
+                    for a in range(n_active):
+                        s -= NH[a, i] * sol[a]
+                    z[i] = s
             else:
                 for i in range(n):
                     z[i] = H_inv_n[i]
@@ -480,7 +572,7 @@ def _solve_dual(H, g, A, b, x, multipliers, active_out):
     return True
 
 
-@njit(**_JIT)
+@_jit
 def _solve_qp(H, g, A, b, guess, x, u, active, work, corrected, rows, M, rhs, sol):
     """solve_qp_batch for one problem: the guessed active set corrected up to 6 times, then the dual method.
 
@@ -499,7 +591,7 @@ def _solve_qp(H, g, A, b, guess, x, u, active, work, corrected, rows, M, rhs, so
 
 
 # -- the SQP (handeval.statics.solver) ------------------------------------------------------------------
-@njit(**_JIT)
+@_jit
 def _convexify(W, A, rows_active, floor, out, sigma, Ws, base, L):
     """handeval.statics.solver._convexify for one point: fills out (n, n) and sigma (m,); Ws, L (n, n), base (m,) scratch."""
     n, m = W.shape[0], A.shape[0]
@@ -521,15 +613,17 @@ def _convexify(W, A, rows_active, floor, out, sigma, Ws, base, L):
         for i in range(m):
             sigma[i] = factor * base[i]
         for k in range(n):
-            for l in range(n):
-                s = Ws[k, l]
+            for col in range(n):
+                s = Ws[k, col]
                 for i in range(m):
                     if sigma[i] != 0.0:
-                        s += sigma[i] * A[i, k] * A[i, l]
-                out[k, l] = s
+                        s += sigma[i] * A[i, k] * A[i, col]
+                out[k, col] = s
         if not _min_eigenvalue_below(out, floor, L):
             return
-    vals, vecs = np.linalg.eigh(out)
+    vals = np.empty(n)
+    vecs = np.empty((n, n))
+    _jacobi_eigh(out, vals, vecs)
     top = 0.0
     for i in range(n):
         top = max(top, abs(vals[i]))
@@ -537,14 +631,14 @@ def _convexify(W, A, rows_active, floor, out, sigma, Ws, base, L):
     for i in range(n):
         vals[i] = max(vals[i], low)
     for k in range(n):
-        for l in range(n):
+        for col in range(n):
             s = 0.0
             for j in range(n):
-                s += vecs[k, j] * vals[j] * vecs[l, j]
-            out[k, l] = s
+                s += vecs[k, j] * vals[j] * vecs[col, j]
+            out[k, col] = s
 
 
-@njit(**_JIT)
+@_jit
 def _merit(geo, q, gap, n_general, tension, weight):
     n = len(q)
     energy = 0.0
@@ -559,7 +653,7 @@ def _merit(geo, q, gap, n_general, tension, weight):
     return 0.5 * energy - tension * work + weight * violation
 
 
-@njit(**_JIT)
+@_jit
 def _workspace(n, ng):
     """The scratch arrays of :func:`_newton_step` for n joints and ng sphere and palm rows."""
     m = ng + 2 * n
@@ -573,7 +667,7 @@ def _workspace(n, ng):
     return floats, flags, np.empty(m, dtype=np.int64)
 
 
-@njit(**_JIT)
+@_jit
 def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, lam, act, ws):
     """The SQP step at pose q; fills step (n,), lam (m,), act (m,); returns (feasible, relative residual).
 
@@ -592,8 +686,8 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
         c = -multipliers[i]
         if c != 0.0:
             for k in range(n):
-                for l in range(n):
-                    W[k, l] += c * hess[i, k, l]
+                for col in range(n):
+                    W[k, col] += c * hess[i, k, col]
     for k in range(n):
         W[k, k] += geo.stiffness[k]
     for i in range(ng):
@@ -643,7 +737,7 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
     return feasible, worst / max(max(top_t, top_s), 1e-300)
 
 
-@njit(**_JIT)
+@_jit
 def _solve_point(geo, palm, center, radius, max_step, tensions, out_q, out_force, out_moment, out_count,
                  out_status, out_iterations, out_depth):  # fmt: skip
     """Every level of one feasible point, by continuation from rest; fills row ``[level]`` of each output."""
@@ -742,6 +836,8 @@ def _solve_point(geo, palm, center, radius, max_step, tensions, out_q, out_force
             mx += ay * pz - az * py
             my += az * px - ax * pz
             mz += ax * py - ay * px
+        if count == 0:  # no phalanx pushes: no contact, zero force (as the MuJoCo engine reports it)
+            fx, fy, fz, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         depth = 0.0
         for i in range(ng):
             depth = max(depth, -gap[i])
@@ -754,7 +850,7 @@ def _solve_point(geo, palm, center, radius, max_step, tensions, out_q, out_force
         out_depth[level] = depth
 
 
-@njit(**_JIT)
+@_jit
 def solve_block(geo, palm, centers, todo, radius, max_step, tensions, q, force, moment, count, status, iterations, depth):
     """Solve the points ``todo`` (indices into ``centers`` and the outputs), one after the other."""
     for p in todo:

@@ -2,8 +2,8 @@
 
 A finger field depends on the finger, the palm's base height and thickness
 (the plane under the base), the contact model, gravity and density, the object
-radius, the points, the tendon levels, the engine and settle settings and the
-code: *not* on the layout (theta, s), the palm radius, the design's name or
+radius, the points, the tendon levels, the field engine (exact statics or MuJoCo),
+the engine and settle settings and the code: *not* on the layout (theta, s), the palm radius, the design's name or
 the other fingers. :func:`finger_design` reduces a design to exactly that
 part, so every layout of a sweep maps to the same keys and the same stored
 chunks, and the chunks' ``design_toml`` attribute describes that finger alone.
@@ -80,6 +80,9 @@ class FieldChunk:
     engine : EngineSettings
     settle : SettleSettings
         With the run-only fields at their defaults (the worker sets its threads).
+    field_engine : {"statics", "mujoco"}
+        The engine that computes it (``force_field``'s ``field_engine``, resolved:
+        ``"auto"`` and the engine it picks give the same chunks).
     """
 
     design_toml: str
@@ -88,6 +91,7 @@ class FieldChunk:
     levels: np.ndarray
     engine: EngineSettings
     settle: Any
+    field_engine: str = "mujoco"
 
 
 def _keyed_settle(settle: Any) -> dict[str, Any]:
@@ -103,6 +107,7 @@ def field_chunk_tasks(
     engine: EngineSettings | None = None,
     settle: Any = None,
     chunk_points: int = CHUNK_POINTS,
+    field_engine: str = "auto",
 ) -> list[Task]:
     """The tasks of a single-finger field over ``points`` (n, 3) m, :data:`CHUNK_POINTS` points each.
 
@@ -111,10 +116,13 @@ def field_chunk_tasks(
     from handeval.design.errors import DesignError
     from handeval.field import FIELD_ENGINE, SettleSettings, tension_levels
     from handeval.field.api import _points
+    from handeval.field.statics_engine import resolve_field_engine
 
     if not (isinstance(chunk_points, int) and chunk_points >= 1):
         raise DesignError("chunk_points", chunk_points, "a positive number of points per chunk")
-    part_toml = finger_design(design).to_toml()
+    part = finger_design(design)
+    used = resolve_field_engine(field_engine, part, 0)
+    part_toml = part.to_toml()
     positions = _points(points)
     levels = np.asarray(tension_levels(design, tendon_levels), dtype=float)
     engine = engine or FIELD_ENGINE
@@ -123,7 +131,7 @@ def field_chunk_tasks(
     for start in range(0, len(positions), chunk_points):
         chunk = FieldChunk(
             part_toml, float(object_radius), np.ascontiguousarray(positions[start : start + chunk_points]), levels,
-            engine, settle,
+            engine, settle, used,
         )
         tasks.append(
             Task(
@@ -140,6 +148,8 @@ def field_chunk_tasks(
 def chunk_key(chunk: FieldChunk) -> str:
     """The cache key of a field chunk: everything in it but the settle settings that never change a value.
 
+    The engine that computes it is part of the key: a field of the other engine is another result.
+
     The one key of a finger-field chunk, whichever path asks for it (``open_study(...).finger_field``,
     ``handeval paper``, ``handeval study``).
     """
@@ -151,6 +161,7 @@ def chunk_key(chunk: FieldChunk) -> str:
         levels=np.asarray(chunk.levels, dtype=float),
         engine=chunk.engine,
         settle=_keyed_settle(chunk.settle),
+        field_engine=chunk.field_engine,
     )
 
 
@@ -187,6 +198,7 @@ def _field(design: HandDesign, chunk: FieldChunk, points: np.ndarray, settle: An
         finger=0,
         engine=chunk.engine,
         settle=settle,
+        field_engine=chunk.field_engine,
     ).dataset
 
 

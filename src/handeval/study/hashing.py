@@ -24,7 +24,7 @@ import numpy as np
 from handeval.design.errors import DesignError
 
 # Packages whose source determines stored results; edited code gives new keys.
-COMPUTING_PACKAGES: tuple[str, ...] = ("design", "model", "field", "region", "study")
+COMPUTING_PACKAGES: tuple[str, ...] = ("design", "model", "statics", "field", "region", "study")
 
 # Bumped when the meaning of a stored chunk changes without a code change elsewhere.
 KEY_SCHEMA = 1

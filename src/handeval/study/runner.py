@@ -89,6 +89,8 @@ class FieldSpec:
     mirrored : bool
         Whether ``points`` hold only ``y >= 0``.
     tendon_levels : int
+    field_engine : {"auto", "statics", "mujoco"}
+        The study's ``[grid] field_engine``.
     """
 
     key: str
@@ -97,12 +99,13 @@ class FieldSpec:
     points: np.ndarray
     mirrored: bool
     tendon_levels: int
+    field_engine: str = "auto"
 
     def tasks(self, points: np.ndarray | None = None, chunk_points: int = CHUNK_POINTS) -> list[Any]:
         """The field chunk tasks of ``points`` (default: the spec's own) for this finger and radius."""
         return field_chunk_tasks(
             self.design, object_radius=self.radius, points=self.points if points is None else points,
-            tendon_levels=self.tendon_levels, chunk_points=chunk_points,
+            tendon_levels=self.tendon_levels, chunk_points=chunk_points, field_engine=self.field_engine,
         )
 
 
@@ -313,7 +316,8 @@ def field_specs(study: Study, tendon_levels: int = DEFAULT_TENDON_LEVELS) -> tup
                 axes = finger_grid_axes(
                     case.design, radius, study.grid.finger_spacing, z_anchor=z0, mirror=study.grid.mirror
                 )
-                specs[key] = FieldSpec(key, case.design, radius, grid_points_from_axes(axes), study.grid.mirror, tendon_levels)
+                specs[key] = FieldSpec(key, case.design, radius, grid_points_from_axes(axes), study.grid.mirror, tendon_levels,
+                                     study.grid.field_engine)
     return list(specs.values()), keys, cases
 
 

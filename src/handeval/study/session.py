@@ -66,6 +66,7 @@ class StudySession:
         settle: Any = None,
         chunk_points: int = CHUNK_POINTS,
         stage: str | None = None,
+        field_engine: str = "auto",
     ) -> Any:
         """A single-finger :class:`~handeval.field.ForceField` over ``points`` (n, 3) m in the finger frame.
 
@@ -84,6 +85,7 @@ class StudySession:
             engine=engine,
             settle=settle,
             chunk_points=chunk_points,
+            field_engine=field_engine,
         )
         name = stage or f"finger field r={object_radius * 1e3:g} mm"
         return assemble_field(self.run(name, tasks), tasks)

@@ -14,6 +14,7 @@ A study file (TOML, documented in ``docs/studies.md`` and by the shipped
     seed = 0                         # scattered points
     mirror = true                    # compute y >= 0 of the finger field and mirror it (y -> -y)
     goal = "stable"                  # or "paper": the goal of the region (results.csv has both volumes)
+    field_engine = "auto"            # finger fields: "statics" (exact, compiled), "mujoco", or "auto" (statics where it applies)
 
     [[series]]
     name = "cylinder"
@@ -200,6 +201,11 @@ class GridSpec:
         superposition ("flagged"), or not at all ("off", the default: a
         whole-hand field on a study's hand points costs minutes per layout;
         ``handeval paper --resolution fine`` checks its best layouts).
+    field_engine : {"auto", "statics", "mujoco"}
+        What computes the finger fields (``force_field``'s ``field_engine``):
+        the compiled exact statics where it applies ("auto", the default: a
+        frictionless finger without gravity), MuJoCo's settling engine, or
+        either by name (docs/field-format.md, "Engines").
     """
 
     finger_spacing: float = 0.01
@@ -212,6 +218,7 @@ class GridSpec:
     level: int = -1
     goal: str = DEFAULT_GOAL
     whole_hand: str = "off"
+    field_engine: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("finger_spacing", "hand_spacing"):
@@ -226,6 +233,10 @@ class GridSpec:
 
         if self.whole_hand not in WHOLE_HAND_MODES:
             raise DesignError("grid.whole_hand", self.whole_hand, f"one of {', '.join(WHOLE_HAND_MODES)}")
+        from handeval.field.statics_engine import FIELD_ENGINES
+
+        if self.field_engine not in FIELD_ENGINES:
+            raise DesignError("grid.field_engine", self.field_engine, f"one of {', '.join(FIELD_ENGINES)}")
 
     def replace(self, **changes: Any) -> "GridSpec":
         return dataclasses.replace(self, **changes)
@@ -391,7 +402,7 @@ def grid_from_dict(data: dict[str, Any], defaults: GridSpec | None = None) -> Gr
     for key in ("finger_spacing", "hand_spacing", "hand_radius", "hand_top"):
         if key in table:
             changes[key] = parse_scalar(table.pop(key), "length", f"grid.{key}")
-    for key in ("hand_points", "goal", "whole_hand"):
+    for key in ("hand_points", "goal", "whole_hand", "field_engine"):
         if key in table:
             changes[key] = table.pop(key)
     for key, kind in (("seed", int), ("mirror", bool), ("level", int)):

@@ -1,0 +1,109 @@
+"""The exact-statics field engine (handeval.field.statics_engine) against the MuJoCo engine and the NumPy statics.
+
+Paper finger (examples/paper_hand.toml, finger 0), 40 mm sphere, 8 levels. Each
+engine checks the other: on 200 random points the two fields agree within the
+accuracy targets of issue 3 (median relative force error <= 0.1 %, 99th
+percentile <= 1 %) with the same in/out-of-contact classification. The compiled
+engine is a transcription of handeval.statics.solve_points: it agrees with it to
+round-off. Determinism: bit-identical at any thread count and in any split of the points.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from handeval import force_field
+from handeval.design.errors import DesignError
+from handeval.field import settle_statics, tension_levels
+from handeval.statics import solve_points
+from tolerances import FIELD_STATICS_MEDIAN_RTOL, FIELD_STATICS_P99_RTOL, STATICS_ENGINE_RTOL
+
+N_POINTS = 200
+
+
+def _random_points(n, seed):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(0.03, 0.14, n), rng.uniform(-0.03, 0.03, n), rng.uniform(0.0, 0.15, n)])
+
+
+@pytest.fixture(scope="module")
+def both_engines(paper_design):
+    points = _random_points(N_POINTS, 14)
+    statics = force_field(paper_design, object_radius=0.04, points=points, finger=0, field_engine="statics").dataset
+    mujoco = force_field(paper_design, object_radius=0.04, points=points, finger=0, field_engine="mujoco").dataset
+    return statics, mujoco
+
+
+def test_the_engines_agree_on_200_random_points(both_engines):
+    statics, mujoco = both_engines
+    assert statics.attrs["field_engine"] == "statics" and mujoco.attrs["field_engine"] == "mujoco"
+    np.testing.assert_array_equal(statics["status"].values == 3, mujoco["status"].values == 3)  # the same infeasible starts
+    valid = (statics["status"].values <= 2) & (mujoco["status"].values <= 2)
+    feasible = statics["status"].values != 3
+    assert valid.sum() >= 0.98 * feasible.sum()
+    in_statics, in_mujoco = statics["contact_count"].values > 0, mujoco["contact_count"].values > 0
+    assert (in_statics != in_mujoco)[valid].sum() == 0, "the same classification wherever both are valid"
+    both = valid & in_statics
+    assert (both.any(axis=1)).sum() >= 100, "at least 100 points in contact"
+    reference = statics["force"].values[both]
+    error = np.linalg.norm(mujoco["force"].values[both] - reference, axis=-1) / np.linalg.norm(reference, axis=-1)
+    print(f"median {np.median(error):.2e}, p99 {np.percentile(error, 99):.2e}, max {error.max():.2e}, n {error.size}")
+    assert np.median(error) <= FIELD_STATICS_MEDIAN_RTOL
+    assert np.percentile(error, 99) <= FIELD_STATICS_P99_RTOL
+
+
+def test_the_compiled_engine_is_the_numpy_statics(paper_design, both_engines):
+    statics, _ = both_engines
+    points = statics["points"].values[:60]
+    exact = solve_points(paper_design, points, 0.04, statics["tension"].values)
+    ds = statics.isel(point=slice(0, 60))
+    np.testing.assert_array_equal(ds["status"].values == 3, np.asarray(exact.infeasible)[:, None])
+    feasible = ~np.asarray(exact.infeasible)
+    assert np.asarray(exact.converged)[feasible].all() and (ds["status"].values[feasible] != 1).all()
+    np.testing.assert_array_equal(ds["contact_count"].values > 0, np.asarray(exact.in_contact) & feasible[:, None])
+    force = np.where(np.asarray(exact.in_contact)[..., None], np.asarray(exact.force), 0.0)
+    scale = np.abs(force).max()
+    np.testing.assert_allclose(ds["force"].values, force, rtol=0, atol=STATICS_ENGINE_RTOL * scale)
+    np.testing.assert_allclose(ds["qpos"].values[feasible], np.asarray(exact.q)[feasible], rtol=0, atol=STATICS_ENGINE_RTOL)
+    np.testing.assert_array_equal(ds["steps"].values[feasible], np.asarray(exact.iterations)[feasible])
+
+
+def test_bit_identical_at_any_thread_count_and_split(paper_design, both_engines):
+    statics, _ = both_engines
+    points = statics["points"].values
+    tensions = tension_levels(paper_design, 8)
+    one = settle_statics(paper_design, 0.04, points, tensions, nthread=1)
+    two = settle_statics(paper_design, 0.04, points, tensions, nthread=2)
+    parts = [settle_statics(paper_design, 0.04, points[a:b], tensions, nthread=2) for a, b in ((0, 37), (37, 200))]
+    for name in ("force", "moment", "qpos", "status", "contact_count", "steps", "max_depth"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
+        np.testing.assert_array_equal(getattr(one, name), np.concatenate([getattr(p, name) for p in parts]))
+        np.testing.assert_array_equal(getattr(one, name), statics[name].values)
+
+
+def test_far_points_no_contact_overlaps_infeasible_and_zero_moments(paper_design, both_engines):
+    statics, _ = both_engines
+    points = np.array([(0.5, 0.0, 0.1), (0.0, 0.4, 0.1), (0.0, 0.0, 0.06), (0.1, 0.0, -0.02)])
+    ds = force_field(paper_design, object_radius=0.04, points=points, finger=0, field_engine="statics").dataset
+    assert (ds["status"].values[:2] == 2).all() and (ds["force"].values[:2] == 0).all()
+    assert (ds["status"].values[2:] == 3).all() and (ds["force"].values[2:] == 0).all()
+    # every normal passes through the centre of the frictionless sphere
+    assert np.abs(statics["moment"].values).max() < 1e-9
+    assert (statics["max_depth"].values < 1e-9).all()
+
+
+def test_auto_picks_the_statics_where_it_applies(paper_design):
+    from handeval.field.statics_engine import resolve_field_engine
+
+    rough = dataclasses.replace(paper_design, contact=dataclasses.replace(paper_design.contact, friction=0.5))
+    assert resolve_field_engine("auto", paper_design, 0) == "statics"
+    assert resolve_field_engine("auto", paper_design, None) == "mujoco"
+    assert resolve_field_engine("mujoco", paper_design, 0) == "mujoco"
+    assert resolve_field_engine("auto", rough, 0) == "mujoco"
+    with pytest.raises(DesignError, match="field_engine"):
+        resolve_field_engine("statics", rough, 0)
+    with pytest.raises(DesignError, match="field_engine"):
+        resolve_field_engine("statics", paper_design, None)
+    with pytest.raises(DesignError, match="field_engine"):
+        force_field(paper_design, object_radius=0.04, points=np.zeros((1, 3)), finger=0, field_engine="exact")
