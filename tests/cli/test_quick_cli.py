@@ -60,6 +60,7 @@ def test_import_handeval_imports_no_heavy_module():
         ["field", "--help"],
         ["paper", "--help"],
         ["field", PAPER, "--radius", "40", "--grid", "x=0:10:10mm,y=0mm,z=0:10:10mm"],  # no unit
+        ["field", PAPER, "--radius", "40mm", "--grid", "x=0mm,y=0mm,z=0mm", "--engine", "exact"],
         ["paper", "--resolution", "bogus"],
         ["compare", PAPER, "--radius", "40mm", "--medium", "oil"],
         ["compare", PAPER, "--radius", "40mm", "--resolution", "bogus"],
@@ -67,7 +68,7 @@ def test_import_handeval_imports_no_heavy_module():
         ["planar", PAPER, "--goal", "anywhere"],
         ["render", PAPER, "--pose", "upside-down"],
     ],
-    ids=["field-help", "paper-help", "field-radius", "paper-resolution", "compare-medium", "compare-resolution",
+    ids=["field-help", "paper-help", "field-radius", "field-engine", "paper-resolution", "compare-medium", "compare-resolution",
          "study-radii", "planar-goal", "render-pose"],
 )
 def test_arguments_are_parsed_and_rejected_without_heavy_modules(argv):
