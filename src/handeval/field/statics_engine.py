@@ -40,6 +40,8 @@ STATICS, MUJOCO = "statics", "mujoco"
 # Points one thread solves before it reports progress and takes the next block (the
 # blocks never change a number: each point is solved on its own).
 BLOCK_POINTS = 64
+# Points whose rest overlap (infeasible start) is tested at once.
+OVERLAP_POINTS = 1024
 
 _Geometry = namedtuple(
     "_Geometry",
@@ -158,7 +160,9 @@ def settle_statics(
     n, n_levels, nq = len(positions), len(tensions), g.n
     result = SettleResult.empty(n, n_levels, nq)
     result.qpos[:] = g.rest
-    infeasible = statics.rest_overlap(positions) if n else np.zeros(0, dtype=bool)
+    infeasible = np.zeros(n, dtype=bool)
+    for start in range(0, n, OVERLAP_POINTS):  # in slices: the NumPy test's temporaries stay bounded
+        infeasible[start : start + OVERLAP_POINTS] = statics.rest_overlap(positions[start : start + OVERLAP_POINTS])
     result.status[infeasible] = INFEASIBLE_START
     if progress is not None and infeasible.any():
         progress(int(infeasible.sum()))
