@@ -156,7 +156,13 @@ def settle_statics(
         np.ascontiguousarray(palm.offset, dtype=float),
     )
     positions = np.ascontiguousarray(positions, dtype=float)
+    if positions.ndim != 2 or positions.shape[1] != 3:
+        raise DesignError("points", positions.shape, "an (n, 3) array of object centres in m")
+    if not np.all(np.isfinite(positions)):
+        raise DesignError("points", "non-finite values", "finite object centres in m")
     tensions = np.ascontiguousarray(tensions, dtype=float).reshape(-1)
+    if len(tensions) < 1 or not np.all(np.isfinite(tensions)):
+        raise DesignError("tensions", "empty or non-finite", "at least one level of finite tensions in N")
     n, n_levels, nq = len(positions), len(tensions), g.n
     result = SettleResult.empty(n, n_levels, nq)
     result.qpos[:] = g.rest
