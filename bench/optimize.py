@@ -9,7 +9,8 @@
     against the Table III finger at its best grid layout.
 (c) the cost of one finger-design evaluation (four radii, quick) against one layout evaluation.
 
-    python bench/optimize.py [--part a,b,c] [--resolution quick] [--workers N] [--trials-b N] [--confirm quick]
+    python bench/optimize.py [--part a,b,c] [--resolution quick] [--workers N] [--trials-b N] [--inner-b N] [--joint]
+                             [--confirm quick]
 
 Each part runs in a fresh temporary store (nothing cached from earlier runs) unless --store DIR is given.
 """
@@ -72,7 +73,7 @@ resolution = "{resolution}"
 confirm_resolution = "{confirm}"
 confirm_top = 2
 layout_search = "{mode}"
-inner_trials = 16
+inner_trials = {inner}
 whole_hand = false
 direct_test = false
 """
@@ -175,9 +176,10 @@ def part_b(base: Path, args) -> None:
 
     results = {}
     with session(base / "store_b", args.workers) as s:
-        for sampler, mode in (("tpe", "inner"), ("cmaes", "inner"), ("random", "inner"), ("tpe", "joint")):
+        runs = [("tpe", "inner"), ("cmaes", "inner"), ("random", "inner")] + ([("tpe", "joint")] if args.joint else [])
+        for sampler, mode in runs:
             prob = problem(WHOLE_PROBLEM, sampler=sampler, mode=mode, trials=args.trials_b, resolution=args.resolution,
-                           confirm=args.confirm)
+                           confirm=args.confirm, inner=args.inner_b)
             start = time.perf_counter()
             result = run_search(prob, base / f"b_{sampler}_{mode}", s)
             wall = time.perf_counter() - start
@@ -186,15 +188,27 @@ def part_b(base: Path, args) -> None:
             feasible = sum(t.feasible for t in result.trials)
             print(f"(b) {sampler} {mode}: {len(result.trials)} trials ({feasible} feasible), "
                   f"{sum(t.layouts for t in result.trials)} layouts, {wall:.1f} s; best objective "
-                  f"{best.value if best else float('nan'):.4f}", flush=True)
+                  f"{best.value if best else float('nan'):.4f}; best so far "
+                  f"{' '.join(f'{v:.3g}' for v in result.best_so_far())}; load average {os.getloadavg()[0]:.1f}",
+                  flush=True)
         prob, result = results[("tpe", "inner")]
         start = time.perf_counter()
         c = confirm(prob, result, s)
         wall = time.perf_counter() - start
     w, b = c.winner, c.baseline
+    for cand in c.candidates:
+        print(f"(b) candidate {cand.label}: search {cand.search_value:.4f}, confirmed {cand.confirmed_value:.4f}")
+    print(f"(b) baseline {b.label} ({_layout(b.design)}): {b.confirmed_value:.4f}")
     print(f"(b) confirmation at {args.confirm} ({wall:.1f} s): winner {w.label} {w.confirmed_value:.4f} "
           f"({w.method}) vs {b.label} {b.confirmed_value:.4f}: {w.confirmed_value / b.confirmed_value - 1:+.1%}; "
           f"{'; '.join(c.demotions) or 'no demotion'}")
+
+
+def _layout(design) -> str:
+    from handeval.study.sweep import paper_layout_of
+
+    layout = paper_layout_of(design)
+    return "not the paper's layout" if layout is None else f"theta {math.degrees(layout[0]):.1f} deg, s {layout[1] * 1e3:.1f} mm"
 
 
 def main() -> None:
@@ -204,6 +218,8 @@ def main() -> None:
     parser.add_argument("--confirm", default="quick", help="(b) confirmation resolution")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--trials-b", type=int, default=24, help="(b) finger designs per search")
+    parser.add_argument("--inner-b", type=int, default=16, help="(b) layouts per finger design (inner search)")
+    parser.add_argument("--joint", action="store_true", help="(b) also the joint search (every parameter in one space)")
     parser.add_argument("--store", type=Path, default=None, help="keep the stores here (default: a temporary folder)")
     args = parser.parse_args()
     import optuna

@@ -70,6 +70,30 @@ def test_best_design_round_trips_and_runs_in_the_other_commands(tiny_run, tmp_pa
     assert run_app(["model", str(out / "best_design.toml"), "-o", str(tmp_path / "hand.xml")]) == 0
 
 
+def test_best_design_runs_in_handeval_paper(tiny_run, tmp_path):
+    """`handeval paper --design best_design.toml`: Analysis II on the optimised hand instead of the Table III one."""
+    from handeval import load_design
+    from handeval.report.table import read_csv
+
+    _, out = tiny_run
+    design = load_design(out / "best_design.toml")
+    paper = tmp_path / "paper"
+    args = ["paper", "--design", str(out / "best_design.toml"), "--resolution", "test", "-o", str(paper),
+            "--store-dir", str(out / "store"), "--workers", "1", "--quiet"]
+    assert run_app(args) == 0
+    rows = read_csv(paper / "results.csv")
+    assert {r["series"] for r in rows} == {"cylinder", "box"} and rows
+    assert f"`{design.name}`" in (paper / "report.md").read_text().split("\n## ")[0]
+
+
+def test_handeval_paper_refuses_a_design_without_the_paper_layout(tmp_path, examples_dir, capsys):
+    args = ["paper", "--design", str(examples_dir / "single_finger.toml"), "--resolution", "test", "-o", str(tmp_path / "p")]
+    assert run_app(args) == 2
+    message = capsys.readouterr().err.strip()
+    assert "--design" in message and "\n" not in message
+    assert not (tmp_path / "p").exists()
+
+
 def test_rerun_resumes_and_computes_nothing(tiny_run):
     problem, out = tiny_run
     before = (out / "trials.csv").read_text()

@@ -91,3 +91,32 @@ def test_sigkill_then_same_command_gives_the_same_trials(tmp_path, sampler):
     assert resumed.returncode == 0, resumed.stderr
     again = toy.run(out, sampler, trials)  # everything told: loads the journal, asks nothing
     assert _signature(again) == _signature(reference)
+
+
+class _FixedVolumes:
+    """An evaluator whose every design has the given volume per radius."""
+
+    def __init__(self, volumes):
+        self.volumes_by_radius = volumes
+
+    def evaluate(self, designs, stage="layouts"):
+        return [dict(self.volumes_by_radius) for _ in designs]
+
+
+def test_base_normalisation_is_one_scale_for_every_radius():
+    import dataclasses
+
+    from handeval.optimize.search import normalisation_used, reference_volumes, sphere_volumes
+
+    problem = toy.toy_problem()
+    radii = (0.02, 0.04)
+    problem = dataclasses.replace(problem, objective=dataclasses.replace(problem.objective, radii=radii, weights=(1.0, 1.0),
+                                                                         normalise="base"))
+    base = {0.02: 3e-6, 0.04: 5e-6}
+    assert reference_volumes(problem, _FixedVolumes(base)) == base
+    assert normalisation_used(problem, base) == "base"
+    # an empty base region at one radius: that ratio is undefined, so every radius takes the sphere's volume
+    reference = reference_volumes(problem, _FixedVolumes({0.02: 3e-6, 0.04: 0.0}))
+    assert reference == sphere_volumes(radii) and normalisation_used(problem, reference) == "object"
+    default = dataclasses.replace(problem, objective=dataclasses.replace(problem.objective, normalise="object"))
+    assert reference_volumes(default, _FixedVolumes(base)) == sphere_volumes(radii)

@@ -24,7 +24,7 @@ import math
 from handeval.design.errors import DesignError
 from handeval.design.layout import paper_layout
 from handeval.design.types import Actuator, FingerDesign, HandDesign, Joint, Palm, Phalanx
-from handeval.study.sweep import GridSpec, Parameter, Series, Study
+from handeval.study.sweep import GridSpec, Parameter, Series, Study, paper_layout_of
 
 MM = 1e-3
 DEG = math.pi / 180.0
@@ -114,22 +114,38 @@ def paper_hand(shape: str = "cylinder") -> HandDesign:
     )
 
 
-def paper_study(resolution: str = "quick", goal: str = "stable") -> tuple[Study, Resolution]:
+def box_variant(design: HandDesign) -> HandDesign:
+    """``design`` with every phalanx a box of the paper's Fig. 8e size (60 mm wide, 10 mm deep), lengths kept."""
+    phalanges = tuple(Phalanx(length=p.length, shape="box", width=60 * MM, depth=10 * MM) for p in design.finger.phalanges)
+    return design.replace(name=f"{design.name}_box", finger=dataclasses.replace(design.finger, phalanges=phalanges))
+
+
+def paper_study(resolution: str = "quick", goal: str = "stable", design: HandDesign | None = None) -> tuple[Study, Resolution]:
     """The Analysis II sweep (cylinder series and box variant) at a named resolution.
 
     ``goal`` names the region's goal (:func:`handeval.region.goal_for`); the
-    results carry the volumes under every goal either way.
+    results carry the volumes under every goal either way. ``design`` (a hand
+    with the paper's layout: fingers at 0, +theta, -theta, one spacing)
+    replaces the Table III hand: the series "cylinder" is that design swept
+    over the paper's layouts, and the box variant is its finger with the
+    paper's boxes (:func:`box_variant`). Its own layout and object radii are
+    not used.
     """
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     res = RESOLUTIONS[resolution]
+    if design is not None and paper_layout_of(design) is None:
+        raise DesignError("--design", design.name, "a design with the paper's layout (fingers at 0, +theta, -theta, "
+                          "one spacing): Analysis II sweeps theta and the spacing")
+    hand = paper_hand("cylinder") if design is None else design
+    box = paper_hand("box") if design is None else box_variant(design)
     sweep = (Parameter("layout.theta", res.thetas, "angle"), Parameter("layout.spacing", res.spacings, "length"))
     study = Study(
-        name=f"paper_analysis2_{resolution}",
+        name=f"paper_analysis2_{resolution}" + ("" if design is None else f"_{design.name}"),
         series=(
-            Series("cylinder", paper_hand("cylinder"), res.radii, sweep),
+            Series("cylinder", hand, res.radii, sweep),
             # the box variant costs one field per radius; its layouts are cheap, so it gets the whole sweep
-            Series("box", paper_hand("box"), res.box_radii, sweep),
+            Series("box", box, res.box_radii, sweep),
         ),
         # superposition checked against the whole hand at each radius's best layout at the fine resolution only
         # (on the quick grid that is minutes per layout, more than the rest of the run)
@@ -139,4 +155,4 @@ def paper_study(resolution: str = "quick", goal: str = "stable") -> tuple[Study,
     return study, res
 
 
-__all__ = ["paper_hand", "paper_study", "RESOLUTIONS", "Resolution"]
+__all__ = ["box_variant", "paper_hand", "paper_study", "RESOLUTIONS", "Resolution"]

@@ -217,19 +217,38 @@ def run_paper(
     executor: Any = None,
     store: Any = None,
     progress: Any = None,
+    design: Any = None,
+    design_source: str | None = None,
 ) -> PaperRun:
-    """Run Analysis II at ``resolution`` under ``goal`` ("stable" or "paper") and write every output into ``out_dir``."""
-    study, res = paper_study(resolution, goal)
+    """Run Analysis II at ``resolution`` under ``goal`` ("stable" or "paper") and write every output into ``out_dir``.
+
+    ``design`` (a HandDesign with the paper's layout; ``design_source``: the file it came from, for the report)
+    replaces the Table III hand (:func:`handeval.analysis.paper.paper_study`).
+    """
+    study, res = paper_study(resolution, goal, design)
     started = time.perf_counter()
     result = run_study(study, executor=executor, store=store, progress=progress, tendon_levels=res.tendon_levels)
-    return write_paper_outputs(out_dir, result, resolution, started=started)
+    note = None
+    if design is not None:
+        where = f" (`{design_source}`)" if design_source else ""
+        note = (f"**Design**: `{design.name}`{where} replaces the Table III hand: the series `cylinder` is this design "
+                "at the paper's layouts, `box` its finger with the paper's 60 x 10 mm boxes.")
+    return write_paper_outputs(out_dir, result, resolution, started=started, note=note)
+
+
+def insert_note(report: Path, note: str) -> None:
+    """Put ``note`` (one markdown paragraph) under the report's title."""
+    lines = report.read_text().split("\n")
+    lines[1:1] = ["", note]
+    report.write_text("\n".join(lines))
 
 
 def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: str, *, started: float | None = None,
-                        reading: str = "as-written") -> PaperRun:
+                        reading: str = "as-written", note: str | None = None) -> PaperRun:
     """Checks, figures and report of a finished paper study, written into ``out_dir``.
 
     ``reading`` names the reading of the paper the study is (:mod:`handeval.analysis.readings`); the report says it.
+    ``note`` (markdown) goes under the report's title.
     """
     from handeval.analysis.paper import RESOLUTIONS
     from handeval.report.figures import fig7, fig7_figure, fig8, fig8_figure, fig9
@@ -290,6 +309,8 @@ def write_paper_outputs(out_dir: str | Path, result: StudyResult, resolution: st
     report = write_paper_report(out / "report.md", result.rows, findings, checks, timings, meta, by_goal)
     files.append(report)
     append_superposition_check(report, document["superposition_check"])
+    if note:
+        insert_note(report, note)
     files.append(write_html_report(out, title="Analysis II: finger layout and acquisition volume", markdown=report.read_text(),
                                    figures=[
                                        ReportFigure(interactive7, f"Fig. 7: force fields at r = {panels['fig7_radius_mm']:g} mm "

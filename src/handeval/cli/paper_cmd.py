@@ -42,6 +42,9 @@ def paper_command(
     goal: str = typer.Option(
         "stable", "--goal", help="stable (default: a stable rest against the palm) or paper (the paper's disc at the palm)."
     ),
+    design: Optional[Path] = typer.Option(
+        None, "--design", help="A design file (the paper's layout) instead of the Table III hand, e.g. handeval optimize's best_design.toml."
+    ),
     workers: Optional[int] = opt.WORKERS,
     scheduler: Optional[str] = opt.SCHEDULER,
     cluster: Optional[Path] = opt.CLUSTER,
@@ -59,11 +62,19 @@ def paper_command(
     from handeval.study.executors import check_executor_options
 
     check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
+    hand = None
+    if design is not None:
+        from handeval.analysis.paper import paper_study
+        from handeval.design.toml_format import load_design
+
+        hand = load_design(design)
+        paper_study(resolution, goal, hand)  # refuses a design without the paper's layout, before anything runs
     from handeval.analysis.paper_run import run_paper
 
     folder = output_path(output, folder=True)
     executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):
-        run = run_paper(folder, resolution=resolution, goal=goal, executor=executor, store=result_store, progress=progress)
+        run = run_paper(folder, resolution=resolution, goal=goal, executor=executor, store=result_store, progress=progress,
+                        design=hand, design_source=None if design is None else str(design))
     stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in run.timings.items())
     typer.echo(f"wrote {folder}/report.html, report.md, results.csv and figures ({stages})")

@@ -122,6 +122,12 @@ class Evaluator:
         ``field_keys[i]`` are the field keys of ``designs[i]``'s finger. A design
         whose layout task failed gets None.
         """
+        return [None if s is None else {r: float(x["volume_m3"]) for r, x in s.items()}
+                for s in self.summaries(designs, field_keys, stage)]
+
+    def summaries(self, designs: Sequence[HandDesign], field_keys: Sequence[dict[float, str]], stage: str = "layouts") -> list[dict[float, dict[str, Any]] | None]:
+        """The layout task's summary per radius of each design (``volume_m3`` under the goal, ``volume_stable_m3``,
+        ``volume_paper_m3``, counts), as :meth:`volumes`."""
         from handeval.study.layout_results import layout_key, points_identity, summary_from_dataset
         from handeval.study.runner import LayoutContext, LayoutJob, layout_task, region_settings
         from handeval.study.stage import Task
@@ -143,12 +149,12 @@ class Evaluator:
                                       self.grid.level, self.grid.goal)
         results = self.session.run(stage, tasks, shared=context)
         self.layouts_evaluated += len(jobs)
-        out: list[dict[float, float] | None] = []
+        out: list[dict[float, dict[str, Any]] | None] = []
         n = len(self.problem.objective.radii)
         for i in range(len(designs)):
             chunk = results[i * n : (i + 1) * n]
             out.append(None if any(r is None for r in chunk)
-                       else {j.radius: float(summary_from_dataset(r)["volume_m3"]) for j, r in zip(jobs[i * n : (i + 1) * n], chunk)})
+                       else {j.radius: summary_from_dataset(r) for j, r in zip(jobs[i * n : (i + 1) * n], chunk)})
         return out
 
     def evaluate(self, designs: Sequence[HandDesign], stage: str = "layouts") -> list[dict[float, float] | None]:

@@ -15,7 +15,7 @@ An optimisation file (TOML; docs/optimize.md, ``examples/optimize_paper_hand.tom
     object_radii = "20, 30, 40, 50 mm"
     weights = [1, 1, 1, 1]                # default equal
     combine = "weighted-mean"             # or "worst"
-    normalise = "base"                    # volumes / the base design's (or "object": / the sphere's volume)
+    normalise = "object"                  # volumes / the sphere's volume (or "base": / the base design's)
     goal = "stable"                       # the acquisition measure: "stable" (default) or "paper"
 
     [constraints]
@@ -63,7 +63,7 @@ from handeval.study.sweep import DISPLAY_UNITS, _finish, _table, paper_layout_of
 
 SAMPLERS = ("tpe", "cmaes", "random")
 COMBINES = ("weighted-mean", "worst")
-NORMALISATIONS = ("base", "object")
+NORMALISATIONS = ("object", "base")
 LAYOUT_SEARCHES = ("inner", "joint")
 FINGER_CONTACT = ("rest", "closing", "allowed")
 SHAPE_PATH = "finger.shape"
@@ -174,9 +174,10 @@ class Objective:
         One per radius, >= 0, not all 0.
     combine : {"weighted-mean", "worst"}
         Weighted mean of the normalised volumes, or the smallest normalised volume (weights unused).
-    normalise : {"base", "object"}
-        Each volume divided by the base design's volume for that object (at the same resolution;
-        the sphere's volume where the base design's is 0), or by the sphere's volume.
+    normalise : {"object", "base"}
+        Each volume divided by the sphere's volume (default; defined for every design), or by the base
+        design's volume for that object at the same resolution (where that is 0 for any object, every
+        object's volume is divided by the sphere's: :func:`handeval.optimize.search.reference_volumes`).
     goal : {"stable", "paper"}
         The acquisition measure (:func:`handeval.region.goal_for`): "stable" (default) counts paths that end
         at a stable rest against the palm; "paper" is the paper's disc (:class:`~handeval.region.PalmGoal`).
@@ -185,7 +186,7 @@ class Objective:
     radii: tuple[float, ...]
     weights: tuple[float, ...]
     combine: str = "weighted-mean"
-    normalise: str = "base"
+    normalise: str = "object"
     goal: str = DEFAULT_GOAL
 
     def value(self, normalised: "dict[float, float]") -> float:
@@ -414,7 +415,7 @@ def objective_from_toml(data: Any, design: HandDesign) -> Objective:
             or not sum(weights) > 0):
         raise DesignError("objective.weights", weights, f"{len(radii)} weights >= 0, not all 0 (one per radius)")
     combine = _choice(table, "combine", "objective", "weighted-mean", COMBINES)
-    normalise = _choice(table, "normalise", "objective", "base", NORMALISATIONS)
+    normalise = _choice(table, "normalise", "objective", "object", NORMALISATIONS)
     goal = table.pop("goal", DEFAULT_GOAL)
     if goal not in GOAL_NAMES:
         raise DesignError("objective.goal", goal, f"one of {', '.join(GOAL_NAMES)}")

@@ -165,18 +165,32 @@ def open_journal(out_dir: Path) -> Any:
     return optuna.storages.JournalStorage(JournalFileBackend(str(out_dir / JOURNAL)))
 
 
+def sphere_volumes(radii: tuple[float, ...]) -> dict[float, float]:
+    """Each sphere's own volume, m^3, by radius (m)."""
+    return {r: 4.0 / 3.0 * math.pi * r**3 for r in radii}
+
+
 def reference_volumes(problem: OptimizationProblem, evaluator: Evaluator) -> dict[float, float]:
     """The volume each radius is divided by (``objective.normalise``), m^3.
 
-    "base": the base design's volume at the evaluator's resolution; where that
-    is 0 (or failed), and for "object", the sphere's own volume.
+    "object" (the default): the sphere's own volume, defined for every design.
+    "base": the base design's volume at the evaluator's resolution, for every
+    radius; if that is 0 (or failed) for any radius, the ratio is undefined
+    there, and every radius takes the sphere's volume instead (one scale for
+    all, not a mix of the two: a mix weights the radii by an accident of the
+    reference). :func:`normalisation_used` says which one applied.
     """
     radii = problem.objective.radii
-    sphere = {r: 4.0 / 3.0 * math.pi * r**3 for r in radii}
+    sphere = sphere_volumes(radii)
     if problem.objective.normalise == "object":
         return sphere
     base = evaluator.evaluate([problem.design], stage="reference layouts")[0] or {}
-    return {r: base[r] if base.get(r, 0.0) > 0 else sphere[r] for r in radii}
+    return {r: base[r] for r in radii} if all(base.get(r, 0.0) > 0 for r in radii) else sphere
+
+
+def normalisation_used(problem: OptimizationProblem, reference: dict[float, float]) -> str:
+    """ "base" or "object": what :func:`reference_volumes` returned ``reference`` as."""
+    return "object" if reference == sphere_volumes(problem.objective.radii) else "base"
 
 
 def objective_value(problem: OptimizationProblem, volumes: dict[float, float], reference: dict[float, float]) -> float:

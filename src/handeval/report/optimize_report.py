@@ -128,6 +128,18 @@ def _layout_text(design: Any) -> str:
     return f"theta {layout[0] / DEG:.4g} deg, s {layout[1] * 1e3:.4g} mm"
 
 
+def normalisation_text(problem: Any, reference: dict[float, float]) -> str:
+    """What each volume was divided by, in words (``reference``: the search's, by radius)."""
+    from handeval.optimize.search import normalisation_used
+
+    if normalisation_used(problem, reference) == "base":
+        return "each divided by the base design's volume (its file layout, at the search resolution)"
+    if problem.objective.normalise == "base":
+        return ("each divided by the sphere's volume (`normalise = \"base\"` asked for the base design's, but its region "
+                "is empty for at least one sphere at the search resolution, where that ratio is undefined)")
+    return "each divided by the sphere's volume"
+
+
 def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, stage_rows: Sequence[dict[str, Any]],
                     timings: dict[str, float], figures: Sequence[str]) -> str:
     """The report's Markdown (every number from the arguments)."""
@@ -137,8 +149,8 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
     radii = ", ".join(f"{r * 1e3:g}" for r in o.radii)
     lines += [
         f"Base design `{problem.design.name}`; {len(problem.parameters)} parameters; objective: {o.combine} of the "
-        f"region volumes for spheres of {radii} mm (weights {', '.join(f'{w:g}' for w in o.weights)}), each divided by "
-        f"{'the base design' if o.normalise == 'base' else 'the sphere'}'s volume; goal `{o.goal}`. Search: "
+        f"region volumes for spheres of {radii} mm (weights {', '.join(f'{w:g}' for w in o.weights)}), "
+        f"{normalisation_text(problem, main.reference)}; goal `{o.goal}`. Search: "
         f"{s.sampler}, seed {s.seed}, {s.trials} trials in batches of {s.parallel}, at `{s.resolution.name}` resolution"
         f"{'; an inner layout search of ' + str(s.inner_trials) + ' layouts per finger design' if problem.nested else ''}.",
         "",
@@ -224,8 +236,8 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
     lines += ["", "Wall time: " + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + "."]
     lines += ["", "Reproduce: `handeval optimize FILE -o DIR` (same file, same seed: the same trials; rerun after an "
               "interruption resumes from `optuna.journal`). `best_design.toml` runs in `handeval model`, "
-              "`handeval compare` and, through `best_study.toml`, `handeval study` (the paper's Analysis II sweep "
-              "on it).", ""]
+              "`handeval compare` and `handeval paper --design` (the paper's Analysis II on it), and "
+              "`best_study.toml` is that sweep as a study file (`handeval study`).", ""]
     return "\n".join(lines)
 
 
