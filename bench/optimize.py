@@ -34,13 +34,14 @@ LAYOUT_PROBLEM = """
 name = "bench_layout"
 design = "{design}"
 [parameters]
-"layout.theta" = "90:180 deg"
-"layout.spacing" = "0:100 mm"
+"layout.theta" = "90:180{theta_step} deg"
+"layout.spacing" = "0:100{s_step} mm"
 [objective]
 object_radii = "{radii}"
+goal = "{goal}"
 [search]
 sampler = "{sampler}"
-seed = 0
+seed = {seed}
 trials = {trials}
 parallel = 4
 resolution = "{resolution}"
@@ -102,13 +103,13 @@ def part_a(base: Path, args) -> None:
     from handeval.design.layout import paper_layout
     from handeval.optimize.constraints import layout_violations
     from handeval.optimize.evaluate import Evaluator
-    from handeval.optimize.search import objective_value, reference_volumes, run_search
+    from handeval.optimize.search import normalisation_used, objective_value, reference_volumes, run_search
 
     thetas = [math.radians(90 + 5 * k) for k in range(19)]
     spacings = [2.5e-3 * k for k in range(41)]
     grid_n = len(thetas) * len(spacings)
     budget = grid_n // 10
-    prob = problem(LAYOUT_PROBLEM, sampler="tpe", trials=budget, resolution=args.resolution)
+    prob = layout_problem(args, sampler="tpe", trials=budget)
     with session(base / "store", args.workers) as s:
         evaluator = Evaluator(prob, prob.search.resolution, s)
         start = time.perf_counter()
@@ -126,25 +127,60 @@ def part_a(base: Path, args) -> None:
         print(f"(a) grid: {grid_n} layouts ({len(feasible)} feasible, {grid_n - len(feasible)} with fingers touching "
               f"at rest), {len(feasible) * len(prob.objective.radii)} layout evaluations, {grid_s:.1f} s "
               f"(of which fields and reference {fields_start - start:.1f} s); best objective {grid_best:.4f} at "
-              f"theta {math.degrees(gt):.0f} deg, s {gs * 1e3:.1f} mm")
-        for sampler in ("tpe", "cmaes", "random"):
-            start = time.perf_counter()
-            result = run_search(prob.with_search(sampler=sampler), base / f"a_{sampler}", s)
-            wall = time.perf_counter() - start
-            best = result.best
-            evaluations = sum(t.feasible for t in result.trials) * len(prob.objective.radii)
-            reached = next((i + 1 for i, v in enumerate(result.best_so_far()) if v >= 0.98 * grid_best), None)
-            print(f"(a) {sampler}: {len(result.trials)} trials (1/{grid_n / len(result.trials):.1f} of the grid), "
-                  f"{evaluations} layout evaluations, {wall:.1f} s; best {best.value:.4f} = {best.value / grid_best:.4f} "
-                  f"x the grid's at theta {math.degrees(best.params['layout.theta']):.1f} deg, s "
-                  f"{best.params['layout.spacing'] * 1e3:.1f} mm; within 2 % after "
-                  f"{reached if reached else 'never'} trials -> {'PASS' if best.value >= 0.98 * grid_best else 'FAIL'}")
+              f"theta {math.degrees(gt):.0f} deg, s {gs * 1e3:.1f} mm; goal {prob.objective.goal}, normalised by "
+              f"{normalisation_used(prob, reference)}; load average {os.getloadavg()[0]:.1f}", flush=True)
+        landscape(scored, grid_best, thetas, spacings)
+        for space in ("continuous", "lattice") if args.lattice else ("continuous",):
+            for sampler in ("tpe", "cmaes", "random"):
+                passed = []
+                for seed in args.seeds:
+                    p = layout_problem(args, sampler=sampler, trials=budget, seed=seed, lattice=space == "lattice")
+                    start = time.perf_counter()
+                    result = run_search(p, base / f"a_{space}_{sampler}_{seed}", s)
+                    wall = time.perf_counter() - start
+                    best = result.best
+                    evaluations = sum(t.feasible for t in result.trials) * len(prob.objective.radii)
+                    reached = next((i + 1 for i, v in enumerate(result.best_so_far()) if v >= 0.98 * grid_best), None)
+                    passed.append(best.value >= 0.98 * grid_best)
+                    print(f"(a) {space} {sampler} seed {seed}: {len(result.trials)} trials (1/{grid_n / len(result.trials):.1f} "
+                          f"of the grid), {evaluations} layout evaluations, {wall:.1f} s; best {best.value:.4f} = "
+                          f"{best.value / grid_best:.4f} x the grid's at theta {math.degrees(best.params['layout.theta']):.1f} "
+                          f"deg, s {best.params['layout.spacing'] * 1e3:.1f} mm; within 2 % after "
+                          f"{reached if reached else 'never'} trials -> {'PASS' if passed[-1] else 'FAIL'}", flush=True)
+                if len(args.seeds) > 1:
+                    print(f"(a) {space} {sampler}: within 2 % of the grid's best with {sum(passed)} of {len(passed)} seeds")
+
+
+def layout_problem(args, *, sampler: str, trials: int, seed: int = 0, lattice: bool = False):
+    """(a)'s problem; ``lattice``: theta and s stepped as the dense grid (the search sees only grid nodes)."""
+    return problem(LAYOUT_PROBLEM, sampler=sampler, trials=trials, resolution=args.resolution, goal=args.goal, seed=seed,
+                   theta_step=":5" if lattice else "", s_step=":2.5" if lattice else "")
+
+
+def landscape(scored, best: float, thetas, spacings) -> None:
+    """How the grid's objective is shaped: zeros, how many nodes are near the best, how rough it is."""
+    import statistics
+
+    from handeval.study.sweep import paper_layout_of
+
+    value = {}
+    for v, d in scored:
+        t, sp = paper_layout_of(d)
+        value[(round(math.degrees(t)), round(sp * 1e4))] = v
+    ds = round(1e4 * (spacings[1] - spacings[0]))
+    steps = [abs(value[(t, s + ds)] - v) / max(v, value[(t, s + ds)]) for (t, s), v in value.items()
+             if (t, s + ds) in value and min(v, value[(t, s + ds)]) > 0.1 * best]
+    print(f"(a) grid landscape: {sum(v == 0 for v in value.values())} of {len(value)} feasible layouts score 0; "
+          f"{sum(v >= 0.98 * best for v in value.values())} within 2 % of the best, "
+          f"{sum(v >= 0.9 * best for v in value.values())} within 10 %; between neighbours 2.5 mm apart in s (both above "
+          f"a tenth of the best) the objective changes by {statistics.median(steps):.0%} (median of {len(steps)})"
+          if steps else "(a) grid landscape: too few non-zero neighbours to measure", flush=True)
 
 
 def part_c(base: Path, args) -> None:
     from handeval.optimize.evaluate import Evaluator
 
-    prob = problem(LAYOUT_PROBLEM, sampler="tpe", trials=1, resolution=args.resolution)
+    prob = layout_problem(args, sampler="tpe", trials=1)
     with session(base / "store_c", args.workers) as s:
         evaluator = Evaluator(prob, prob.search.resolution, s)
         start = time.perf_counter()
@@ -176,7 +212,7 @@ def part_b(base: Path, args) -> None:
 
     results = {}
     with session(base / "store_b", args.workers) as s:
-        runs = [("tpe", "inner"), ("cmaes", "inner"), ("random", "inner")] + ([("tpe", "joint")] if args.joint else [])
+        runs = [("tpe", "inner"), ("random", "inner"), ("cmaes", "inner")] + ([("tpe", "joint")] if args.joint else [])
         for sampler, mode in runs:
             prob = problem(WHOLE_PROBLEM, sampler=sampler, mode=mode, trials=args.trials_b, resolution=args.resolution,
                            confirm=args.confirm, inner=args.inner_b)
@@ -218,6 +254,10 @@ def main() -> None:
     parser.add_argument("--confirm", default="quick", help="(b) confirmation resolution")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--trials-b", type=int, default=24, help="(b) finger designs per search")
+    parser.add_argument("--goal", default="stable", help="(a, c) the acquisition measure: stable (default) or paper")
+    parser.add_argument("--seeds", type=lambda text: [int(x) for x in text.split(",")], default=[0],
+                        help="(a) comma-separated search seeds (a success rate over several)")
+    parser.add_argument("--lattice", action="store_true", help="(a) also search on the grid's own lattice (grid nodes only)")
     parser.add_argument("--inner-b", type=int, default=16, help="(b) layouts per finger design (inner search)")
     parser.add_argument("--joint", action="store_true", help="(b) also the joint search (every parameter in one space)")
     parser.add_argument("--store", type=Path, default=None, help="keep the stores here (default: a temporary folder)")
