@@ -130,8 +130,8 @@ def part_a(base: Path, args) -> None:
               f"theta {math.degrees(gt):.0f} deg, s {gs * 1e3:.1f} mm; goal {prob.objective.goal}, normalised by "
               f"{normalisation_used(prob, reference)}; load average {os.getloadavg()[0]:.1f}", flush=True)
         landscape(scored, grid_best, thetas, spacings)
-        for space in ("continuous", "lattice") if args.lattice else ("continuous",):
-            for sampler in ("tpe", "cmaes", "random"):
+        for space in args.spaces.split(","):
+            for sampler in args.samplers.split(","):
                 passed = []
                 for seed in args.seeds:
                     p = layout_problem(args, sampler=sampler, trials=budget, seed=seed, lattice=space == "lattice")
@@ -207,37 +207,47 @@ def part_c(base: Path, args) -> None:
 
 
 def part_b(base: Path, args) -> None:
+    """TPE, then random search at the same budget, then the TPE winner's confirmation, then CMA-ES (and the joint
+    search): each line printed as it ends, so a run cut short still reports the first comparisons."""
     from handeval.optimize.confirm import confirm
     from handeval.optimize.search import run_search
 
-    results = {}
     with session(base / "store_b", args.workers) as s:
-        runs = [("tpe", "inner"), ("random", "inner"), ("cmaes", "inner")] + ([("tpe", "joint")] if args.joint else [])
-        for sampler, mode in runs:
+        runs = [("tpe", "inner"), ("random", "inner"), ("confirm", ""), ("cmaes", "inner")]
+        for sampler, mode in runs + ([("tpe", "joint")] if args.joint else []):
+            if sampler == "confirm":
+                prob = problem(WHOLE_PROBLEM, sampler="tpe", mode="inner", trials=args.trials_b, resolution=args.resolution,
+                               confirm=args.confirm, inner=args.inner_b)
+                start = time.perf_counter()
+                c = confirm(prob, run_search(prob, base / "b_tpe_inner", s), s)
+                print_confirmation(c, args.confirm, time.perf_counter() - start)
+                continue
             prob = problem(WHOLE_PROBLEM, sampler=sampler, mode=mode, trials=args.trials_b, resolution=args.resolution,
                            confirm=args.confirm, inner=args.inner_b)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             result = run_search(prob, base / f"b_{sampler}_{mode}", s)
             wall = time.perf_counter() - start
-            results[(sampler, mode)] = (prob, result)
             best = result.best
             feasible = sum(t.feasible for t in result.trials)
             print(f"(b) {sampler} {mode}: {len(result.trials)} trials ({feasible} feasible), "
-                  f"{sum(t.layouts for t in result.trials)} layouts, {wall:.1f} s; best objective "
-                  f"{best.value if best else float('nan'):.4f}; best so far "
+                  f"{sum(t.layouts for t in result.trials)} layouts, {wall:.1f} s wall ({time.process_time() - cpu:.1f} s "
+                  f"CPU in this process); best objective {best.value if best else float('nan'):.4f}"
+                  f"; best so far "
                   f"{' '.join(f'{v:.3g}' for v in result.best_so_far())}; load average {os.getloadavg()[0]:.1f}",
                   flush=True)
-        prob, result = results[("tpe", "inner")]
-        start = time.perf_counter()
-        c = confirm(prob, result, s)
-        wall = time.perf_counter() - start
+            if best is not None:
+                print(f"(b) {sampler} {mode} best: " + ", ".join(f"{k} {v:.4g}" for k, v in best.params.items()), flush=True)
+
+
+def print_confirmation(c, resolution: str, wall: float) -> None:
     w, b = c.winner, c.baseline
     for cand in c.candidates:
         print(f"(b) candidate {cand.label}: search {cand.search_value:.4f}, confirmed {cand.confirmed_value:.4f}")
-    print(f"(b) baseline {b.label} ({_layout(b.design)}): {b.confirmed_value:.4f}")
-    print(f"(b) confirmation at {args.confirm} ({wall:.1f} s): winner {w.label} {w.confirmed_value:.4f} "
-          f"({w.method}) vs {b.label} {b.confirmed_value:.4f}: {w.confirmed_value / b.confirmed_value - 1:+.1%}; "
-          f"{'; '.join(c.demotions) or 'no demotion'}")
+    print(f"(b) baseline {b.label}: {b.confirmed_value:.4f}")
+    gain = w.confirmed_value / b.confirmed_value - 1 if b.confirmed_value > 0 else math.inf
+    print(f"(b) confirmation at {resolution} ({wall:.1f} s): winner {w.label} {w.confirmed_value:.4f} "
+          f"({w.method}) vs {b.label} {b.confirmed_value:.4f}: {gain:+.1%}; "
+          f"{'; '.join(c.demotions) or 'no demotion'}", flush=True)
 
 
 def _layout(design) -> str:
@@ -257,7 +267,9 @@ def main() -> None:
     parser.add_argument("--goal", default="stable", help="(a, c) the acquisition measure: stable (default) or paper")
     parser.add_argument("--seeds", type=lambda text: [int(x) for x in text.split(",")], default=[0],
                         help="(a) comma-separated search seeds (a success rate over several)")
-    parser.add_argument("--lattice", action="store_true", help="(a) also search on the grid's own lattice (grid nodes only)")
+    parser.add_argument("--spaces", default="continuous",
+                        help="(a) comma-separated: continuous (the box), lattice (the grid's own nodes only)")
+    parser.add_argument("--samplers", default="tpe,cmaes,random", help="(a) comma-separated samplers")
     parser.add_argument("--inner-b", type=int, default=16, help="(b) layouts per finger design (inner search)")
     parser.add_argument("--joint", action="store_true", help="(b) also the joint search (every parameter in one space)")
     parser.add_argument("--store", type=Path, default=None, help="keep the stores here (default: a temporary folder)")
