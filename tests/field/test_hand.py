@@ -74,7 +74,9 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
     radius, levels = 0.04, 2
     rng = np.random.default_rng(5)
     hand = np.column_stack([rng.uniform(-0.09, 0.09, (14, 2)), rng.uniform(0.045, 0.13, 14)])
-    hand = np.vstack([hand, [[0.0, 0.0, 0.06], [0.02, 0.0, 0.12]]])
+    # and three points whose fingers meet (on the geoms, not only the bounding capsules): at the first
+    # level near the palm, at the second level high above it
+    hand = np.vstack([hand, [[0.0, 0.0, 0.06], [0.02, 0.0, 0.12], [0.012, -0.012, 0.045], [0.024, 0.012, 0.069], [-0.024, 0.0, 0.141]]])
     fields = [
         force_field(design, object_radius=radius, points=hand, tendon_levels=levels, settle=SettleSettings(nthread=t)).dataset
         for t in (1, 2)
@@ -84,6 +86,7 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
     ds = fields[0]
     coupled = ds["coupled"].values.astype(bool)
     assert coupled.any() and (~coupled).any()
+    assert (ds["coupled_level"].values[coupled] >= 1).any()  # a point that continues from the level before they meet
     for name in ("force", "moment", "qpos", "max_depth"):
         assert np.isfinite(ds[name].values).all(), name
     assert set(np.unique(ds["status"].values)) <= {0, 1, 2, 3, 4}
@@ -98,3 +101,28 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
                 assert group[k] >> i & 1 and group[k] >> j & 1, (hand[k], level, i, j)
             checked += 1
     assert checked >= 8
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "capsule", "box"])
+def test_mirrored_finger_points_are_bit_identical(paper_design, shape):
+    """A finger point with y < 0 simulated as its mirror image (settle_mirrored) gives what simulating it gives, bit for bit."""
+    from dataclasses import replace
+
+    from handeval.field import FIELD_ENGINE, build_field_model, settle_levels
+    from handeval.field.hand import mirror_symmetric, settle_mirrored
+
+    size = dict(width=0.012, depth=0.01) if shape == "box" else dict(diameter=0.01)
+    finger = replace(paper_design.finger, phalanges=tuple(replace(p, shape=shape, **size) for p in paper_design.finger.phalanges))
+    design = paper_design.replace(finger=finger)
+    model = build_field_model(design, object_radius=0.03, finger=0, engine=FIELD_ENGINE)
+    assert mirror_symmetric(model)
+    rng = np.random.default_rng(2)
+    half = np.column_stack([rng.uniform(-0.02, 0.12, 20), rng.uniform(0.0, 0.03, 20), rng.uniform(0.0, 0.13, 20)])
+    points = np.vstack([half, half * [1, -1, 1]])  # each point and its mirror image
+    tensions = np.array([[15.0], [40.0]])
+    direct = settle_levels(model, points, tensions, SettleSettings(nthread=1))
+    mirrored = settle_mirrored(model, points, tensions, SettleSettings(nthread=1), True)
+    assert mirrored.simulated_steps < direct.simulated_steps  # the mirror images were not simulated again
+    for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
+        assert np.array_equal(getattr(direct, name), getattr(mirrored, name)), name
+    assert (direct.contact_count > 0).sum() >= 10  # enough points that press on the object

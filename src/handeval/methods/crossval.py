@@ -195,17 +195,24 @@ def where_they_disagree(mask: np.ndarray, centroids: np.ndarray, volume: np.ndar
             for name, part in zip(DISAGREEMENT_PLACES, (near_palm, edge, between, front))}
 
 
-def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water") -> dict[str, Any]:
+def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
+             dump: "str | Path | None" = None) -> dict[str, Any]:
     """Method 1 against method 3 on one case; JSON-ready numbers (volumes cm^3).
 
     Returns ``name``, ``points``, ``simulated_starts``, ``method1_outcomes``,
     ``seconds`` and, per reading of method 3 (``"stable"``, ``"paper"``: the
     goal at full tension; ``"stable-ramp"``: the stable goal along the ramp),
     the volumes, Jaccard, precision, recall and where they disagree.
+
+    ``dump``: also write the simulations' arrays to this ``.npz`` file, so other
+    readings can be computed without simulating again: ``points`` (n, 3) m,
+    method 1's ``outcome`` (n,), ``held_on_palm`` (n,) and ``final_position``
+    (n, 3) m, method 3's ``force`` (n, levels, 3) N and ``valid`` (n, levels),
+    ``radius`` m and ``friction``.
     """
     from handeval.field import force_field
     from handeval.field.engine import SettleSettings
-    from handeval.methods.compare import region_comparison
+    from handeval.methods.compare import SYMMETRY_BREAK, region_comparison
     from handeval.methods.direct import direct_test
     from handeval.methods.freebody import with_friction
     from handeval.region import Triangulation
@@ -220,7 +227,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     seconds = {}
     t0 = time.perf_counter()
     m1 = direct_test(hand, object_radius=case.radius, starts=sim_points, friction=case.friction, medium=medium,
-                     run=run, nthread=nthread)
+                     run=run, nthread=nthread, symmetry_break=SYMMETRY_BREAK)
     seconds["method1"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     settle = dataclasses.replace(SettleSettings(), nthread=nthread)
@@ -232,6 +239,11 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     forces = m3.dataset["force"].values[index] * sign
     valid = m3.valid[index]
     outcome = m1.outcome[index]
+    held_on_palm = m1.held_on_palm[index]
+    if dump is not None:
+        np.savez_compressed(dump, points=points, outcome=outcome, held_on_palm=held_on_palm,
+                            final_position=m1.final_position[index], force=forces, valid=valid,
+                            radius=case.radius, friction=case.friction)
     tri = Triangulation(points)
     out: dict[str, Any] = {
         "name": case.name,
@@ -246,7 +258,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     compared = None
     for goal in ("stable", "paper"):
         cmp = region_comparison(case.design, case.radius, points, outcome, forces[:, -1], valid[:, -1],
-                                triangulation=tri, goal=goal, friction=case.friction)
+                                triangulation=tri, goal=goal, friction=case.friction, held_on_palm=held_on_palm)
         out["readings"][goal] = _reading(cmp.method1, cmp.method3, cmp.compared, tri, case, grid)
         if goal == "stable":
             method1, compared = cmp.method1, cmp.compared
