@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from handeval.analysis.readings import READINGS, SPLAYED_TILT_DEG, reading, reading_study, readings_base_study
+from handeval.analysis.readings import READING_NAMES, READINGS, SPLAYED_TILT_DEG, reading, reading_study, readings_base_study
 from handeval.design import DesignError
 from handeval.design.toml_format import design_to_dict
 
@@ -88,7 +88,7 @@ def test_unknown_reading_is_a_design_error():
     assert error.value.field == "reading" and "as-written" in str(error.value)
 
 
-def test_readings_to_confirm_are_those_that_gain_a_finding():
+def test_readings_to_confirm_are_those_that_agree_with_a_finding():
     from handeval.analysis.readings_run import readings_to_confirm
 
     def verdict(name, goal, spacing, orientation, box):
@@ -96,15 +96,27 @@ def test_readings_to_confirm_are_those_that_gain_a_finding():
         return {"reading": name, "goal": goal, "findings": {f: {"agrees": a} for f, a in flags.items()}}
 
     verdicts = [
-        verdict("as-written", "stable", False, False, True),
-        verdict("as-written", "paper", False, True, True),
-        verdict("finger-20mm", "stable", False, False, True),  # agrees only where as-written does
-        verdict("finger-20mm", "paper", False, True, True),
-        verdict("splayed-rest", "stable", False, True, False),  # gains orientation under the stable goal
+        verdict("as-written", "stable", False, False, False),
+        verdict("as-written", "paper", False, False, True),  # agrees under one goal only
+        verdict("finger-20mm", "stable", False, False, False),  # agrees with nothing under either goal
+        verdict("finger-20mm", "paper", False, False, False),
+        verdict("splayed-rest", "stable", False, True, False),
         verdict("splayed-rest", "paper", False, True, True),
         verdict("sizes-are-diameters", "stable", False, False, False),
-        verdict("sizes-are-diameters", "paper", True, False, False),  # gains spacing under the paper goal
+        verdict("sizes-are-diameters", "paper", True, False, False),
     ]
-    assert readings_to_confirm(verdicts) == ["splayed-rest", "sizes-are-diameters"]
-    assert readings_to_confirm([v for v in verdicts if v["reading"] != "as-written"]) == [
-        "finger-20mm", "splayed-rest", "sizes-are-diameters"]
+    assert readings_to_confirm(verdicts) == ["as-written", "splayed-rest", "sizes-are-diameters"]
+    assert readings_to_confirm(verdicts[2:4]) == []
+
+
+@pytest.mark.parametrize("name", READING_NAMES)
+def test_fine_differs_from_quick_in_the_grids_only(name):
+    """The confirmation compares resolutions: the same series, radii and sweep, finer grids, no whole-hand step."""
+    quick, _ = reading_study(name, "quick")
+    fine, res = reading_study(name, "fine")
+    assert [(s.name, s.object_radii, s.parameters, s.design) for s in fine.series] == [
+        (s.name, s.object_radii, s.parameters, s.design) for s in quick.series]
+    assert fine.grid.finger_spacing < quick.grid.finger_spacing and fine.grid.hand_spacing < quick.grid.hand_spacing
+    assert fine.grid.replace(finger_spacing=1.0, hand_spacing=1.0) == quick.grid.replace(finger_spacing=1.0,
+                                                                                         hand_spacing=1.0)
+    assert fine.grid.whole_hand == "off"

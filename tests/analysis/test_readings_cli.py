@@ -88,8 +88,30 @@ def test_report_and_best_figures(readings_run):
     assert "Verdicts" in page and 'src="best/fig9_volume_curves.png"' in page
 
 
+def test_confirmation_compares_the_verdicts_of_two_results(readings_run):
+    """confirmation_rows judges the second results itself: the same rows flip nothing, another reading's rows
+    flip exactly the verdicts in which the two readings differ (each judged from its own results.csv)."""
+    from types import SimpleNamespace
+
+    from handeval.analysis.readings_run import confirmation_rows, judge
+
+    tables = {name: read_csv(readings_run / name / "results.csv") for name in READING_NAMES}
+    verdicts = [judge(tables["as-written"], "as-written", goal) for goal in available_goals()]
+    same = confirmation_rows(verdicts, SimpleNamespace(rows=tables["as-written"]), "as-written", "test", "fine")
+    assert len(same) == len(available_goals()) * len(FINDINGS) and not any(c["flips"] for c in same)
+    assert all(c["evidence_test"] == c["evidence_fine"] for c in same)
+    for other in READING_NAMES[1:]:
+        rows = confirmation_rows(verdicts, SimpleNamespace(rows=tables[other]), "as-written", "test", "fine")
+        theirs = {(g, f): bool(paper_findings(goal_rows(tables[other], g))[f]["agrees"])
+                  for g in available_goals() for f in FINDINGS}
+        for c in rows:
+            assert c["fine"] == theirs[(c["goal"], c["finding"])]
+            assert c["flips"] == (c["test"] != c["fine"])
+
+
 @pytest.mark.parametrize("args, field", [(["--resolution", "coarse"], "--resolution"), (["--only", "as-read"], "reading"),
-                                         (["--confirm", "finer"], "--resolution")])
+                                         (["--confirm", "finer"], "--resolution"), (["--confirm", "quick"], "--confirm"),
+                                         (["--only", ","], "--only")])
 def test_bad_options_are_one_line_errors(tmp_path, capsys, args, field):
     code = run_app(["readings", "-o", str(tmp_path / "out"), "--quiet", *args])
     assert code == 2

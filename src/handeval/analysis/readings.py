@@ -22,7 +22,7 @@ from typing import Any
 
 from handeval.analysis.paper import MM, DEG, RESOLUTIONS, Resolution, paper_study
 from handeval.design.errors import DesignError
-from handeval.study.sweep import Parameter, Study, apply_values
+from handeval.study.sweep import Parameter, Series, Study, apply_values
 
 # The readings sweep the spacing to here, mm, in the paper's 10 mm steps (its Fig. 9 stops at 70 mm).
 READINGS_MAX_SPACING_MM = 100.0
@@ -109,7 +109,8 @@ def reading(name: str) -> Reading:
 
 
 def readings_resolution(resolution: str) -> Resolution:
-    """The paper's resolution ``resolution`` with the readings' spacings (to :data:`READINGS_MAX_SPACING_MM`)."""
+    """The paper's resolution ``resolution`` with the readings' spacings (to :data:`READINGS_MAX_SPACING_MM`) and
+    the quick resolution's box radius (see :func:`readings_base_study`)."""
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
     if resolution == "test":
@@ -118,16 +119,32 @@ def readings_resolution(resolution: str) -> Resolution:
                                    thetas=tuple(t * DEG for t in READINGS_TEST_THETAS_DEG))
     n = int(round(READINGS_MAX_SPACING_MM / READINGS_SPACING_STEP_MM))
     spacings = tuple(k * READINGS_SPACING_STEP_MM * MM for k in range(n + 1))
-    return dataclasses.replace(RESOLUTIONS[resolution], spacings=spacings)
+    return dataclasses.replace(RESOLUTIONS[resolution], spacings=spacings, box_radii=RESOLUTIONS["quick"].box_radii)
+
+
+def _with_radii(series: Series, radii: tuple[float, ...]) -> Series:
+    """``series`` at the object radii ``radii``, m (its design keeps Table III's list, as the paper study's does)."""
+    return dataclasses.replace(series, object_radii=radii)
 
 
 def readings_base_study(resolution: str) -> tuple[Study, Resolution]:
-    """The as-written readings study: the paper's sweep at ``resolution``, spacing to 100 mm."""
+    """The as-written readings study: the paper's sweep at ``resolution``, spacing to 100 mm.
+
+    The box series is at the quick resolution's radius (Fig. 8's 40 mm, also the test resolution's) at every
+    resolution (:func:`readings_resolution`), so that a verdict that flips between two resolutions flips for their grids
+    alone, and the fine confirmation costs half (the fine paper study's box at every radius is 4 of its 8 fields
+    and 176 of its 352 layouts).
+    """
     res = readings_resolution(resolution)
     study, _ = paper_study(resolution)
     sweep = (Parameter("layout.theta", res.thetas, "angle"), Parameter("layout.spacing", res.spacings, "length"))
-    series = tuple(dataclasses.replace(s, parameters=sweep) for s in study.series)
-    return dataclasses.replace(study, name=f"readings_{resolution}", series=series), res
+    series = tuple(_with_radii(dataclasses.replace(s, parameters=sweep), res.box_radii) if s.name == "box"
+                   else dataclasses.replace(s, parameters=sweep) for s in study.series)
+    # No whole-hand check of the best layouts (``handeval paper --resolution fine`` runs it): it replaces no
+    # volume, so no verdict, and on the fine hand points it is about 24 min per layout (57 whole-hand points/s,
+    # README), 8 layouts per reading.
+    grid = study.grid.replace(whole_hand="off")
+    return dataclasses.replace(study, name=f"readings_{resolution}", series=series, grid=grid), res
 
 
 def apply_reading(study: Study, chosen: Reading) -> Study:

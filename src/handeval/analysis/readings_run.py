@@ -19,9 +19,10 @@ Writes into the output folder:
   (its figures 7-9, results, findings and report);
 * ``report.md`` and ``report.html`` (the same, with the best reading's figures, offline).
 
-With ``confirm`` (a resolution), the readings that agree with a finding the
-as-written reading disagrees with (:func:`readings_to_confirm`) run again at
-that resolution, and the report lists every verdict that flips between the two.
+With ``confirm`` (a resolution), the readings that agree with at least one
+finding (:func:`readings_to_confirm`) run again at that resolution, and
+``confirmation.csv`` (written after each of them) and the report list every
+verdict that flips between the two.
 """
 
 from __future__ import annotations
@@ -145,21 +146,31 @@ def best_variant(verdicts: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def readings_to_confirm(verdicts: Sequence[dict[str, Any]]) -> list[str]:
-    """The readings that agree with a finding the as-written reading (under the same goal) disagrees with.
+    """The readings that agree with at least one finding under any goal, in the verdicts' order.
 
-    Without ``as-written`` in the run: the readings that agree with any finding.
+    These are the verdicts a reader would take as reproduced, so these are confirmed at a finer resolution
+    (``--confirm``; ``--only`` runs fewer).
     """
-    base = {v["goal"]: v for v in verdicts if v["reading"] == "as-written"}
-    out = []
+    out: list[str] = []
     for v in verdicts:
-        if v["reading"] == "as-written":
-            continue
-        reference = base.get(v["goal"])
-        gains = [f for f in FINDINGS if v["findings"][f]["agrees"]
-                 and (reference is None or not reference["findings"][f]["agrees"])]
-        if gains and v["reading"] not in out:
+        if any(v["findings"][f]["agrees"] for f in FINDINGS) and v["reading"] not in out:
             out.append(v["reading"])
     return out
+
+
+def confirmation_rows(verdicts: Sequence[dict[str, Any]], fine: StudyResult, name: str, resolution: str,
+                      confirm: str) -> list[dict[str, Any]]:
+    """Per goal and finding of reading ``name``: its verdict at ``resolution`` (``verdicts``) and at ``confirm``
+    (the rows of ``fine``), whether it flips, and the numbers at ``confirm``."""
+    rows = []
+    for v in (v for v in verdicts if v["reading"] == name):
+        again = judge(fine.rows, name, v["goal"])
+        for f in FINDINGS:
+            before, after = bool(v["findings"][f]["agrees"]), bool(again["findings"][f]["agrees"])
+            rows.append({"reading": name, "goal": v["goal"], "finding": f, resolution: before, confirm: after,
+                         "flips": before != after, "evidence_" + resolution: evidence(f, v["findings"][f]),
+                         "evidence_" + confirm: evidence(f, again["findings"][f])})
+    return rows
 
 
 def run_reading(name: str, resolution: str, *, executor: Any = None, store: Any = None, progress: Any = None) -> StudyResult:
@@ -184,6 +195,8 @@ def run_readings(
     readings_resolution(resolution)  # a bad resolution is an error before any work
     if confirm is not None:
         readings_resolution(confirm)
+        if confirm == resolution:
+            raise DesignError("--confirm", confirm, f"a resolution other than --resolution ({resolution})")
     names = list(READING_NAMES if names is None else names)
     for name in names:
         reading(name)
@@ -208,13 +221,9 @@ def run_readings(
             start = time.perf_counter()
             fine = run_reading(name, confirm, executor=executor, store=store, progress=progress)
             timings[f"confirm {name}"] = time.perf_counter() - start
-            for v in (v for v in verdicts if v["reading"] == name):
-                again = judge(fine.rows, name, v["goal"])
-                for f in FINDINGS:
-                    before, after = bool(v["findings"][f]["agrees"]), bool(again["findings"][f]["agrees"])
-                    confirmation.append({"reading": name, "goal": v["goal"], "finding": f, resolution: before,
-                                         confirm: after, "flips": before != after,
-                                         "evidence": evidence(f, again["findings"][f])})
+            confirmation += confirmation_rows(verdicts, fine, name, resolution, confirm)
+            # written after each reading, so that a long run stopped part way keeps what it confirmed
+            write_csv(confirmation, out / "confirmation.csv")
 
     start = time.perf_counter()
     best = best_variant(verdicts)

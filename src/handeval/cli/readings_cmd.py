@@ -22,8 +22,8 @@ def readings_command(
         None, "--only", help="Comma-separated reading names (default: all; see docs/readings.md)."
     ),
     confirm: Optional[str] = typer.Option(
-        None, "--confirm", help="Run the readings that agree with a finding again at this resolution (e.g. fine) "
-        "and report every verdict that flips."
+        None, "--confirm", help="Run the readings that agree with at least one finding again at this resolution "
+        "(e.g. fine; with --only, of those named) and report every verdict that flips."
     ),
     workers: Optional[int] = opt.WORKERS,
     scheduler: Optional[str] = opt.SCHEDULER,
@@ -38,13 +38,21 @@ def readings_command(
     Writes verdicts.csv, best_spacing.csv, readings.json, report.md, each reading's results.csv and the best
     reading's figures (best/) into OUTPUT.
     """
-    from handeval.analysis.readings import readings_resolution
-    from handeval.analysis.readings_run import run_readings
+    from handeval.analysis.readings import reading, readings_resolution
+    from handeval.design.errors import DesignError
 
     readings_resolution(resolution)
     if confirm is not None:
         readings_resolution(confirm)
+        if confirm == resolution:
+            raise DesignError("--confirm", confirm, f"a resolution other than --resolution ({resolution})")
     names = None if only is None else [n.strip() for n in only.split(",") if n.strip()]
+    for name in names or ():
+        reading(name)
+    if names is not None and not names:
+        raise DesignError("--only", only, "at least one reading name")
+    from handeval.analysis.readings_run import run_readings
+
     folder = output_path(output, folder=True)
     executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):

@@ -92,22 +92,29 @@ def write_readings_report(path: Path, data: dict[str, Any]) -> Path:
     add("")
     agreeing = data.get("to_confirm", [])
     if data["confirm"] is None:
-        add("Not run. The readings that agree with a finding the as-written reading disagrees with ("
+        add("Not run. The readings that agree with at least one finding ("
             f"{', '.join(f'`{n}`' for n in agreeing) or 'none'}) are confirmed with "
             f"`handeval readings -o DIR --resolution {data['resolution']} --confirm fine"
-            + (f" --only as-written,{','.join(agreeing)}`." if agreeing else "`."))
+            + (f" --only {','.join(agreeing)}`" if agreeing else "`")
+            + " (`--only` names fewer; with the same store the first resolution is not simulated again).")
     else:
         flips = [c for c in data["confirmation"] if c["flips"]]
-        add(f"The readings that agree with a finding the as-written reading disagrees with "
-            f"({', '.join(f'`{n}`' for n in agreeing) or 'none'}) ran again at `{data['confirm']}`. "
-            f"{len(flips)} of {len(data['confirmation'])} verdicts flip.")
+        confirmed = list(dict.fromkeys(c["reading"] for c in data["confirmation"]))
+        add(f"The readings of this run that agree with at least one finding "
+            f"({', '.join(f'`{n}`' for n in confirmed) or 'none'}) ran again at `{data['confirm']}`. "
+            f"{len(flips)} of {len(data['confirmation'])} verdicts flip"
+            + (": " + "; ".join(f"`{c['reading']}`, {c['goal']} goal, {titles[c['finding']]}: "
+                                f"{_verdict(c[data['resolution']])} at {data['resolution']}, "
+                                f"{_verdict(c[data['confirm']])} at {data['confirm']}" for c in flips) + "." if flips else "."))
         add("")
-        add(f"| reading | goal | finding | {data['resolution']} | {data['confirm']} | at {data['confirm']} |")
-        add("| --- | --- | --- | --- | --- | --- |")
+        add(f"| reading | goal | finding | {data['resolution']} | {data['confirm']} | numbers at {data['resolution']} | "
+            f"numbers at {data['confirm']} |")
+        add("| --- | --- | --- | --- | --- | --- | --- |")
         for c in data["confirmation"]:
             flip = " **(flips)**" if c["flips"] else ""
             add(f"| `{c['reading']}` | {c['goal']} | {titles[c['finding']]} | {_verdict(c[data['resolution']])} | "
-                f"{_verdict(c[data['confirm']])}{flip} | {c['evidence']} |")
+                f"{_verdict(c[data['confirm']])}{flip} | {c['evidence_' + data['resolution']]} | "
+                f"{c['evidence_' + data['confirm']]} |")
     add("")
     add("## Work done")
     add("")
