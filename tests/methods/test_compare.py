@@ -11,6 +11,7 @@ from handeval.cli import run_app
 from handeval.design.toml_format import design_from_toml
 from handeval.methods.compare import region_comparison, restoring_forces
 from handeval.methods.compare_report import fmt
+from handeval.methods.direct import held_on_palm
 from handeval.methods.superposition import compare_fields
 
 RADIUS = 0.03
@@ -59,8 +60,11 @@ def test_region_numbers_match_data_files(report_dir, summary, index, tag):
     outcome = direct["outcome"].values
     counts = case["method1_outcomes"]
     assert [counts[k] for k in ("acquired", "held", "ejected", "missed", "failed")] == np.bincount(outcome, minlength=5).tolist()
+    on_palm = held_on_palm(outcome, direct["final_position"].values, direct["finger_contact"].values, RADIUS,
+                           design.palm.radius)
     again = region_comparison(
-        design, RADIUS, points, outcome, field.dataset["force"].values[:, -1], field.valid[:, -1]
+        design, RADIUS, points, outcome, field.dataset["force"].values[:, -1], field.valid[:, -1],
+        friction=case["friction"], held_on_palm=on_palm,
     ).summary()
     regions = case["regions"]
     for key in ("jaccard", "method1_volume_cm3", "method3_volume_cm3", "both_volume_cm3", "compared_elements"):

@@ -150,11 +150,8 @@ class DirectTestResult:
         within the palm's radius of the palm axis, and a finger in contact at
         the end.
         """
-        at_rest = (self.outcome == ACQUIRED) | (self.outcome == HELD)
-        height = self.final_position[:, 2] - self.object_radius
-        rho = np.hypot(self.final_position[:, 0], self.final_position[:, 1])
-        return (at_rest & (height <= PALM_CONTACT_GAP) & (rho <= self.design.palm.radius)
-                & self.finger_contact.any(axis=1))
+        return held_on_palm(self.outcome, self.final_position, self.finger_contact, self.object_radius,
+                            self.design.palm.radius)
 
     @property
     def valid(self) -> np.ndarray:
@@ -208,6 +205,19 @@ def _check_starts(starts: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(starts)):
         raise DesignError("starts", "non-finite values", "finite start positions in m")
     return starts
+
+
+def held_on_palm(outcome: np.ndarray, final_position: np.ndarray, finger_contact: np.ndarray, object_radius: float,
+                 palm_radius: float) -> np.ndarray:
+    """(n,) bool: at rest on the palm, anywhere on it, with a finger in contact (:attr:`DirectTestResult.held_on_palm`).
+
+    ``outcome`` (n,) codes, ``final_position`` (n, 3) m (hand frame), ``finger_contact`` (n, n_fingers) bool,
+    ``object_radius`` and ``palm_radius`` m: the arrays of a result or of its saved dataset.
+    """
+    at_rest = (outcome == ACQUIRED) | (outcome == HELD)
+    height = final_position[:, 2] - object_radius
+    rho = np.hypot(final_position[:, 0], final_position[:, 1])
+    return at_rest & (height <= PALM_CONTACT_GAP) & (rho <= palm_radius) & np.asarray(finger_contact).any(axis=1)
 
 
 def release_offsets(n: int, distance: float, seed: int = 0) -> np.ndarray:
