@@ -380,6 +380,24 @@ def _jacobi_eigh(M, vals, vecs):
 
 # -- the QP (handeval.statics.qp) -------------------------------------------------------------------------
 @_jit
+def _most_violated(A, b, x, n, skip):
+    """The row of ``A x >= b`` with the smallest slack ``A[i] x - b[i]`` among those not in ``skip``.
+
+    ``A`` (m, n), ``b`` (m,), ``x`` (n,), ``skip`` (m,) bool. Returns (index, slack); (-1, inf) when every row is skipped.
+    """
+    worst, least = -1, np.inf
+    for i in range(len(b)):
+        if skip[i]:
+            continue
+        s = -b[i]
+        for j in range(n):
+            s += A[i, j] * x[j]
+        if s < least:
+            worst, least = i, s
+    return worst, least
+
+
+@_jit
 def _solve_on_active_set(H, g, A, b, active, x, u, corrected, rows, M, rhs, sol):
     """One equality-constrained solve on ``active``; fills x, u (>= 0) and the corrected set; returns solved.
 
@@ -425,15 +443,7 @@ def _solve_on_active_set(H, g, A, b, active, x, u, corrected, rows, M, rhs, sol)
         if sol[n + a] < 0.0:
             negative = True
             corrected[rows[a]] = False
-    worst, least = -1, np.inf
-    for i in range(m):
-        if active[i]:
-            continue
-        s = -b[i]
-        for j in range(n):
-            s += A[i, j] * x[j]
-        if s < least:
-            worst, least = i, s
+    worst, least = _most_violated(A, b, x, n, active)
     violated = worst >= 0 and least < -FEASIBILITY_TOL
     if violated:
         count = 0
@@ -473,15 +483,7 @@ def _solve_dual(H, g, A, b, x, multipliers, active_out):
     z = np.zeros(n)
     r = np.zeros(m + 1)
     while changes < _QP_MAX_CHANGES:
-        p, least = -1, np.inf
-        for i in range(m):
-            if is_active[i]:
-                continue
-            s = -b[i]
-            for j in range(n):
-                s += A[i, j] * x[j]
-            if s < least:
-                p, least = i, s
+        p, least = _most_violated(A, b, x, n, is_active)
         if m == 0 or p < 0 or least >= -FEASIBILITY_TOL:
             break
         normal = A[p]
