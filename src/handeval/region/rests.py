@@ -369,6 +369,15 @@ def find_rests(
     )
 
 
+def _rest_vertices(tri: Triangulation, place: np.ndarray, rest: np.ndarray,
+                   at_palm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (rest, vertex) pairs of the end elements of the rests at the palm, each once: two (q,) int arrays."""
+    cand = np.flatnonzero(at_palm[rest])
+    pairs = np.unique(np.column_stack([np.repeat(rest[cand], tri.simplices.shape[1]), tri.simplices[place[cand]].ravel()]),
+                      axis=0)
+    return pairs[:, 0], pairs[:, 1]
+
+
 def _inward_share(
     tri: Triangulation, place: np.ndarray, rest: np.ndarray, at_palm: np.ndarray, position: np.ndarray,
     point_force: np.ndarray, palm_center: np.ndarray, palm_normal: np.ndarray, seat_height: float,
@@ -384,10 +393,7 @@ def _inward_share(
     """
     k = len(position)
     out = np.full(k, np.nan)
-    cand = np.flatnonzero(at_palm[rest])
-    pairs = np.unique(np.column_stack([np.repeat(rest[cand], tri.simplices.shape[1]), tri.simplices[place[cand]].ravel()]),
-                      axis=0)
-    r, v = pairs[:, 0], pairs[:, 1]
+    r, v = _rest_vertices(tri, place, rest, at_palm)
     rel = tri.points[v] - palm_center
     height = rel @ palm_normal
     low = np.abs(height - seat_height) <= clearance
@@ -422,10 +428,7 @@ def _sticks(
     its ring slides off outward, and the vertices beyond the edge push away.
     """
     k = int(rest.max()) + 1 if len(rest) else 0
-    cand = np.flatnonzero(at_palm[rest])
-    pairs = np.unique(np.column_stack([np.repeat(rest[cand], tri.simplices.shape[1]),
-                                       tri.simplices[place[cand]].ravel()]), axis=0)
-    r, v = pairs[:, 0], pairs[:, 1]
+    r, v = _rest_vertices(tri, place, rest, at_palm)
     # Only where the object touches the palm does the cone act: the vertices of the palm's wall faces.
     height = (tri.points[v] - palm_center) @ palm_normal
     low = height <= seat_height + PALM_HEIGHT_TOLERANCE_M
