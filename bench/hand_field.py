@@ -122,9 +122,9 @@ def main() -> None:
         return reports[-1]
 
     hand_module.settle_hand = recorded
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu0 = time.perf_counter(), time.process_time()
     field = handeval.force_field(design, object_radius=RADIUS, points=points, tendon_levels=8, settle=settle)
-    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    wall, main_cpu = time.perf_counter() - start, time.process_time() - cpu0
     load = os.getloadavg()[0]
     hand_module.settle_hand = settle_hand
     report = reports[-1]
@@ -139,8 +139,11 @@ def main() -> None:
     raw_finger = raw_rate(finger_model, local, tension, settle, args.threads)
     raw_hand = raw_rate(hand_model, points[coupled | feasible], tension, settle, args.threads)
     ideal = report.finger_steps / raw_finger + report.hand_steps / raw_hand
-    print(f"points: {n} ({feasible.sum()} feasible), 8 levels, in {wall:.2f} s wall, {cpu:.2f} s CPU (load average {load:.2f})")
-    print(f"points/s: {n / wall:.0f} wall, {n / cpu:.0f} per CPU second")
+    # the exact-statics fingers take no steps: the ratio is that of the MuJoCo part (the wall time beside them)
+    mujoco_wall = wall - (report.finger_seconds if report.finger_engine == "statics" else 0.0)
+    print(f"points: {n} ({feasible.sum()} feasible), 8 levels, in {wall:.2f} s wall, {main_cpu:.2f} s CPU (load average {load:.2f})")
+    print(f"points/s: {n / wall:.0f} wall, {n / main_cpu:.0f} per CPU second")
+    print(f"fingers settled alone by the {report.finger_engine} engine: {report.finger_seconds:.2f} s wall")
     print(f"finger simulations: {report.finger_points} distinct of {design.n_fingers * n} mapped (mirror images and coinciding points simulated once)")
     warm = report.warm_started
     print(
@@ -151,7 +154,7 @@ def main() -> None:
     print(f"free jammed groups: {sorted(report.groups)}; points with a jammed group: {(ds['free_group'].values > 0).sum()}")
     print(f"steps simulated per point: finger model {report.finger_steps / n:.0f}, hand models {report.hand_steps / n:.0f}")
     print(f"raw steps/s: finger model {raw_finger:.0f}, hand model {raw_hand:.0f}")
-    print(f"ratio (steps at the raw rates) / wall time: {ideal / wall:.2f}")
+    print(f"ratio (steps at the raw rates) / wall time of the MuJoCo part: {ideal / mujoco_wall:.2f}")
     print(f"wall time share of the points simulated whole (at the raw rate): {report.hand_steps / raw_hand / wall:.2f}")
     statuses = {name: int((ds["status"].values == code).sum()) for code, name in handeval.field.STATUS_NAMES.items()}
     print(f"statuses (point-levels): {statuses}")
@@ -191,6 +194,19 @@ def main() -> None:
     a = ds.isel(point=subset)
     apart = ~coupled[subset][:, None] & both(a, old, 0)
     print(f"decomposed points against the coupled engine, converged in both: {summary(force_difference(a, old, apart))}")
+    if report.finger_engine == "statics":
+        # the fingers on the MuJoCo finger model instead (the engine before the statics fingers), same points
+        start, cpu = time.perf_counter(), time.process_time()
+        alone = handeval.force_field(design, object_radius=RADIUS, points=points, tendon_levels=8, settle=settle, field_engine="mujoco").dataset
+        base, base_cpu = time.perf_counter() - start, time.process_time() - cpu
+        print(
+            f"the same {n} points with the fingers on the MuJoCo finger model: {n / base:.0f} points/s wall, {n / base_cpu:.0f} per CPU second;"
+            f" statics fingers / MuJoCo fingers: {base / wall:.2f} wall, {base_cpu / main_cpu:.2f} CPU (load average {os.getloadavg()[0]:.2f})"
+        )
+        apart = ~coupled[:, None] & ~alone["coupled"].values.astype(bool)[:, None] & both(ds, alone, 0)
+        print(f"  decomposed in both, converged in both: {summary(force_difference(ds, alone, apart))};"
+              f" contact / no contact disagreements {contact_disagreements(ds, alone)}")
+        print(f"  points simulated whole: {coupled.sum()} against {int(alone['coupled'].values.sum())}")
     print("targets: points/s >= 400, ratio >= 0.7")
     if args.memory:
         for spec in (GRID, "x=-120:120:12mm,y=-120:120:6mm,z=45:153:12mm"):

@@ -22,20 +22,24 @@ def far_apart(paper_design):
     )
 
 
-def test_whole_hand_equals_superposition_where_no_two_fingers_touch(far_apart):
+@pytest.mark.parametrize("field_engine", ["statics", "mujoco"])
+def test_whole_hand_equals_superposition_where_no_two_fingers_touch(far_apart, field_engine):
     """At random hand points the decomposed field equals handeval.superpose of the finger field.
 
     The finger field is computed at every hand point mapped into every finger's
     frame, so superposition interpolates at its own nodes and adds no error of
-    its own: what is compared is the engine's whole-hand sum.
+    its own: what is compared is the engine's whole-hand sum, with either engine
+    settling the fingers alone (the statics engine also takes the free finger's
+    solution where the object is clear of its path: forces exactly those of solving them).
     """
     radius, levels = 0.03, 2
     rng = np.random.default_rng(11)
     hand = np.column_stack([rng.uniform(-0.17, 0.17, 48), rng.uniform(-0.03, 0.03, 48), rng.uniform(0.035, 0.12, 48)])
-    full = force_field(far_apart, object_radius=radius, points=hand, tendon_levels=levels).dataset
+    full = force_field(far_apart, object_radius=radius, points=hand, tendon_levels=levels, field_engine=field_engine).dataset
+    assert full.attrs["field_engine"] == field_engine
     assert not full["coupled"].values.any()  # these fingers never meet
     local = np.concatenate([t.inverse().apply(hand) for t in finger_transforms(far_apart)])
-    finger = force_field(far_apart, object_radius=radius, points=local, finger=0, tendon_levels=levels, field_engine="mujoco")
+    finger = force_field(far_apart, object_radius=radius, points=local, finger=0, tendon_levels=levels, field_engine=field_engine)
     compared = 0
     for level in range(levels):
         sup = superpose(finger, far_apart, hand, level=level)
@@ -126,3 +130,35 @@ def test_mirrored_finger_points_are_bit_identical(paper_design, shape):
     for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
         assert np.array_equal(getattr(direct, name), getattr(mirrored, name)), name
     assert (direct.contact_count > 0).sum() >= 10  # enough points that press on the object
+    # the exact-statics engine is mirror exact too (the whole hand mirrors its finger points whatever the model)
+    from handeval.field.statics_engine import settle_statics
+
+    statics = settle_statics(design, 0.03, points, tensions[:, 0], nthread=1)
+    mirrored = settle_mirrored(model, points, tensions, SettleSettings(nthread=1), True,
+                               lambda p: settle_statics(design, 0.03, p, tensions[:, 0], nthread=1))
+    for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
+        assert np.array_equal(getattr(statics, name), getattr(mirrored, name)), name
+    assert (statics.contact_count > 0).sum() >= 10
+
+
+def test_a_contactless_cap_is_kept_on_the_hand_model(paper_design):
+    """Three free fingers jammed at the palm centre (5 N, no object near): a limit cycle that never settles.
+
+    By default the capped level is rerun at the smaller step; with
+    ``rerun_contactless_caps=False`` it is kept (the step unchanged), and
+    ``contactless_cap_calls`` ends it after that many calls without the object.
+    """
+    from handeval.field import FIELD_ENGINE, build_field_model, settle_levels
+    from handeval.field.settle_result import STEP_CAPPED
+
+    design = with_layout(paper_design, math.radians(120), 0.07)
+    model = build_field_model(design, object_radius=0.04, engine=FIELD_ENGINE)
+    far = np.array([[0.5, 0.0, 0.5]])
+    tensions = np.full((1, model.nu), 5.0)
+    plain = SettleSettings(nthread=1, share_free_closing=False)
+    rerun = settle_levels(model, far, tensions, plain)
+    assert rerun.status[0, 0] == STEP_CAPPED and rerun.timestep[0] < model.opt.timestep  # rerun, capped again
+    kept = settle_levels(model, far, tensions, plain.replace(rerun_contactless_caps=False, contactless_cap_calls=20))
+    assert kept.status[0, 0] == STEP_CAPPED and kept.timestep[0] == model.opt.timestep
+    assert kept.steps[0, 0] == 20 * plain.steps_per_call and kept.simulated_steps == kept.steps[0, 0]
+    assert np.isfinite(kept.qpos).all() and (kept.force == 0).all()

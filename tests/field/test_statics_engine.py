@@ -109,3 +109,26 @@ def test_auto_picks_the_statics_where_it_applies(paper_design):
         resolve_field_engine("statics", paper_design, None)
     with pytest.raises(DesignError, match="field_engine"):
         force_field(paper_design, object_radius=0.04, points=np.zeros((1, 3)), finger=0, field_engine="exact")
+
+
+def test_free_finger_shared_where_the_object_is_clear_of_its_path(paper_design):
+    """settle_statics_free_shared against settle_statics: the same forces, contacts and statuses, poses to round-off.
+
+    Points clear of the free finger's path take its one solution; the rest are solved.
+    """
+    from handeval.field.statics_engine import free_path_clear, settle_statics, settle_statics_free_shared
+
+    rng = np.random.default_rng(8)
+    near = np.column_stack([rng.uniform(-0.02, 0.12, 200), rng.uniform(-0.03, 0.03, 200), rng.uniform(0.0, 0.13, 200)])
+    wide = np.column_stack([rng.uniform(-0.15, 0.2, 100), rng.uniform(-0.08, 0.08, 100), rng.uniform(-0.05, 0.2, 100)])
+    points = np.vstack([near, wide])
+    tensions = np.array([10.0, 25.0, 40.0])
+    solved = settle_statics(paper_design, 0.03, points, tensions)
+    shared = settle_statics_free_shared(paper_design, 0.03, points, tensions)
+    free = settle_statics(paper_design, 0.03, np.array([[1e3, 0.0, 1e3]]), tensions)
+    clear = free_path_clear(paper_design, 0.03, points, free.qpos[0])
+    assert clear.sum() >= 50 and (solved.contact_count > 0).any(axis=1).sum() >= 50  # both kinds are there
+    assert (solved.contact_count[clear] == 0).all() and (solved.status[clear] == 2).all()
+    for name in ("force", "moment", "contact_count", "status"):
+        assert np.array_equal(getattr(solved, name), getattr(shared, name)), name
+    np.testing.assert_allclose(shared.qpos, solved.qpos, rtol=0, atol=1e-9)

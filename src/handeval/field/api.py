@@ -145,7 +145,9 @@ def force_field(
         ``"auto"`` (default) the exact statics where it applies, MuJoCo
         elsewhere. The field's ``field_engine`` attribute names the one used.
         ``engine`` and ``settle`` are the MuJoCo engine's (only
-        ``settle.nthread`` matters to the statics engine).
+        ``settle.nthread`` matters to the statics engine). A decomposed
+        whole-hand field applies it to the fingers settled alone (the points
+        simulated whole are MuJoCo's, always); ``hand_engine="coupled"`` is MuJoCo's.
 
     Returns
     -------
@@ -163,18 +165,22 @@ def force_field(
         )
     if hand_engine not in HAND_ENGINES:
         raise DesignError("hand_engine", hand_engine, f"one of {', '.join(HAND_ENGINES)}")
-    used = resolve_field_engine(field_engine, design, finger)
+    # a decomposed whole hand settles each finger alone: the fingers' engine is resolved as a finger field's
+    decomposed = finger is None and hand_engine == "decomposed"
+    used = resolve_field_engine(field_engine, design, 0 if decomposed else finger)
     engine = engine or FIELD_ENGINE
     settle = settle or SettleSettings()
     positions = _points(points)
     tensions = tension_levels(design, tendon_levels)
     model = build_field_model(design, object_radius=object_radius, finger=finger, engine=engine)
     coupled = None
-    if finger is None and hand_engine == "decomposed":
+    if decomposed:
         from handeval.field.hand import settle_hand
 
         finger_model = build_field_model(design, object_radius=object_radius, finger=0, engine=engine)
-        hand = settle_hand(design, model, finger_model, positions, tensions, settle, engine, progress=progress)
+        hand = settle_hand(
+            design, model, finger_model, positions, tensions, settle, engine, progress=progress, finger_engine=used
+        )
         result, coupled = hand.result, (hand.coupled, hand.coupled_level, hand.free_group)
     elif used == STATICS:
         from handeval.field.statics_engine import settle_statics

@@ -45,6 +45,7 @@ chunks of :data:`CHUNK_POINTS`.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -58,6 +59,7 @@ from handeval.field.engine import SettleSettings, default_penetration_limit, set
 from handeval.field.free_closing import FAR_AWAY, object_capsules
 from handeval.field.sensors import OBJECT_GEOM
 from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
+from handeval.field.statics_engine import MUJOCO, STATICS
 
 # Settled geoms of two different fingers (bounding capsules, margins included) closer than this
 # count as meeting, and so do a free finger's and the object, m. Any positive value keeps the
@@ -68,6 +70,19 @@ FINGER_CLEARANCE = 1e-3
 # Finger points (after the mirroring) closer than this in every coordinate share one simulation, m:
 # a grid's mirror images differ by a few ulps (1e-17 m), far below anything the field resolves.
 MERGE_DISTANCE = 1e-12
+
+# How the hand models settle the points simulated whole, beyond the caller's settings. Where fingers
+# meet, a level that does not settle is mostly the jam's limit cycle of finger-finger contacts (the
+# three free fingers at the palm centre at 5 N and at 30 N, nothing touching the object), which a
+# smaller step does not settle either: a level capped while nothing touches the object is kept
+# (step-capped, zero force; the next level goes on from its pose) instead of rerun; a level still
+# moving after 30 calls (300 steps) with nothing touching the object is capped then (3x the 90th
+# percentile of the free levels that settle); a rerun is at half the step, not a quarter. Measured on
+# the 169 points of bench/hand_field.py simulated whole from rest: 49 % of the steps (257,560 ->
+# 132,540), and against the reference setting (time step / 2, cap x 2; 60 points) median 8.8e-4
+# instead of 1.3e-3, p95 0.53 in both, 3 contact / no-contact disagreements instead of 10; 43 more of
+# the 1,352 point-levels step-capped (contactless levels the quarter step had settled).
+HAND_SETTINGS = {"rerun_contactless_caps": False, "contactless_cap_calls": 30, "retry_timestep_factor": 0.5}
 
 # Hand points per chunk: bounds the memory of the finger simulations and distance tests.
 CHUNK_POINTS = 4096
@@ -91,7 +106,10 @@ class HandSettleResult:
     ``warm_started`` (n,) bool: simulated whole from the level the fingers meet
     at, continuing from the decomposed equilibrium of the level before;
     ``finger_points``: the finger simulations run (distinct points after the
-    mirroring, of ``n_fingers x n``).
+    mirroring, of ``n_fingers x n``); ``finger_engine``: what settled the
+    fingers alone (``"statics"``: the exact-statics engine, whose
+    ``finger_steps`` are 0; ``"mujoco"``); ``finger_seconds``: the wall time of
+    those finger solves, s.
     """
 
     result: SettleResult
@@ -103,6 +121,8 @@ class HandSettleResult:
     groups: dict = field(default_factory=dict)
     warm_started: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     finger_points: int = 0
+    finger_engine: str = MUJOCO
+    finger_seconds: float = 0.0
 
 
 @dataclass
@@ -141,9 +161,19 @@ def mirror_symmetric(model: mujoco.MjModel) -> bool:
 
 
 def settle_mirrored(
-    model: mujoco.MjModel, positions: np.ndarray, tensions: np.ndarray, settings: SettleSettings, symmetric: bool
+    model: mujoco.MjModel,
+    positions: np.ndarray,
+    tensions: np.ndarray,
+    settings: SettleSettings,
+    symmetric: bool,
+    solve: Callable[[np.ndarray], SettleResult] | None = None,
 ) -> "_Mirrored":
     """:func:`settle_levels` of a finger at ``positions`` (n, 3) m, each distinct point simulated once.
+
+    ``solve`` (points (k, 3) m -> :class:`SettleResult`) replaces
+    ``settle_levels(model, points, tensions, settings)``: the exact-statics
+    engine (:func:`~handeval.field.statics_engine.settle_statics`), whose
+    arithmetic is mirror exact too (tests/field/test_hand.py).
 
     With ``symmetric`` (:func:`mirror_symmetric`) a point with y < 0 is
     simulated as its mirror image (y -> -y) and mirrored back: the same joint
@@ -167,7 +197,8 @@ def settle_mirrored(
     order = np.argsort(index)  # the distinct points in their first appearance's order (a stable, input-only order)
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
-    settled = settle_levels(model, canonical[index[order]], tensions, settings)  # each class's first point, exactly
+    distinct = canonical[index[order]]  # each class's first point, exactly
+    settled = settle_levels(model, distinct, tensions, settings) if solve is None else solve(distinct)
     pick = rank[inverse]
     out = _Mirrored(
         force=settled.force[pick],
@@ -373,6 +404,7 @@ def settle_hand(
     engine,
     *,
     progress: Callable[[int], None] | None = None,
+    finger_engine: str = MUJOCO,
 ) -> HandSettleResult:
     """The whole-hand field's settle results at hand-frame ``positions`` (n, 3) m, levels ``tensions`` (n_levels,) N.
 
@@ -380,12 +412,17 @@ def settle_hand(
     of ``design`` with ``finger=None`` and ``finger=0`` (every finger of a
     design is the same finger, so one single-finger model serves all), both
     compiled with ``engine`` (:class:`~handeval.model.settings.EngineSettings`,
-    also used for the free groups' hand models).
+    also used for the free groups' hand models). ``finger_engine``: what
+    settles each finger alone, ``"mujoco"`` (``settle_levels`` on
+    ``finger_model``) or ``"statics"`` (the exact-statics engine,
+    :func:`~handeval.field.statics_engine.settle_statics`: frictionless, gravity
+    off; the caller resolves it); the hand model is always MuJoCo's.
     """
     n, n_levels, nf = len(positions), len(tensions), design.n_fingers
     out = SettleResult.empty(n, n_levels, hand_model.nq)
+    hand_settings = settings.replace(**HAND_SETTINGS)
     coupled = np.zeros(n, dtype=bool)
-    report = HandSettleResult(out, coupled, np.full(n, -1, dtype=np.int16), np.zeros(n, dtype=np.int8))
+    report = HandSettleResult(out, coupled, np.full(n, -1, dtype=np.int16), np.zeros(n, dtype=np.int8), finger_engine=finger_engine)
     geometry = _FingerGeometry(finger_model, design)
     adr = [
         np.array([hand_model.jnt_qposadr[hand_model.joint(f"f{i}_j{j}").id] for j in range(finger_model.njnt)])
@@ -395,7 +432,7 @@ def settle_hand(
     exact = _ExactGap(hand_model, finger_model, adr)
     for lo in range(0, n, CHUNK_POINTS):
         rows = np.arange(lo, min(n, lo + CHUNK_POINTS))
-        _decomposed_chunk(design, geometry, exact, finger_model, positions[rows], tensions, settings, engine, radius, adr, report, rows)
+        _decomposed_chunk(design, geometry, exact, finger_model, positions[rows], tensions, settings, hand_settings, engine, radius, adr, report, rows)
         if progress is not None:
             progress(int((~coupled[rows]).sum()))
     per_level = np.repeat(tensions[:, None], hand_model.nu, axis=1)
@@ -407,7 +444,7 @@ def settle_hand(
     whole = np.flatnonzero(coupled & ~warm)
     if len(whole):
         # from rest, on the hand model (its own shared free closing)
-        full = settle_levels(hand_model, positions[whole], per_level, settings, progress=progress)
+        full = settle_levels(hand_model, positions[whole], per_level, hand_settings, progress=progress)
         report.hand_steps += full.simulated_steps
         for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
             getattr(out, name)[whole] = getattr(full, name)
@@ -419,24 +456,36 @@ def settle_hand(
         rows = np.flatnonzero(warm & (level == first))
         start = out.qpos[rows, first - 1]
         part = settle_levels(
-            hand_model, positions[rows], per_level[first:], settings, initial_qpos=start, progress=progress,
+            hand_model, positions[rows], per_level[first:], hand_settings, initial_qpos=start, progress=progress,
             start_overlap_depth=limit,
         )
         report.hand_steps += part.simulated_steps
         for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
             getattr(out, name)[rows, first:] = getattr(part, name)
-        out.timestep[rows] = np.minimum(out.timestep[rows], part.timestep)
+        # a statics-settled level has no time step (0): the hand's is the point's then
+        out.timestep[rows] = np.where(out.timestep[rows] > 0, np.minimum(out.timestep[rows], part.timestep), part.timestep)
     out.simulated_steps = report.finger_steps + report.hand_steps
     return report
 
 
-def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions, settings, engine, radius, adr, report, rows) -> None:
+def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions, settings, hand_settings, engine, radius, adr, report, rows) -> None:
     """Settle one chunk of hand points finger by finger; mark in ``report.coupled`` the points whose fingers meet."""
     m, n_levels, nf = len(positions), len(tensions), design.n_fingers
     out = report.result
     transforms = geometry.transforms
     local = np.concatenate([t.inverse().apply(positions) for t in transforms])
-    fingers = settle_mirrored(finger_model, local, tensions[:, None], settings, geometry.mirror_symmetric)
+    started = time.perf_counter()
+    if report.finger_engine == STATICS:
+        from handeval.field.statics_engine import settle_statics_free_shared
+
+        def solve(points: np.ndarray) -> SettleResult:  # most fingers of a hand point never near its object
+            return settle_statics_free_shared(design, radius, points, tensions, nthread=settings.nthread)
+
+        # the exact statics is planar: mirror exact whatever the MuJoCo model's symmetry
+        fingers = settle_mirrored(finger_model, local, tensions[:, None], settings, True, solve)
+    else:
+        fingers = settle_mirrored(finger_model, local, tensions[:, None], settings, geometry.mirror_symmetric)
+    report.finger_seconds += time.perf_counter() - started
     report.finger_steps += fingers.simulated_steps
     report.finger_points += fingers.distinct
 
@@ -469,6 +518,7 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
         group = [i for i in range(nf) if value >> i & 1]
         key = tuple(group)
         if key not in report.groups:
+            # the caller's settings: one simulation per group, whose levels every jammed point takes
             report.groups[key] = _free_group_closing(design, group, radius, engine, tensions, settings)
             report.hand_steps += report.groups[key].simulated_steps
         closing = report.groups[key]

@@ -94,7 +94,10 @@ class Scheduler:
         if self.trace is not None or iteration >= settings.retries:  # the free closing has no follow-ups
             return
         status, count, confirmed = result.status[p].tolist(), result.contact_count[p].tolist(), self.confirmed[p].tolist()
-        hard = [st in (STEP_CAPPED, PENETRATED) for st in status]
+        hard = [
+            st == PENETRATED or (st == STEP_CAPPED and (settings.rerun_contactless_caps or c > 0))
+            for st, c in zip(status, count)
+        ]
         released = [False] + [a > 0 and b == 0 for a, b in zip(count[:-1], count[1:])]
         bad = [h or (settings.rerun_released and r and not c) for h, r, c in zip(hard, released, confirmed)]
         if not any(bad):
@@ -202,6 +205,7 @@ class Scheduler:
         steps = np.zeros(nslot, dtype=np.int32)
         depth = np.zeros(nslot)
         free_calls = np.zeros(nslot, dtype=int)
+        quiet_calls = np.zeros(nslot, dtype=int)  # whole calls of the level so far in which nothing touched the object
         pending = list(main_points[::-1])
         simulated = 0
 
@@ -237,6 +241,7 @@ class Scheduler:
             ctrl[slots] = self.tensions[p, level[slots]]
             timestep[slots] = [t.timestep for t in new]
             free_calls[slots] = 0
+            quiet_calls[slots] = 0
             warnings[slots] = batch.warning[slots, :, 1].sum(axis=1)
 
         fill(range(nslot))
@@ -272,7 +277,13 @@ class Scheduler:
             size = np.sqrt(last[:, 0] ** 2 + last[:, 1] ** 2 + last[:, 2] ** 2)
             steady = drift <= settings.force_tolerance * size + 1e-9
             settled = (speed < settings.velocity_tolerance) & steady & (settled_depth <= self.limit) & ~crossed
-            at_cap = (steps[ids] >= cap[ids]) & ~settled
+            at_cap = steps[ids] >= cap[ids]
+            if settings.contactless_cap_calls is not None:
+                # a level still moving after that many calls with nothing touching the object: capped now
+                untouched_call = (sens[:, :, sensors.count] == 0).all(axis=1)
+                quiet_calls[ids] = np.where(untouched_call, quiet_calls[ids] + 1, 0)
+                at_cap |= quiet_calls[ids] >= settings.contactless_cap_calls
+            at_cap &= ~settled
             penetrated = crossed | (at_cap & (settled_depth > self.limit))
             capped = at_cap & ~penetrated
             done = settled | capped | penetrated
@@ -336,14 +347,17 @@ class Scheduler:
                 finished = pen | (level[slots] >= stop[slots])
                 if settings.retries > 0 and self.trace is None:
                     # a first run that hits the cap is rerun from that level: its later levels would be discarded
-                    capped_main = np.flatnonzero(capped[done] & (kind[slots] == _MAIN) & ~finished)
+                    capped_main = capped[done] & (kind[slots] == _MAIN) & ~finished
+                    if not settings.rerun_contactless_caps:  # a cap without object contact is kept: go on
+                        capped_main &= count > 0
+                    capped_main = np.flatnonzero(capped_main)
                     for i in capped_main.tolist():
-                        count = self.result.contact_count[rows[i], : lv[i]]
-                        if not ((count[:-1] > 0) & (count[1:] == 0)).any():  # no release before: this is its first trouble
+                        earlier = self.result.contact_count[rows[i], : lv[i]]
+                        if not ((earlier[:-1] > 0) & (earlier[1:] == 0)).any():  # no release before: this is its first trouble
                             finished[i] = True
                 going = slots[~finished]
                 ctrl[going] = self.tensions[point[going], level[going]]
-                steps[going], depth[going], free_calls[going] = 0, 0.0, 0
+                steps[going], depth[going], free_calls[going], quiet_calls[going] = 0, 0.0, 0, 0
                 for s in slots[finished]:
                     self._finished(tasks[s])
                     tasks[s] = None

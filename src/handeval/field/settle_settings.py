@@ -37,6 +37,19 @@ class SettleSettings:
         dynamic settle's momentum can carry the finger past an equilibrium
         that the quasi-static path (and the exact statics) holds; the smaller
         step's answer is kept.
+    rerun_contactless_caps : bool
+        Also rerun a level that hits the step cap while nothing touches the
+        object (at the end of its window). False keeps such a level step-capped
+        with zero force and goes on to the next level from its last pose: where
+        fingers jam against each other (a whole hand's free fingers closing on
+        the palm centre) the cap is a limit cycle of finger-finger contacts that
+        the smaller step does not settle either (docs/field-format.md, "Whole hand").
+    contactless_cap_calls : int or None
+        End a level as step-capped once nothing has touched the object for
+        this many whole calls in a row and the level has not settled (None:
+        only the step cap ends it). Free fingers that settle do so in far fewer
+        steps; fingers still moving that long without the object are jammed
+        against each other in a limit cycle (docs/field-format.md, "Whole hand").
     check_released : bool
         Rerun a release first at that level alone (at the smaller step); if the
         finger lets go there again the release is genuine (measured: 406 of 443
@@ -98,6 +111,8 @@ class SettleSettings:
     retry_timestep_factor: float = 0.25
     retries: int = 1
     rerun_released: bool = True
+    rerun_contactless_caps: bool = True
+    contactless_cap_calls: int | None = None
     check_released: bool = True
     release_check_calls: int | None = 2
     release_check_timestep_factor: float | None = 0.5
@@ -122,6 +137,8 @@ class SettleSettings:
             raise DesignError("settle.max_steps", self.max_steps, f"at least steps_per_call ({self.steps_per_call})")
         if not 0 < self.retry_timestep_factor < 1:
             raise DesignError("settle.retry_timestep_factor", self.retry_timestep_factor, "a factor in (0, 1)")
+        if self.contactless_cap_calls is not None and self.contactless_cap_calls < 1:
+            raise DesignError("settle.contactless_cap_calls", self.contactless_cap_calls, "a positive number of calls, or None")
         if self.release_check_calls is not None and self.release_check_calls < 1:
             raise DesignError("settle.release_check_calls", self.release_check_calls, "a positive number of calls, or None")
         if self.release_check_timestep_factor is not None and not 0 < self.release_check_timestep_factor <= 1:

@@ -31,7 +31,7 @@ import numpy as np
 
 from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
-from handeval.field.settle_result import INFEASIBLE_START, SettleResult
+from handeval.field.settle_result import INFEASIBLE_START, NO_CONTACT, SettleResult
 
 # The engines a finger field can be computed with; "auto" resolves to one of the other two.
 FIELD_ENGINES = ("auto", "statics", "mujoco")
@@ -84,6 +84,25 @@ def _thread_count(nthread: int) -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
+
+
+_KERNEL_READY = False
+
+
+def prepare_statics_kernel(design: HandDesign) -> None:
+    """Compile the exact-statics kernel, or load it from numba's cache, in this process (once).
+
+    A study calls it in the parent before its workers start
+    (:attr:`handeval.study.Task.prepare`): the parent writes the cache, and
+    every local worker (and every Dask or SLURM worker that shares the
+    installation's file system and CPU model) then loads it instead of compiling
+    it again (~90 s CPU each). It solves one point of ``design`` (frictionless,
+    gravity off): the kernel's argument types do not depend on the design.
+    """
+    global _KERNEL_READY
+    if not _KERNEL_READY:
+        settle_statics(design, 0.04, np.array([[1e3, 0.0, 1e3]]), np.array([1.0]), nthread=1)
+        _KERNEL_READY = True
 
 
 def settle_statics(
@@ -196,3 +215,88 @@ def settle_statics(
                 if progress is not None:
                     progress(done)
     return result
+
+
+# A point takes the free finger's solution (settle_statics_free_shared) where the sphere keeps at least this
+# from the free finger's path, beyond the chord bound between two samples of it, m.
+FREE_PATH_CLEARANCE = 1e-3
+# Samples of the free finger's path between two levels' equilibria (and from rest to the first).
+FREE_PATH_SAMPLES = 16
+# A far-away sphere centre, m: the free finger's own solve.
+_FAR = np.array([[1e3, 0.0, 1e3]])
+
+
+def free_path_clear(design: HandDesign, object_radius: float, positions: np.ndarray, free_qpos: np.ndarray) -> np.ndarray:
+    """(n,) bool: the sphere at ``positions`` (n, 3) m keeps clear of the free finger's path, and of the palm plane.
+
+    ``free_qpos`` (n_levels, nq) rad: the free finger's equilibria. The path is
+    the straight joint-space segment from rest to the first equilibrium and
+    between consecutive ones, sampled :data:`FREE_PATH_SAMPLES` times each; a
+    point is clear when, at every sample, the sphere keeps more than
+    :data:`FREE_PATH_CLEARANCE` plus the most any finger point moves between
+    two samples (``sum_k |dq_k| reach_k``) from every phalanx's bounding
+    capsule (its axis, and the radius that holds its cross-section: a box's
+    half-diagonal), which holds the phalanx.
+    """
+    from handeval.statics import FingerStatics
+    from handeval.statics.geometry import kinematics
+
+    statics = FingerStatics(design, object_radius)
+    g = statics.geometry
+    path = np.vstack([g.rest[None], free_qpos])
+    t = np.arange(FREE_PATH_SAMPLES)[:, None] / FREE_PATH_SAMPLES
+    samples = np.vstack([(a + t * (b - a)) for a, b in zip(path[:-1], path[1:])] + [path[-1:]])  # (S, nq)
+    chord = float((np.abs(np.diff(samples, axis=0)) @ g.reach).max())
+    kin = kinematics(g, samples)
+    start = kin.origin[:, : g.n].reshape(-1, 2)  # (S * n, 2): (x, z) of each phalanx's axis
+    axis = (g.lengths[None, :, None] * kin.ez).reshape(-1, 2)
+    bound = np.tile(np.where(np.array(g.shapes) == "box", np.hypot(g.half_depth, g.half_width), np.maximum(g.half_depth, g.half_width)), len(samples))
+    length2 = np.maximum((axis * axis).sum(axis=1), 1e-300)
+    reach = bound + statics.radius + FREE_PATH_CLEARANCE + chord  # (S * n,)
+    clear = np.ones(len(positions), dtype=bool)
+    for lo in range(0, len(positions), OVERLAP_POINTS):  # bounded temporaries: (block, S * n)
+        c = positions[lo : lo + OVERLAP_POINTS]
+        rel = c[:, None, [0, 2]] - start[None]
+        s = np.clip((rel * axis[None]).sum(axis=2) / length2[None], 0.0, 1.0)
+        off = rel - s[..., None] * axis[None]
+        dist2 = (off * off).sum(axis=2) + c[:, None, 1] ** 2
+        clear[lo : lo + OVERLAP_POINTS] = (dist2 > reach[None] ** 2).all(axis=1)
+    if clear.any():
+        clear[clear] = ~statics.rest_overlap(positions[clear])
+    return clear
+
+
+def settle_statics_free_shared(
+    design: HandDesign,
+    object_radius: float,
+    positions: np.ndarray,
+    tensions: np.ndarray,
+    *,
+    nthread: int = 0,
+) -> SettleResult:
+    """:func:`settle_statics`, the free finger solved once for every point whose sphere it never nears.
+
+    With no contact, the finger's equilibrium at each tension is the one
+    minimum of its spring and tendon energy (convex; the palm and the joint
+    limits are the same for every point), and the SQP's steps head straight
+    for it. A point clear of that path (:func:`free_path_clear`) therefore
+    takes the free finger's solution, solved once with the sphere far away:
+    no contact, zero force, ``status`` no-contact, the same poses to round-off
+    (measured within 1e-12 rad of solving each point: the SQP's step length
+    depends on the sphere's distance, so the iterations and the last bits
+    differ). The others are solved as :func:`settle_statics` solves them.
+    A whole-hand field's fingers alone (:mod:`handeval.field.hand`) are mostly
+    such points (the fingers that do not hold the object).
+    """
+    positions = np.ascontiguousarray(positions, dtype=float)
+    tensions = np.ascontiguousarray(tensions, dtype=float).reshape(-1)
+    free = settle_statics(design, object_radius, _FAR, tensions, nthread=1)
+    settled = bool((free.status[0] == NO_CONTACT).all())  # else (a cap) every point is solved
+    clear = free_path_clear(design, object_radius, positions, free.qpos[0]) if settled else np.zeros(len(positions), dtype=bool)
+    rest = np.flatnonzero(~clear)
+    solved = settle_statics(design, object_radius, positions[rest], tensions, nthread=nthread)
+    out = SettleResult.empty(len(positions), len(tensions), free.qpos.shape[2])
+    for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
+        getattr(out, name)[rest] = getattr(solved, name)
+        getattr(out, name)[clear] = getattr(free, name)[0]
+    return out

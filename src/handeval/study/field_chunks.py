@@ -24,6 +24,7 @@ once.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 from typing import Any, Callable, Sequence
@@ -116,7 +117,7 @@ def field_chunk_tasks(
     from handeval.design.errors import DesignError
     from handeval.field import FIELD_ENGINE, SettleSettings, tension_levels
     from handeval.field.api import _points
-    from handeval.field.statics_engine import resolve_field_engine
+    from handeval.field.statics_engine import STATICS, prepare_statics_kernel, resolve_field_engine
 
     if not (isinstance(chunk_points, int) and chunk_points >= 1):
         raise DesignError("chunk_points", chunk_points, "a positive number of points per chunk")
@@ -127,6 +128,8 @@ def field_chunk_tasks(
     levels = np.asarray(tension_levels(design, tendon_levels), dtype=float)
     engine = engine or FIELD_ENGINE
     settle = dataclasses.replace(settle or SettleSettings(), nthread=0, batch_size=SettleSettings().batch_size)
+    # the statics kernel compiles (or loads) once in the caller, not in each worker that starts before its cache exists
+    prepare = functools.partial(prepare_statics_kernel, part) if used == STATICS else None
     tasks = []
     for start in range(0, len(positions), chunk_points):
         chunk = FieldChunk(
@@ -140,6 +143,7 @@ def field_chunk_tasks(
                 arg=chunk,
                 points=len(chunk.points),
                 label=f"finger field r={object_radius * 1e3:g} mm, points {start}..{start + len(chunk.points) - 1}",
+                prepare=prepare,
             )
         )
     return tasks

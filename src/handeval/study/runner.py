@@ -48,7 +48,7 @@ from handeval.region.superpose import (
 )
 from handeval.study.field_chunks import CHUNK_POINTS, assemble_field, compute_field_chunk, field_chunk_tasks, finger_design
 from handeval.study.layout_results import layout_key, points_identity
-from handeval.study.stage import ENGINE_ERROR, Task, run_stage
+from handeval.study.stage import ENGINE_ERROR, Task, prepare_tasks, run_stage
 from handeval.study.sweep import Case, Study, paper_layout_of
 
 # Points mirrored and simulated as a check that the field is symmetric under y -> -y.
@@ -403,6 +403,7 @@ def _map_with_store(executor: Any, tasks: list[Any], store: Any, progress: Any, 
         summaries.append(summary.to_dict())
         return results
     results = []
+    prepare_tasks(tasks)
     with progress.stage("finger fields", sum(t.points for t in tasks)) if progress is not None \
             else contextlib.nullcontext() as bar:
         for task, result in zip(tasks, executor.map(compute_field_chunk, [t.arg for t in tasks])):

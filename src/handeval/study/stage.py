@@ -48,6 +48,10 @@ class Task:
         How many points (simulations) it covers, for progress and summaries.
     label : str
         Human-readable description (kept in the store's manifest).
+    prepare : callable or None
+        Called (no arguments) in the calling process before the tasks to
+        compute are handed to the executor, e.g. to compile a kernel once that
+        the workers then load from its cache; it must be cheap to call again.
     """
 
     key: str
@@ -55,6 +59,7 @@ class Task:
     arg: Any
     points: int = 1
     label: str = ""
+    prepare: Callable[[], None] | None = field(default=None, compare=False)
 
 
 @dataclass
@@ -250,6 +255,7 @@ def run_stage(
         if cached_points:
             bar.advance(cached_points, cached=True)
         items = [(tasks[i].fn, tasks[i].arg) for i in todo]
+        prepare_tasks([tasks[i] for i in todo])
         if items and shared_factory is not None:
             shared = shared_factory()
         runner = _call if shared is _NO_SHARED and shared_factory is None else _call_shared
@@ -281,6 +287,15 @@ def run_stage(
     summary.chunks_repaired = store.stats.repaired - repaired_before
     summary.wall_s = time.perf_counter() - start
     return [by_key[t.key] for t in tasks], summary
+
+
+def prepare_tasks(tasks: Sequence[Task]) -> None:
+    """Call each task's :attr:`Task.prepare` here, before the tasks go to an executor (each distinct one once)."""
+    done: set[int] = set()
+    for task in tasks:
+        if task.prepare is not None and id(task.prepare) not in done:
+            done.add(id(task.prepare))
+            task.prepare()
 
 
 def _fail(summary: StageSummary, store: ResultStore, stage: str, task: Task, failure: Failure) -> None:
