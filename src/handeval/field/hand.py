@@ -75,14 +75,15 @@ MERGE_DISTANCE = 1e-12
 # meet, a level that does not settle is mostly the jam's limit cycle of finger-finger contacts (the
 # three free fingers at the palm centre at 5 N and at 30 N, nothing touching the object), which a
 # smaller step does not settle either: a level capped while nothing touches the object is kept
-# (step-capped, zero force; the next level goes on from its pose) instead of rerun; a level still
-# moving after 30 calls (300 steps) with nothing touching the object is capped then (3x the 90th
-# percentile of the free levels that settle); a rerun is at half the step, not a quarter. Measured on
-# the 169 points of bench/hand_field.py simulated whole from rest: 49 % of the steps (257,560 ->
-# 132,540), and against the reference setting (time step / 2, cap x 2; 60 points) median 8.8e-4
-# instead of 1.3e-3, p95 0.53 in both, 3 contact / no-contact disagreements instead of 10; 43 more of
-# the 1,352 point-levels step-capped (contactless levels the quarter step had settled).
-HAND_SETTINGS = {"rerun_contactless_caps": False, "contactless_cap_calls": 30, "retry_timestep_factor": 0.5}
+# (step-capped, zero force; the next level goes on from its pose) instead of rerun, and so are the
+# shared free closing's caps when a point rejoins it; a level still moving after 20 calls (200 steps)
+# with nothing touching the object is capped then (the free levels that settle take 40 steps at the
+# median, 110 at the 90th percentile, counted from the last touch); a rerun is at half the step, not a
+# quarter. Measured on the 169 points of bench/hand_field.py simulated whole from rest (2026-12-19):
+# 257,560 -> 115,120 steps, against the reference setting (time step / 2, cap x 2; 60 points)
+# median 8.8e-4 instead of 1.3e-3, p95 0.53 in both, 3 contact / no-contact disagreements instead of
+# 10; 42 more of the 1,352 point-levels step-capped (contactless levels the quarter step had settled).
+HAND_SETTINGS = {"rerun_contactless_caps": False, "contactless_cap_calls": 20, "retry_timestep_factor": 0.5}
 
 # Hand points per chunk: bounds the memory of the finger simulations and distance tests.
 CHUNK_POINTS = 4096
@@ -273,9 +274,22 @@ def _distinct_segments(geometry: _FingerGeometry, poses: np.ndarray, finger: int
     frame (:meth:`_FingerGeometry.segments` of the D distinct poses) and (P,) the
     distinct pose of each row.
     """
-    distinct, inverse = np.unique(poses, axis=0, return_inverse=True)
+    distinct, inverse = _unique_rows(poses)
     start, direction = geometry.segments(distinct, finger)
-    return start, direction, inverse.reshape(-1)
+    return start, direction, inverse
+
+
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(rows, axis=0, return_inverse=True)`` of a (P, k) float array, by one lexsort (several times faster)."""
+    if not len(rows):
+        return rows[:0], np.zeros(0, dtype=np.intp)
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    new = np.ones(len(rows), dtype=bool)
+    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    inverse = np.empty(len(rows), dtype=np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], inverse
 
 
 def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np.ndarray:

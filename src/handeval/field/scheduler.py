@@ -419,6 +419,8 @@ def free_closing_entry(
     calls = trace + [TracedCall(n_levels, 0, 0.0, trace[-1].state, qpos0[first[0]], qpos0[first])]
     level = np.array([c.level for c in calls])[call]
     hard = (free.status[0] == STEP_CAPPED) | (free.status[0] == PENETRATED)
+    if not settings.rerun_contactless_caps:  # the free closing touches nothing: its caps are kept, as a point's would be
+        hard = free.status[0] == PENETRATED
     clean_after = np.append(~np.flip(np.cumsum(np.flip(hard))).astype(bool)[1:], True)  # [L]: no hard level after L
     entry = Entry(
         level=level,

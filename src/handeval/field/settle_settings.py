@@ -44,6 +44,9 @@ class SettleSettings:
         fingers jam against each other (a whole hand's free fingers closing on
         the palm centre) the cap is a limit cycle of finger-finger contacts that
         the smaller step does not settle either (docs/field-format.md, "Whole hand").
+        The shared free closing's caps (it touches nothing) then count as clean
+        levels too: a point that lets go and settles where the free closing
+        settled before them takes them, as it takes its settled levels.
     contactless_cap_calls : int or None
         End a level as step-capped once nothing has touched the object for
         this many whole calls in a row and the level has not settled (None:
