@@ -4,7 +4,8 @@ The points: a 12 mm grid over the palm disc (|xy| <= 120 mm), from 5 mm above
 the object resting on the palm up to z = 153 mm (3,170 points; the object clear
 of the palm). Prints points/s (wall and process CPU time, with the load average)
 of ``force_field(design, finger=None)`` (the decomposed engine,
-handeval.field.hand), the finger simulations run (distinct points after the
+handeval.field.hand; the fingers alone on the exact-statics engine, "auto"),
+the wall time of those finger solves, the finger points solved (distinct points after the
 mirroring) of the n_fingers x n mapped, the steps it simulated on the
 single-finger model and on hand models (points simulated whole where fingers
 meet, those continued from the level before they meet, and free groups), the
@@ -14,7 +15,10 @@ settling logic), and the ratio
     (finger steps / raw finger steps/s + hand steps / raw hand steps/s) / wall time
 
 (1 = no overhead beyond stepping; for one model it is points/s x steps/point /
-raw steps/s). The previous engine (``hand_engine="coupled"``: every point
+raw steps/s), over the wall time beside the statics fingers' (they take no
+steps). The same points with the fingers on the MuJoCo finger model
+(``field_engine="mujoco"``) run in the same run, for the ratio of the two and
+their agreement. The previous engine (``hand_engine="coupled"``: every point
 simulated whole) runs on a random subset in the same run, for the ratio of the
 two, and for the agreement of the two engines (relative force difference at
 the levels both converged, where either force is above 1e-3 of the largest).

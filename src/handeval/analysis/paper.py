@@ -147,10 +147,11 @@ def paper_study(resolution: str = "quick", goal: str = "stable", design: HandDes
             # the box variant costs one field per radius; its layouts are cheap, so it gets the whole sweep
             Series("box", box, res.box_radii, sweep),
         ),
-        # superposition checked against the whole hand at each radius's best layout at the fine resolution only
-        # (on the quick grid that is minutes per layout, more than the rest of the run)
+        # superposition checked against the whole hand at each radius's best layout (quick and fine; on the
+        # quick grid, 2026-12-19: one best layout under the stable goal, 11,250 hand points, 25 s CPU, 51 s wall
+        # at load 8.7; the test resolution stays off to keep the test suite quick)
         grid=GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, goal=goal,
-                      whole_hand="best" if resolution == "fine" else "off"),
+                      whole_hand="off" if resolution == "test" else "best"),
     )
     return study, res
 
