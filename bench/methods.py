@@ -34,7 +34,7 @@ def main(n_starts: int = 64, n_directions: int = 8, n_points: int = 64) -> None:
     direct = direct_test(design, object_radius=r, starts=starts)
     t1 = time.perf_counter() - t
     t = time.perf_counter()
-    pull = pullout_test(design, object_radius=r, directions=n_directions)
+    pullout_test(design, object_radius=r, directions=n_directions)
     t2 = time.perf_counter() - t
     points = starts[:n_points]
     t = time.perf_counter()

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
 import pytest
 
 from handeval import load_design, with_layout
+from handeval.design.errors import DesignError
 from handeval.methods import direct_test, pullout_test
 from handeval.methods.crossval import DISAGREEMENT_PLACES, SuiteGrid, load_suite, mirror_symmetric, run_case, suite_summary
 from handeval.methods.direct import ACQUIRED
@@ -16,6 +18,8 @@ from handeval.methods.pullout import PULLED_OUT, PullSettings
 
 # A tiny grid for CI: 3 x 3 x 2 starts at 20 mm (12 simulated with the mirror).
 TINY = SuiteGrid(spacing=0.02, half_width=0.02, height=0.02)
+# The case of the tiny suite that is dumped and also run in method 1's quasi-static mode.
+DUMPED = 0
 
 
 @pytest.fixture(scope="module")
@@ -36,13 +40,15 @@ def test_the_shipped_suite_has_what_the_issue_asks(suite):
 
 @pytest.fixture(scope="module")
 def tiny_dump(tmp_path_factory):
-    return tmp_path_factory.mktemp("crossval") / "case-1.npz"
+    return tmp_path_factory.mktemp("crossval") / f"case-{DUMPED}.npz"
 
 
 @pytest.fixture(scope="module")
 def tiny_results(suite, tiny_dump):
     _, cases = suite
-    return [run_case(case, TINY, dump=tiny_dump if i == 1 else None) for i, case in enumerate(cases)]
+    # case DUMPED (frictionless: its quasi-static mode is the cheapest) also runs method 1's quasi-static mode
+    return [run_case(case, TINY, dump=tiny_dump if i == DUMPED else None, quasi_static=i == DUMPED)
+            for i, case in enumerate(cases)]
 
 
 def test_the_suite_runs_at_a_tiny_size(suite, tiny_results):
@@ -61,8 +67,8 @@ def test_the_suite_runs_at_a_tiny_size(suite, tiny_results):
             for side in ("method3_only_cm3", "method1_only_cm3"):
                 assert set(r[side]) == set(DISAGREEMENT_PLACES)
     summary = suite_summary(tiny_results)
-    for per in summary.values():
-        assert per["frictionless"]["cases"] + per["friction"]["cases"] == len(cases)
+    for reading in ("stable", "paper", "stable-ramp"):  # against method 1 in water: every case
+        assert summary[reading]["frictionless"]["cases"] + summary[reading]["friction"]["cases"] == len(cases)
 
 
 def test_a_dumped_case_gives_the_same_readings_without_simulating(suite, tiny_results, tiny_dump):
@@ -70,15 +76,48 @@ def test_a_dumped_case_gives_the_same_readings_without_simulating(suite, tiny_re
     from handeval.methods.compare import region_comparison
 
     _, cases = suite
-    case, arrays = cases[1], np.load(tiny_dump)
+    case, arrays = cases[DUMPED], np.load(tiny_dump)
     assert arrays["force"].shape == (18, arrays["valid"].shape[1], 3) and float(arrays["friction"]) == case.friction
     for goal in ("stable", "paper"):
         cmp = region_comparison(case.design, case.radius, arrays["points"], arrays["outcome"], arrays["force"][:, -1],
                                 arrays["valid"][:, -1], goal=goal, friction=case.friction,
                                 held_on_palm=arrays["held_on_palm"])
-        reading = tiny_results[1]["readings"][goal]
+        reading = tiny_results[DUMPED]["readings"][goal]
         assert cmp.method1_volume * 1e6 == pytest.approx(reading["method1_volume_cm3"], abs=1e-9)
         assert cmp.method3_volume * 1e6 == pytest.approx(reading["method3_volume_cm3"], abs=1e-9)
+
+
+def test_the_quasi_static_mode_is_compared_too(tiny_results):
+    """With quasi_static, the readings are computed against method 1's quasi-static mode as well, and method 1's
+    two modes are compared with each other under each goal."""
+    res = tiny_results[DUMPED]
+    assert set(res["readings_quasi_static"]) == set(res["readings"]) == {"stable", "paper", "stable-ramp"}
+    assert sum(res["method1_quasi_static_outcomes"].values()) == res["points"]
+    assert set(res["method1_modes"]) == {"stable", "paper"}
+    for goal, modes in res["method1_modes"].items():
+        # the modes are compared where neither failed: at most the volumes each reading compared
+        assert modes["water_cm3"] <= res["readings"][goal]["method1_volume_cm3"] + 1e-9
+        assert modes["quasi_static_cm3"] <= res["readings_quasi_static"][goal]["method1_volume_cm3"] + 1e-9
+        assert modes["nothing_to_compare"] == math.isnan(modes["jaccard"])
+    assert "readings_quasi_static" not in tiny_results[1] and "method1_modes" not in tiny_results[1]
+    summary = suite_summary(tiny_results)
+    assert summary["stable / quasi-static"]["frictionless"]["cases"] == 1
+    assert summary["method 1 modes / stable"]["frictionless"]["cases"] == 1
+    assert summary["method 1 modes / stable"]["friction"]["cases"] == 0
+
+
+def test_a_dump_is_reused_only_for_its_own_case(suite, tiny_results, tiny_dump):
+    """A dumped case run again from its dump simulates nothing and gives the same numbers; another case's dump
+    (another friction) is refused, never silently reused."""
+    _, cases = suite
+    again = run_case(cases[DUMPED], TINY, reuse=tiny_dump, quasi_static=True)
+    assert again["seconds"] == {}
+    for label in ("readings", "readings_quasi_static", "method1_modes"):
+        assert json.dumps(again[label], sort_keys=True) == json.dumps(tiny_results[DUMPED][label], sort_keys=True)
+    other = cases[1]
+    assert other.friction != cases[DUMPED].friction
+    with pytest.raises(DesignError, match="reuse"):
+        run_case(other, TINY, reuse=tiny_dump)
 
 
 def test_the_mirror_maps_every_start_to_a_simulated_image():

@@ -195,55 +195,106 @@ def where_they_disagree(mask: np.ndarray, centroids: np.ndarray, volume: np.ndar
             for name, part in zip(DISAGREEMENT_PLACES, (near_palm, edge, between, front))}
 
 
-def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
-             dump: "str | Path | None" = None) -> dict[str, Any]:
-    """Method 1 against method 3 on one case; JSON-ready numbers (volumes cm^3).
+#: Method 1's modes a case can be run in: ``"water"`` (the default direct test) and ``"quasi-static"``
+#: (``direct_test(..., quasi_static=True)``: strong drag, a slow ramp; the limit method 3 describes).
+METHOD1_MODES = ("water", "quasi-static")
+#: Keys of a case's simulated arrays per method 1 mode (the quasi-static mode's carry the prefix ``qs_``).
+_METHOD1_KEYS = ("outcome", "held_on_palm", "final_position")
 
-    Returns ``name``, ``points``, ``simulated_starts``, ``method1_outcomes``,
-    ``seconds`` and, per reading of method 3 (``"stable"``, ``"paper"``: the
-    goal at full tension; ``"stable-ramp"``: the stable goal along the ramp),
-    the volumes, Jaccard, precision, recall and where they disagree.
 
-    ``dump``: also write the simulations' arrays to this ``.npz`` file, so other
-    readings can be computed without simulating again: ``points`` (n, 3) m,
-    method 1's ``outcome`` (n,), ``held_on_palm`` (n,) and ``final_position``
-    (n, 3) m, method 3's ``force`` (n, levels, 3) N and ``valid`` (n, levels),
-    ``radius`` m and ``friction``.
+def case_key(case: CrossvalCase, grid: SuiteGrid) -> str:
+    """What a case's simulations depend on (the design, sphere, friction and grid), as one string.
+
+    A dump is reused for a case only when its key is this one.
+    """
+    from handeval.design.toml_format import design_to_toml
+
+    return "|".join((design_to_toml(case.design), repr(case.radius), repr(case.friction),
+                     repr(dataclasses.astuple(grid)), repr(TENDON_LEVELS), repr(_symmetry_break())))
+
+
+def _symmetry_break() -> float:
+    from handeval.methods.compare import SYMMETRY_BREAK
+
+    return SYMMETRY_BREAK
+
+
+def simulate_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
+                  modes: tuple[str, ...] = ("water",), reuse: "dict[str, np.ndarray] | None" = None
+                  ) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """A case's simulated arrays, and the seconds each simulation took.
+
+    Arrays (n starts): ``points`` (n, 3) m; per method 1 mode in ``modes``
+    (:data:`METHOD1_MODES`) ``outcome`` (n,), ``held_on_palm`` (n,) and
+    ``final_position`` (n, 3) m, prefixed ``qs_`` for the quasi-static mode;
+    method 3's ``force`` (n, levels, 3) N and ``valid`` (n, levels); ``radius``
+    m, ``friction`` and ``key`` (:func:`case_key`).
+
+    ``reuse``: arrays of an earlier run (a dump). When its ``key`` is this
+    case's, what it holds is kept and only what is missing is simulated; an
+    array set of another case is an error, never silently reused.
     """
     from handeval.field import force_field
     from handeval.field.engine import SettleSettings
-    from handeval.methods.compare import SYMMETRY_BREAK, region_comparison
     from handeval.methods.direct import direct_test
     from handeval.methods.freebody import with_friction
-    from handeval.region import Triangulation
 
+    for mode in modes:
+        if mode not in METHOD1_MODES:
+            raise DesignError("modes", mode, f"one of {', '.join(METHOD1_MODES)}")
+    key = case_key(case, grid)
+    arrays: dict[str, np.ndarray] = {}
+    if reuse is not None:
+        if str(reuse.get("key", "")) != key:
+            raise DesignError("reuse", case.name, "arrays simulated for this case, grid and method 1 setting (its key differs)")
+        arrays = dict(reuse)
     points = suite_points(case.radius, grid)
     if mirror_symmetric(case.design):
         half, index = _mirror_index(points)
     else:
         half, index = np.arange(len(points)), np.arange(len(points))
     sim_points = points[half]
-    hand = with_friction(case.design, case.friction)
-    seconds = {}
-    t0 = time.perf_counter()
-    m1 = direct_test(hand, object_radius=case.radius, starts=sim_points, friction=case.friction, medium=medium,
-                     run=run, nthread=nthread, symmetry_break=SYMMETRY_BREAK)
-    seconds["method1"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    settle = dataclasses.replace(SettleSettings(), nthread=nthread)
-    m3 = force_field(hand, object_radius=case.radius, points=sim_points, tendon_levels=TENDON_LEVELS, settle=settle)
-    seconds["method3"] = time.perf_counter() - t0
     mirrored = points[:, 1] < -COORDINATE_QUANTUM_M
-    sign = np.ones((len(points), 1, 3))
-    sign[mirrored, 0, 1] = -1.0  # a mirrored point's force is its image's with y negated
-    forces = m3.dataset["force"].values[index] * sign
-    valid = m3.valid[index]
-    outcome = m1.outcome[index]
-    held_on_palm = m1.held_on_palm[index]
-    if dump is not None:
-        np.savez_compressed(dump, points=points, outcome=outcome, held_on_palm=held_on_palm,
-                            final_position=m1.final_position[index], force=forces, valid=valid,
-                            radius=case.radius, friction=case.friction)
+    flip = np.where(mirrored[:, None], np.array([1.0, -1.0, 1.0]), 1.0)  # a mirrored point's vectors: y negated
+    hand = with_friction(case.design, case.friction)
+    seconds: dict[str, float] = {}
+    arrays.update(points=points, radius=np.asarray(case.radius), friction=np.asarray(case.friction), key=np.asarray(key))
+    for mode in modes:
+        prefix = "" if mode == "water" else "qs_"
+        if prefix + "outcome" in arrays:
+            continue
+        t0 = time.perf_counter()
+        m1 = direct_test(hand, object_radius=case.radius, starts=sim_points, friction=case.friction, medium=medium,
+                         run=run, nthread=nthread, symmetry_break=_symmetry_break(), quasi_static=mode == "quasi-static")
+        seconds["method1" if mode == "water" else "method1_quasi_static"] = time.perf_counter() - t0
+        arrays[prefix + "outcome"] = m1.outcome[index]
+        arrays[prefix + "held_on_palm"] = m1.held_on_palm[index]
+        arrays[prefix + "final_position"] = m1.final_position[index] * flip
+    if "force" not in arrays:
+        t0 = time.perf_counter()
+        settle = dataclasses.replace(SettleSettings(), nthread=nthread)
+        m3 = force_field(hand, object_radius=case.radius, points=sim_points, tendon_levels=TENDON_LEVELS, settle=settle)
+        seconds["method3"] = time.perf_counter() - t0
+        arrays["force"] = m3.dataset["force"].values[index] * flip[:, None, :]
+        arrays["valid"] = m3.valid[index]
+    return arrays, seconds
+
+
+def case_readings(case: CrossvalCase, grid: SuiteGrid, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The readings of one case from its simulated arrays (:func:`simulate_case`); volumes cm^3.
+
+    ``readings``: per reading of method 3 (``"stable"``, ``"paper"``: the goal at
+    full tension; ``"stable-ramp"``: the stable goal along the ramp) against
+    method 1 in water. When the arrays hold the quasi-static mode too:
+    ``readings_quasi_static``, the same readings against it, and
+    ``method1_modes``, method 1 in water against method 1 quasi-static under
+    each goal (how far method 1's own answer moves with its loading path: the
+    agreement any quasi-static method can be asked for).
+    """
+    from handeval.methods.compare import region_comparison
+    from handeval.region import Triangulation
+
+    points, forces, valid = arrays["points"], arrays["force"], arrays["valid"]
     tri = Triangulation(points)
     out: dict[str, Any] = {
         "name": case.name,
@@ -251,20 +302,69 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
         "radius_mm": case.radius * 1e3,
         "friction": case.friction,
         "points": int(len(points)),
-        "simulated_starts": int(len(sim_points)),
-        "method1_outcomes": _counts(outcome),
-        "readings": {},
+        "simulated_starts": int(np.sum(points[:, 1] >= -COORDINATE_QUANTUM_M)) if mirror_symmetric(case.design)
+        else int(len(points)),
+        "method1_outcomes": _counts(arrays["outcome"]),
     }
-    compared = None
-    for goal in ("stable", "paper"):
-        cmp = region_comparison(case.design, case.radius, points, outcome, forces[:, -1], valid[:, -1],
-                                triangulation=tri, goal=goal, friction=case.friction, held_on_palm=held_on_palm)
-        out["readings"][goal] = _reading(cmp.method1, cmp.method3, cmp.compared, tri, case, grid)
-        if goal == "stable":
-            method1, compared = cmp.method1, cmp.compared
     ramp = ramp_region(forces, valid, case.radius, tri, case.friction)
-    assert compared is not None  # set under the stable goal
-    out["readings"]["stable-ramp"] = _reading(method1, ramp & compared, compared, tri, case, grid)
+    method1_regions: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+    for mode, prefix, label in (("water", "", "readings"), ("quasi-static", "qs_", "readings_quasi_static")):
+        if prefix + "outcome" not in arrays:
+            continue
+        outcome, held = arrays[prefix + "outcome"], arrays[prefix + "held_on_palm"]
+        readings: dict[str, Any] = {}
+        compared = None
+        for goal in ("stable", "paper"):
+            cmp = region_comparison(case.design, case.radius, points, outcome, forces[:, -1], valid[:, -1],
+                                    triangulation=tri, goal=goal, friction=case.friction, held_on_palm=held)
+            readings[goal] = _reading(cmp.method1, cmp.method3, cmp.compared, tri, case, grid)
+            method1_regions.setdefault(goal, {})[mode] = (cmp.method1, cmp.compared)
+            if goal == "stable":
+                method1, compared = cmp.method1, cmp.compared
+        assert compared is not None  # set under the stable goal
+        readings["stable-ramp"] = _reading(method1, ramp & compared, compared, tri, case, grid)
+        out[label] = readings
+        if mode == "quasi-static":
+            out["method1_quasi_static_outcomes"] = _counts(outcome)
+    if all(len(v) == 2 for v in method1_regions.values()) and method1_regions:
+        from handeval.methods.compare import region_overlap
+
+        out["method1_modes"] = {}
+        for goal, regions in method1_regions.items():
+            (water, water_compared), (quasi, quasi_compared) = regions["water"], regions["quasi-static"]
+            both = water_compared & quasi_compared  # elements neither mode failed at, nor method 3 excluded
+            overlap = region_overlap(water & both, quasi & both, tri.volumes)
+            out["method1_modes"][goal] = {
+                "water_cm3": overlap["method1_volume"] * 1e6,
+                "quasi_static_cm3": overlap["method3_volume"] * 1e6,
+                "jaccard": overlap["jaccard"],
+                "nothing_to_compare": bool(overlap["method1_volume"] == 0 and overlap["method3_volume"] == 0),
+            }
+    return out
+
+
+def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
+             dump: "str | Path | None" = None, quasi_static: bool = False, reuse: "str | Path | None" = None
+             ) -> dict[str, Any]:
+    """Method 1 against method 3 on one case; JSON-ready numbers (volumes cm^3).
+
+    Returns :func:`case_readings` and ``seconds`` (of the simulations run now).
+
+    ``quasi_static``: also run method 1 in its quasi-static mode and compare
+    against it. ``dump``: write the simulated arrays (:func:`simulate_case`) to
+    this ``.npz`` file, so other readings can be computed without simulating
+    again. ``reuse``: an earlier dump of this case (used when it exists; only
+    what it lacks is simulated).
+    """
+    previous = None
+    if reuse is not None and Path(reuse).exists():
+        with np.load(reuse) as stored:
+            previous = {k: stored[k] for k in stored.files}
+    modes = ("water", "quasi-static") if quasi_static else ("water",)
+    arrays, seconds = simulate_case(case, grid, run=run, nthread=nthread, medium=medium, modes=modes, reuse=previous)
+    if dump is not None:
+        np.savez_compressed(dump, allow_pickle=False, **arrays)
+    out = case_readings(case, grid, arrays)
     out["seconds"] = {k: round(v, 2) for k, v in seconds.items()}
     return out
 
@@ -297,13 +397,22 @@ def suite_summary(results: list[dict[str, Any]]) -> dict[str, Any]:
     """Median Jaccard per reading and friction class (frictionless, with friction), over comparable cases.
 
     Cases where both regions are empty have no Jaccard (nothing to compare) and are counted apart.
+    The readings against method 1 in water are keyed by reading (``"stable"``, ...), those against
+    the quasi-static mode by ``"<reading> / quasi-static"``, and method 1's two modes against each
+    other by ``"method 1 modes / <goal>"`` (when the results have them).
     """
+    rows: dict[str, list[tuple[float, float]]] = {}
+    for res in results:
+        for label, suffix in (("readings", ""), ("readings_quasi_static", " / quasi-static")):
+            for reading, r in res.get(label, {}).items():
+                rows.setdefault(reading + suffix, []).append((res["friction"], r["jaccard"]))
+        for goal, r in res.get("method1_modes", {}).items():
+            rows.setdefault(f"method 1 modes / {goal}", []).append((res["friction"], r["jaccard"]))
     out: dict[str, Any] = {}
-    readings = sorted({r for res in results for r in res["readings"]})
-    for reading in readings:
+    for reading, values_of in rows.items():
         per: dict[str, Any] = {}
         for label, pick in (("frictionless", lambda f: f == 0), ("friction", lambda f: f > 0)):
-            values = [res["readings"][reading]["jaccard"] for res in results if pick(res["friction"])]
+            values = [j for f, j in values_of if pick(f)]
             finite = [v for v in values if not math.isnan(v)]
             per[label] = {
                 "median_jaccard": float(np.median(finite)) if finite else math.nan,
