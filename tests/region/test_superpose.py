@@ -253,7 +253,8 @@ def test_superposition_matches_a_full_hand_simulation(paper_design, capsys):
     heights = np.array([0.05, 0.07, 0.09])
     hand = np.column_stack([np.zeros(3), np.zeros(3), heights])
     finger_points = grid_points_from_axes((np.array([spacing - 0.01, spacing]), np.array([0.0, 0.01]), heights - h))
-    full = force_field(design, object_radius=radius, points=hand, finger=None, tendon_levels=levels).dataset
+    # the fingers of the whole hand on the same engine as the finger field (its default settles them with the exact statics)
+    full = force_field(design, object_radius=radius, points=hand, finger=None, tendon_levels=levels, field_engine="mujoco").dataset
     single = force_field(design, object_radius=radius, points=finger_points, finger=0, tendon_levels=levels,
                          field_engine="mujoco")
     model = build_model(design, allow_finger_contact=True)
