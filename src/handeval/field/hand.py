@@ -83,6 +83,7 @@ MERGE_DISTANCE = 1e-12
 # 257,560 -> 115,120 steps, against the reference setting (time step / 2, cap x 2; 60 points)
 # median 8.8e-4 instead of 1.3e-3, p95 0.53 in both, 3 contact / no-contact disagreements instead of
 # 10; 42 more of the 1,352 point-levels step-capped (contactless levels the quarter step had settled).
+# Frictionless designs only: a frictional hand keeps the caller's settings.
 HAND_SETTINGS = {"rerun_contactless_caps": False, "contactless_cap_calls": 20, "retry_timestep_factor": 0.5}
 
 # Hand points per chunk: bounds the memory of the finger simulations and distance tests.
@@ -434,7 +435,9 @@ def settle_hand(
     """
     n, n_levels, nf = len(positions), len(tensions), design.n_fingers
     out = SettleResult.empty(n, n_levels, hand_model.nq)
-    hand_settings = settings.replace(**HAND_SETTINGS)
+    # measured on frictionless contacts only: with friction the hand needs the smaller step (a frictional hand at
+    # half the step penetrated where the quarter step held, tests/methods/test_compare.py)
+    hand_settings = settings.replace(**HAND_SETTINGS) if design.contact.friction == 0 else settings
     coupled = np.zeros(n, dtype=bool)
     report = HandSettleResult(out, coupled, np.full(n, -1, dtype=np.int16), np.zeros(n, dtype=np.int8), finger_engine=finger_engine)
     geometry = _FingerGeometry(finger_model, design)
