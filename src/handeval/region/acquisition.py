@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,7 +12,7 @@ from handeval.design.errors import DesignError
 from handeval.region.goal import PalmGoal, StableGoal, goal_elements_from_points
 from handeval.region.reach import reaches_goal
 from handeval.region.rests import PALM_HEIGHT_TOLERANCE_M, Rests, find_rests
-from handeval.region.successor import LOOKAHEAD, element_forces, successors
+from handeval.region.successor import LOOKAHEAD, element_forces, successors, successors_sharing
 from handeval.region.triangulation import Triangulation, _validated_points
 
 #: Default sink threshold: an element whose mean force is at most this fraction
@@ -229,6 +230,38 @@ def acquisition_region(
     -------
     Region
     """
+    return acquisition_regions(
+        points, forces, (goal,), palm_normal=palm_normal, palm_center=palm_center, valid=valid,
+        triangulation=triangulation, sink_rtol=sink_rtol, sink_atol=sink_atol, slide=slide, palm_height=palm_height,
+        lookahead=lookahead,
+    )[0]
+
+
+def acquisition_regions(
+    points: object,
+    forces: object,
+    goals: Sequence[object],
+    *,
+    palm_normal: object = None,
+    palm_center: object = None,
+    valid: object = None,
+    triangulation: Triangulation | None = None,
+    sink_rtol: float = SINK_RTOL,
+    sink_atol: float | None = None,
+    slide: bool = True,
+    palm_height: float | None = None,
+    lookahead: int = LOOKAHEAD,
+) -> list[Region]:
+    """The regions of one field under several goals: :func:`acquisition_region` for each goal, in their order.
+
+    Each region equals its own :func:`acquisition_region` call bit for bit;
+    what the goals share is computed once: the element forces, sinks and
+    walls, and the streamlines of goals with the same walls and friction (a
+    :class:`PalmGoal`'s streamlines are those of a :class:`StableGoal` of the
+    same radius cut where they enter its disc, see
+    :func:`handeval.region.successor.successors_sharing`). The arguments are
+    those of :func:`acquisition_region`, ``goals`` a sequence of its ``goal``.
+    """
     if triangulation is None:
         tri = Triangulation(points)
     else:
@@ -283,54 +316,89 @@ def acquisition_region(
     magnitude = np.linalg.norm(ef, axis=1)
     sink = (magnitude <= threshold) & ~excluded
     moving = ~sink & ~excluded
-    stable = isinstance(goal, StableGoal)
-    if stable:
-        goal_el = np.zeros(len(excluded), dtype=bool)  # found from the paths' ends below
-    elif isinstance(goal, PalmGoal):
+    goal_elements = [_goal_elements(goal, tri, center, normal, n, excluded) for goal in goals]
+    heights = [
+        goal.object_radius if palm_height is None and isinstance(goal, (PalmGoal, StableGoal)) else palm_height
+        for goal in goals
+    ]
+    frictions = [float(getattr(goal, "friction", 0.0)) for goal in goals]
+    walls: dict[float | None, np.ndarray] = {}
+    for height in heights:
+        if height not in walls:
+            walls[height] = (
+                wall_faces(tri, excluded, center, normal, height) if slide else np.zeros(tri.neighbors.shape, dtype=bool)
+            )
+    # One pass of streamlines per (walls, friction): goals with a goal set stop on entering it.
+    paths: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    for height, friction in dict.fromkeys(zip(heights, frictions)):
+        members = [i for i in range(len(goals)) if heights[i] == height and frictions[i] == friction]
+        wall = walls[height]
+        if len(members) == 1:
+            i = members[0]
+            stop = ~moving if goal_elements[i] is None else ~moving | goal_elements[i]
+            paths[i] = successors(tri, ef, moving, wall, threshold, stop=stop, lookahead=lookahead, friction=friction)
+            continue
+        masks = tuple(mask for mask in (goal_elements[i] for i in members) if mask is not None)
+        cut = [i for i in members if goal_elements[i] is not None]
+        base, extra = successors_sharing(
+            tri, ef, moving, wall, threshold, stop=~moving, lookahead=lookahead, friction=friction, also_stop=masks
+        )
+        for i in members:
+            paths[i] = base
+        for i, result in zip(cut, extra):
+            paths[i] = result
+
+    regions = []
+    for i, goal in enumerate(goals):
+        succ, exits, held, path_end = paths[i]
+        rests = None
+        if isinstance(goal, StableGoal):
+            rests = find_rests(
+                tri, succ, exits, path_end, excluded, ef, threshold, center, normal, seat_height=goal.object_radius,
+                clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction, point_force=f,
+                friction=frictions[i],
+            )
+            goal_el = rests.goal_elements()
+            reach = rests.in_stable_rest()
+        else:
+            palm_goal = goal_elements[i]
+            assert palm_goal is not None  # only a StableGoal has none
+            goal_el = palm_goal
+            reach = reaches_goal(succ, goal_el)
+        regions.append(Region(
+            triangulation=tri,
+            element_force=ef,
+            successor=succ,
+            goal=goal_el,
+            reaches_goal=reach,
+            excluded=excluded,
+            sink=sink,
+            exits=exits,
+            held=held,
+            wall=walls[heights[i]],
+            force_threshold=threshold,
+            palm_center=center,
+            palm_normal=normal,
+            n_invalid_points=int((~valid_mask).sum()),
+            rests=rests,
+        ))
+    return regions
+
+
+def _goal_elements(
+    goal: object, tri: Triangulation, center: np.ndarray, normal: np.ndarray, n: int, excluded: np.ndarray
+) -> np.ndarray | None:
+    """A goal's goal elements, (m,) bool, without excluded ones; None for a :class:`StableGoal` (found from the paths)."""
+    if isinstance(goal, StableGoal):
+        return None
+    if isinstance(goal, PalmGoal):
         goal_el = goal.elements(tri, center, normal)
     else:
         gmask = np.asarray(goal)
         if gmask.shape != (n,) or gmask.dtype != bool:
             raise DesignError("goal", f"{gmask.dtype} array of shape {gmask.shape}", f"a ({n},) bool point mask or a PalmGoal")
         goal_el = goal_elements_from_points(tri, gmask)
-    goal_el = goal_el & ~excluded
-
-    if palm_height is None and isinstance(goal, (PalmGoal, StableGoal)):
-        palm_height = goal.object_radius
-    wall = wall_faces(tri, excluded, center, normal, palm_height) if slide else np.zeros(tri.neighbors.shape, dtype=bool)
-    friction = float(getattr(goal, "friction", 0.0))
-    succ, exits, held, path_end = successors(
-        tri, ef, moving, wall, threshold, stop=~moving | goal_el, lookahead=lookahead, friction=friction
-    )
-
-    rests = None
-    if isinstance(goal, StableGoal):
-        rests = find_rests(
-            tri, succ, exits, path_end, excluded, ef, threshold, center, normal, seat_height=goal.object_radius,
-            clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction, point_force=f, friction=friction,
-        )
-        goal_el = rests.goal_elements()
-        reach = rests.in_stable_rest()
-    else:
-        reach = reaches_goal(succ, goal_el)
-    return Region(
-        triangulation=tri,
-        element_force=ef,
-        successor=succ,
-        goal=goal_el,
-        reaches_goal=reach,
-        excluded=excluded,
-        sink=sink,
-        exits=exits,
-        held=held,
-        wall=wall,
-        force_threshold=threshold,
-        palm_center=center,
-        palm_normal=normal,
-        n_invalid_points=int((~valid_mask).sum()),
-        rests=rests,
-    )
-
+    return goal_el & ~excluded
 
 
 def wall_faces(

@@ -176,6 +176,55 @@ def successors(
     elements follow their own rule); a streamline that enters a flat element
     ends there (its successor is that element).
     """
+    base, _ = successors_sharing(
+        tri, force, moving, wall, threshold, stop=stop, lookahead=lookahead, friction=friction
+    )
+    return base
+
+
+Successors = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def successors_sharing(
+    tri: Triangulation,
+    force: np.ndarray,
+    moving: np.ndarray,
+    wall: np.ndarray | None = None,
+    threshold: float = 0.0,
+    *,
+    stop: np.ndarray | None = None,
+    lookahead: int = 1,
+    friction: float = 0.0,
+    also_stop: tuple[np.ndarray, ...] = (),
+) -> tuple[Successors, list[Successors]]:
+    """:func:`successors`, and those of the same streamlines stopped also on entering each mask of ``also_stop``.
+
+    Parameters
+    ----------
+    tri, force, moving, wall, threshold, stop, lookahead, friction
+        As :func:`successors`.
+    also_stop : tuple of (m,) bool
+        Further stop sets, e.g. the goal elements of a goal whose streamlines
+        end on entering its goal (:class:`~handeval.region.goal.PalmGoal`),
+        beside one whose streamlines go on (:class:`~handeval.region.goal.StableGoal`).
+
+    Returns
+    -------
+    base : (successor, exits, held, end)
+        :func:`successors` with ``stop``.
+    extra : list of (successor, exits, held, end)
+        Per mask of ``also_stop``: :func:`successors` with ``stop | mask``,
+        the same arrays, computed from the same streamlines in one pass.
+
+    Notes
+    -----
+    A streamline stopped on entering a mask is the streamline that goes on,
+    cut at its first entry into the mask: every crossing before it is the same
+    arithmetic on the same row (the loop works row by row), so each extra
+    result equals a separate :func:`successors` call bit for bit
+    (``tests/region/test_shared_successors.py``). The pass costs about one
+    call, the one whose streamlines go furthest.
+    """
     m, dp1 = tri.simplices.shape
     if wall is None:
         wall = np.zeros((m, dp1), dtype=bool)
@@ -199,19 +248,26 @@ def successors(
     face_code = geo["face_code"] | (wall & ~tri.flat[:, None]).ravel()
     halt = stop | tri.flat
     own = np.flatnonzero(moving)
+    masks = tuple(np.asarray(mask, dtype=bool) for mask in also_stop)
+    firsts = tuple(np.full(m, -1, dtype=np.int64) for _ in masks)  # per mask: the first of its elements entered
     # Streamlines are independent: follow them in blocks that keep the loop's arrays in cache.
     for start in range(0, len(own), PATH_BLOCK):
         _follow(
             tri, record, face_code, own[start:start + PATH_BLOCK], force, threshold, halt, lookahead, succ, exits, held,
-            end, friction,
+            end, friction, masks, firsts,
         )
-    return succ, exits, held, end
+    extra = []
+    for entered in firsts:
+        # Entering the mask before the streamline ends otherwise: it ends there (a successor, no exit, not held).
+        cut = entered >= 0
+        extra.append((np.where(cut, entered, succ), exits & ~cut, held & ~cut, np.where(cut, -1, end)))
+    return (succ, exits, held, end), extra
 
 
 def _follow(
     tri: Triangulation, record: tuple, face_code: np.ndarray, own: np.ndarray, force: np.ndarray,
     threshold: float, halt: np.ndarray, lookahead: int, succ: np.ndarray, exits: np.ndarray, held: np.ndarray,
-    end: np.ndarray, friction: float = 0.0,
+    end: np.ndarray, friction: float = 0.0, masks: tuple[np.ndarray, ...] = (), firsts: tuple[np.ndarray, ...] = (),
 ) -> None:
     """Follow the streamlines of elements ``own`` (k,), writing ``succ``, ``exits``, ``held``, ``end`` in place.
 
@@ -221,6 +277,9 @@ def _follow(
     ``(neighbour + 1) << 4 | (mirror + 1) << 1 | wall`` (see :func:`_path_geometry`),
     so that one gather fetches all three; walls are never flat elements' faces.
     ``halt`` (m,) bool: streamlines end on entering these elements.
+    ``masks`` (m,) bool each, ``firsts`` (m,) int each: per mask, the first
+    element of the mask each streamline enters is written to ``firsts`` (where
+    it is still -1); the streamline goes on.
     """
     d = tri.ndim
     dp1 = d + 1
@@ -278,10 +337,9 @@ def _follow(
                 step[rows] = _distance_to_face(tri, el[rows], x[rows], f[rows], face[rows])
             x[rows] += step[rows, None] * f[rows]
             blocked[rows, face[rows]] = True
-            # Normals only of the elements met at a wall (row-wise, the same values as for all elements).
-            with np.errstate(divide="ignore", invalid="ignore"):
-                normals = _outward_normals(tri, el[rows])
-            f[rows] = _project_out(force[el[rows]], normals, blocked[rows])
+            # Normals only of the elements met at a wall, kept on the mesh for the next call.
+            normals, face_q = _wall_frames(tri, el[rows])
+            f[rows] = _project_out(force[el[rows]], normals, blocked[rows], face_q)
             along = np.linalg.norm(f[rows], axis=1)
             weak = along <= threshold
             if friction > 0:
@@ -302,6 +360,12 @@ def _follow(
             inside = cross
         crossings += inside
         nxt_el = np.where(inside, nxt, 0)
+        for mask, entered in zip(masks, firsts):
+            enters = np.flatnonzero(inside & mask[nxt_el])
+            if len(enters):
+                starts = own[enters]
+                new = entered[starts] < 0
+                entered[starts[new]] = nxt[enters[new]]
         ends = inside & (halt[nxt_el] | (crossings >= lookahead))
         if ends.any():
             succ[own[ends]] = nxt[ends]
@@ -478,17 +542,54 @@ def _outward_normals(tri: Triangulation, el: np.ndarray) -> np.ndarray:
     return -grad / np.linalg.norm(grad, axis=2, keepdims=True)
 
 
-def _project_out(force: np.ndarray, normal: np.ndarray, blocked: np.ndarray) -> np.ndarray:
-    """Force minus its part in the span of the blocked faces' normals. (k, d)."""
+def _wall_frames(tri: Triangulation, el: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals of the faces of elements ``el`` (k, d+1, d), and their QR factors Q (k, d+1, d, 1).
+
+    Both are computed once per element, when a streamline first meets a wall
+    in it, and kept in ``tri.cache`` for later calls on the same mesh (the
+    layouts of a study): the values :func:`_outward_normals` and
+    ``np.linalg.qr`` of one normal give (element by element, the same numbers).
+    """
+    m, dp1 = tri.simplices.shape
+    d = tri.ndim
+    frames = tri.cache.get("successor/wall_frames")
+    if frames is None:
+        frames = {"have": np.zeros(m, dtype=bool), "normal": np.zeros((m, dp1, d)), "q": np.zeros((m, dp1, d, 1))}
+        tri.cache["successor/wall_frames"] = frames
+    have = frames["have"]
+    need = el[~have[el]]
+    if len(need):
+        need = np.unique(need)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            normal = _outward_normals(tri, need)
+        q, _ = np.linalg.qr(normal.reshape(len(need) * dp1, d, 1))
+        frames["normal"][need] = normal
+        frames["q"][need] = q.reshape(len(need), dp1, d, 1)
+        have[need] = True
+    return frames["normal"][el], frames["q"][el]
+
+
+def _project_out(
+    force: np.ndarray, normal: np.ndarray, blocked: np.ndarray, face_q: np.ndarray | None = None
+) -> np.ndarray:
+    """Force minus its part in the span of the blocked faces' normals. (k, d).
+
+    ``face_q`` (k, d+1, d, 1), optional: the QR factor Q of each face's normal
+    alone (:func:`_wall_frames`), used where one face is blocked instead of
+    factorising it again (the same numbers).
+    """
     out = force.copy()
     counts = blocked.sum(axis=1)
-    for c in np.unique(counts):
-        if c == 0:
-            continue
+    for c in range(1, blocked.shape[1] + 1):
         rows = np.flatnonzero(counts == c)
+        if not len(rows):
+            continue
         cols = np.nonzero(blocked[rows])[1].reshape(len(rows), c)
-        basis = normal[rows[:, None], cols]  # (r, c, d): rows are normals
-        # Orthonormalise (the normals of distinct faces are independent) and subtract.
-        q, _ = np.linalg.qr(np.transpose(basis, (0, 2, 1)))  # (r, d, c)
+        if c == 1 and face_q is not None:
+            q = face_q[rows, cols[:, 0]]  # (r, d, 1)
+        else:
+            basis = normal[rows[:, None], cols]  # (r, c, d): rows are normals
+            # Orthonormalise (the normals of distinct faces are independent) and subtract.
+            q, _ = np.linalg.qr(np.transpose(basis, (0, 2, 1)))  # (r, d, c)
         out[rows] -= np.einsum("rdc,rc->rd", q, np.einsum("rdc,rd->rc", q, force[rows]))
     return out

@@ -474,8 +474,20 @@ def evaluate_layout(context: LayoutContext, job: LayoutJob) -> dict[str, Any]:
         context.fields[job.field_key], job.design, context.hand_points, level=context.level,
         interpolator=context.interpolators[job.field_key],
     )
-    regions = {name: layout_region(context, job, sup, name) for name in GOAL_NAMES}
+    regions = layout_regions(context, job, sup, GOAL_NAMES)
     return layout_summary(job, sup, regions, context.goal, context.hand_points)
+
+
+def layout_regions(context: LayoutContext, job: LayoutJob, sup: SuperposedField, goals: Sequence[str]) -> dict[str, Any]:
+    """:func:`layout_region` under each goal named in ``goals``, from one call (what the goals share is computed once)."""
+    from handeval.region.acquisition import acquisition_regions
+    from handeval.region.goal import goal_for
+
+    regions = acquisition_regions(
+        None, sup.force, [goal_for(name, job.radius, job.design.contact.friction) for name in goals], valid=sup.valid,
+        triangulation=context.triangulation,
+    )
+    return dict(zip(goals, regions))
 
 
 def layout_summary(
