@@ -11,7 +11,7 @@ import pytest
 from handeval.analysis.readings import READING_NAMES, available_goals, goal_rows
 from handeval.analysis.readings_run import FINDINGS
 from handeval.cli import run_app
-from handeval.report.findings import paper_findings
+from handeval.report.findings import paper_findings, verdict
 from handeval.report.table import read_csv
 
 
@@ -41,6 +41,12 @@ def test_every_reading_goal_and_finding_has_a_verdict(readings_run):
     assert {(row["reading"], row["goal"], row["finding"]) for row in rows} == expected
     assert len(rows) == len(expected)
     assert all(row["agrees"] in ("true", "false") and row["evidence"] for row in rows)
+    assert all(row["verdict"] in ("agrees", "disagrees", "box only") for row in rows)
+    json.loads((readings_run / "readings.json").read_text(), parse_constant=_no_constant)  # strict JSON: no Infinity/NaN
+
+
+def _no_constant(name):
+    raise AssertionError(f"readings.json holds {name}")
 
 
 def test_verdicts_are_computed_from_each_readings_own_results(readings_run):
@@ -55,6 +61,7 @@ def test_verdicts_are_computed_from_each_readings_own_results(readings_run):
             for finding in FINDINGS:
                 row = verdicts[(name, goal, finding)]
                 assert str(row["agrees"]).lower() == str(findings[finding]["agrees"]).lower(), (name, goal, finding)
+                assert row["verdict"] == verdict(findings[finding]), (name, goal, finding)
             for radius, data in findings["spacing"]["per_radius"].items():
                 got = best[(name, goal, radius)]["best_s_mm"]
                 assert (math.isnan(got) and math.isnan(data["best_s_mm"])) or got == data["best_s_mm"]

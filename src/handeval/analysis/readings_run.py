@@ -46,7 +46,7 @@ from handeval.analysis.readings import (
     with_goal,
 )
 from handeval.design.errors import DesignError
-from handeval.report.findings import PAPER_BEST_SPACING_MM, paper_findings
+from handeval.report.findings import BOX_ONLY, NEITHER, PAPER_BEST_SPACING_MM, paper_findings, verdict
 from handeval.report.table import write_csv
 from handeval.study.runner import StudyResult, run_study
 
@@ -105,9 +105,19 @@ def evidence(finding: str, data: dict[str, Any]) -> str:
         spreads = ", ".join(f"r {r:g}: {_pct(v['spread'])}" for r, v in data["per_radius"].items())
         return (f"{data['weak_count']} of {data['radii']} radii weak (spread <= {_pct(data['threshold'])}); "
                 f"spread (max-min)/mean over theta at the best s: {spreads}")
-    ratios = ", ".join(f"r {r:g}: {_x(v['ratio_best'])} ({v['box_volume_cm3']:.1f} / {v['cylinder_volume_cm3']:.1f} cm^3)"
+    ratios = ", ".join(f"r {r:g}: {_box_outcome(v)} ({v['box_volume_cm3']:.1f} / {v['cylinder_volume_cm3']:.1f} cm^3)"
                        for r, v in data["per_radius"].items())
-    return f"box/cylinder volume at theta 120 deg, each at its best s (needs >= {data['threshold']:g}): {ratios or 'no data'}"
+    text = f"box/cylinder volume at theta 120 deg, each at its best s (needs >= {data['threshold']:g}): {ratios or 'no data'}"
+    return text + (f"; {data['reason']}" if data.get("verdict") == BOX_ONLY else "")
+
+
+def _box_outcome(info: dict[str, Any]) -> str:
+    """One radius of finding 3: its ratio, or why it has none."""
+    if info["outcome_best"] == BOX_ONLY:
+        return "box acquires, cylinder does not"
+    if info["outcome_best"] == NEITHER:
+        return "neither acquires"
+    return _x(info["ratio_best"])
 
 
 def _mm(value: float) -> str:
@@ -126,7 +136,7 @@ def verdict_rows(verdicts: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """``verdicts.csv``: one row per reading, goal and finding."""
     return [
         {"reading": v["reading"], "goal": v["goal"], "finding": f, "agrees": bool(v["findings"][f]["agrees"]),
-         "evidence": evidence(f, v["findings"][f])}
+         "verdict": verdict(v["findings"][f]), "evidence": evidence(f, v["findings"][f])}
         for v in verdicts for f in FINDINGS
     ]
 
@@ -141,7 +151,11 @@ def best_spacing_rows(verdicts: Sequence[dict[str, Any]]) -> list[dict[str, Any]
 
 
 def best_variant(verdicts: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The verdict entry with the most agreeing findings (the first such, in the readings' order)."""
+    """The verdict entry with the most agreeing findings (the first such, in the readings' order).
+
+    Finding 3 at a radius where only the box acquires has no ratio and does not agree
+    (:func:`handeval.report.findings.box_ratio`), so it adds nothing here.
+    """
     return max(verdicts, key=lambda v: v["agrees"])
 
 
@@ -166,7 +180,7 @@ def confirmation_rows(verdicts: Sequence[dict[str, Any]], fine: StudyResult, nam
     for v in (v for v in verdicts if v["reading"] == name):
         again = judge(fine.rows, name, v["goal"])
         for f in FINDINGS:
-            before, after = bool(v["findings"][f]["agrees"]), bool(again["findings"][f]["agrees"])
+            before, after = verdict(v["findings"][f]), verdict(again["findings"][f])
             rows.append({"reading": name, "goal": v["goal"], "finding": f, resolution: before, confirm: after,
                          "flips": before != after, "evidence_" + resolution: evidence(f, v["findings"][f]),
                          "evidence_" + confirm: evidence(f, again["findings"][f])})

@@ -13,7 +13,12 @@ thresholds that turn a number into "agrees" are named constants here.
    :data:`ORIENTATION_WEAK_SPREAD` weak, and agree when most radii are weak.
 3. Phalanx shape: box-to-cylinder volume ratio at theta = 120 deg, each at its
    best spacing, and at the cylinder's best spacing. The paper says "much
-   larger": we agree when the ratio is at least :data:`BOX_MUCH_LARGER`.
+   larger": we agree when the ratio is at least :data:`BOX_MUCH_LARGER` at
+   every radius. Where the cylinder acquires nothing (0 cm^3) there is no
+   ratio: the radius's outcome is :data:`BOX_ONLY` ("the box acquires, the
+   cylinder does not") or :data:`NEITHER`, its ratio is None (``null`` in
+   JSON), and the finding does not agree; when every other radius agrees it is
+   :data:`BOX_ONLY` rather than "disagrees" (:func:`verdict`).
 """
 
 from __future__ import annotations
@@ -29,6 +34,11 @@ PAPER_BEST_SPACING_MM = (30.0, 50.0)
 ORIENTATION_WEAK_SPREAD = 0.25
 BOX_MUCH_LARGER = 1.5
 BOX_THETA_DEG = 120.0
+
+#: Outcomes of finding 3 at one radius: a ratio (the cylinder acquires), only the box acquires, neither does.
+RATIO, BOX_ONLY, NEITHER = "ratio", "box only", "neither"
+#: Verdicts of a finding (:func:`verdict`); BOX_ONLY is finding 3's third one.
+AGREES, DISAGREES = "agrees", "disagrees"
 
 
 def _values(rows: Sequence[dict[str, Any]], key: str) -> list[float]:
@@ -109,8 +119,15 @@ def orientation_effect(rows: Sequence[dict[str, Any]], series: str = "cylinder")
 
 
 def box_ratio(rows: Sequence[dict[str, Any]], cylinder: str = "cylinder", box: str = "box") -> dict[str, Any]:
-    """Finding 3: box / cylinder volume at theta = 120 deg, per radius the box series has."""
-    per_radius = {}
+    """Finding 3: box / cylinder volume at theta = 120 deg, per radius the box series has.
+
+    Per radius: both volumes at their best s, ``ratio_best`` (None where the
+    cylinder's volume is 0: no ratio) and ``outcome_best`` (:data:`RATIO`,
+    :data:`BOX_ONLY` or :data:`NEITHER`), and the same at the cylinder's best s.
+    ``agrees`` when every radius has a ratio of at least :data:`BOX_MUCH_LARGER`;
+    ``verdict`` (:func:`verdict`) and ``reason`` say it in words.
+    """
+    per_radius: dict[float, dict[str, Any]] = {}
     for radius in _values(select(rows, series=box), "radius_mm"):
         cyl = select(rows, series=cylinder, radius_mm=radius, theta_deg=BOX_THETA_DEG)
         bx = select(rows, series=box, radius_mm=radius, theta_deg=BOX_THETA_DEG)
@@ -120,29 +137,58 @@ def box_ratio(rows: Sequence[dict[str, Any]], cylinder: str = "cylinder", box: s
         box_by_s = {r["s_mm"]: r["volume_cm3"] for r in bx}
         cyl_best_s = max(sorted(cyl_by_s), key=lambda s: cyl_by_s[s])
         box_best_s = max(sorted(box_by_s), key=lambda s: box_by_s[s])
-        best_ratio = _ratio(box_by_s[box_best_s], cyl_by_s[cyl_best_s])
-        same_ratio = _ratio(box_by_s.get(cyl_best_s, math.nan), cyl_by_s[cyl_best_s])
+        best_ratio, best_outcome = _ratio(box_by_s[box_best_s], cyl_by_s[cyl_best_s])
+        same_ratio, same_outcome = _ratio(box_by_s.get(cyl_best_s, math.nan), cyl_by_s[cyl_best_s])
         per_radius[radius] = {
             "cylinder_best_s_mm": float(cyl_best_s),
             "cylinder_volume_cm3": float(cyl_by_s[cyl_best_s]),
             "box_best_s_mm": float(box_best_s),
             "box_volume_cm3": float(box_by_s[box_best_s]),
-            "ratio_best": float(best_ratio),
-            "ratio_at_cylinder_best_s": float(same_ratio),
+            "ratio_best": best_ratio,
+            "outcome_best": best_outcome,
+            "ratio_at_cylinder_best_s": same_ratio,
+            "outcome_at_cylinder_best_s": same_outcome,
         }
-    ratios = [v["ratio_best"] for v in per_radius.values() if not math.isnan(v["ratio_best"])]
+    # (a failed layout's NaN volume leaves its radius out, as it leaves out its ratio)
+    judged = [v for v in per_radius.values() if not (v["outcome_best"] == RATIO and math.isnan(v["ratio_best"]))]
+    large = [v["outcome_best"] == RATIO and v["ratio_best"] >= BOX_MUCH_LARGER for v in judged]
+    box_only = [float(r) for r, v in per_radius.items() if v["outcome_best"] == BOX_ONLY]
+    agrees = bool(large and all(large))
+    if agrees:
+        said, reason = AGREES, f"box/cylinder >= {BOX_MUCH_LARGER:g} at every radius"
+    elif box_only and sum(large) + len(box_only) == len(large):
+        said = BOX_ONLY
+        reason = (f"the box acquires and the cylinder does not (0 cm^3) at r {', '.join(f'{r:g}' for r in box_only)} mm: "
+                  "no ratio; the finding holds only in that degenerate sense")
+    else:
+        said = DISAGREES
+        reason = (f"box/cylinder below {BOX_MUCH_LARGER:g}, or neither acquires, at some radius"
+                  if per_radius else "no radius with both series")
     return {
         "per_radius": per_radius,
         "threshold": BOX_MUCH_LARGER,
-        "agrees": bool(ratios and min(ratios) >= BOX_MUCH_LARGER),
+        "agrees": agrees,
+        "verdict": said,
+        "reason": reason,
+        "box_only_radii_mm": box_only,
     }
 
 
-def _ratio(box: float, cylinder: float) -> float:
-    """box / cylinder volume; infinite when only the box acquires anything, NaN when neither does."""
+def _ratio(box: float, cylinder: float) -> tuple[float | None, str]:
+    """box / cylinder volume and its outcome: (ratio, RATIO) when the cylinder acquires, else (None, BOX_ONLY or NEITHER).
+
+    A missing box volume (NaN) beside an acquiring cylinder gives (NaN, RATIO).
+    """
     if cylinder > 0:
-        return box / cylinder
-    return math.inf if box > 0 else math.nan
+        return float(box / cylinder), RATIO
+    return None, (BOX_ONLY if box > 0 else NEITHER)
+
+
+def verdict(data: dict[str, Any]) -> str:
+    """A finding's verdict in one word: :data:`AGREES`, :data:`DISAGREES`, or (finding 3) :data:`BOX_ONLY`."""
+    if "verdict" in data:
+        return str(data["verdict"])
+    return AGREES if data["agrees"] else DISAGREES
 
 
 def paper_findings(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:

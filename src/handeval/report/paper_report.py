@@ -12,10 +12,11 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
+from handeval.report.findings import BOX_ONLY, NEITHER
 from handeval.report.table import select
 
 
-def _f(value: float, digits: int = 1) -> str:
+def _f(value: float | None, digits: int = 1) -> str:
     return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
 
 
@@ -26,6 +27,15 @@ def _pct(value: float) -> str:
 def _s(value: float) -> str:
     """A spacing in mm, or a dash when undefined (every region of that radius is empty)."""
     return "- (all regions empty)" if math.isnan(value) else f"{value:g}"
+
+
+def _ratio_cell(ratio: float | None, outcome: str) -> str:
+    """Finding 3's ratio at one radius, or why there is none (:func:`handeval.report.findings.box_ratio`)."""
+    if outcome == BOX_ONLY:
+        return "none: box acquires, cylinder does not"
+    if outcome == NEITHER:
+        return "none: neither acquires"
+    return _f(ratio, 2)
 
 
 def _yes(flag: bool) -> str:
@@ -128,10 +138,14 @@ def write_paper_report(
     add("| --- | --- | --- | --- | --- |")
     for radius, info in box["per_radius"].items():
         add(f"| {radius:g} | {info['cylinder_best_s_mm']:g} mm, {_f(info['cylinder_volume_cm3'])} cm^3 | "
-            f"{info['box_best_s_mm']:g} mm, {_f(info['box_volume_cm3'])} cm^3 | {_f(info['ratio_best'], 2)} | "
-            f"{_f(info['ratio_at_cylinder_best_s'], 2)} |")
+            f"{info['box_best_s_mm']:g} mm, {_f(info['box_volume_cm3'])} cm^3 | "
+            f"{_ratio_cell(info['ratio_best'], info['outcome_best'])} | "
+            f"{_ratio_cell(info['ratio_at_cylinder_best_s'], info['outcome_at_cylinder_best_s'])} |")
     add("")
-    add(f"The paper's finding {_yes(box['agrees'])} with our data.")
+    if box["verdict"] == BOX_ONLY:
+        add(f"The paper's finding **holds only in a degenerate sense**: {box['reason']}.")
+    else:
+        add(f"The paper's finding {_yes(box['agrees'])} with our data.")
     add("")
 
     add("## Grid artefact")
@@ -221,11 +235,12 @@ def _verdicts(findings: dict[str, Any]) -> dict[str, str]:
     best = ", ".join(f"{_s(v['best_s_mm'])}" for v in sp["per_radius"].values())
     spacing = (f"best s = {best} mm; overall {sp['overall']['best_s_mm']:g} mm" if sp["overall"] is not None
                else "every region empty: cannot be checked")
-    ratios = ", ".join(_f(v["ratio_best"], 2) for v in box["per_radius"].values()) or "n/a"
+    ratios = ", ".join(_ratio_cell(v["ratio_best"], v["outcome_best"]) for v in box["per_radius"].values()) or "n/a"
+    box_said = "box only: the cylinder acquires nothing" if box["verdict"] == BOX_ONLY else _yes(box["agrees"])
     return {
         "1. spacings of 30-50 mm are best": f"{spacing}: {_yes(sp['agrees'])}",
         "2. orientation has no strong effect": f"weak for {ori['weak_count']} of {ori['radii']} radii: {_yes(ori['agrees'])}",
-        "3. box phalanges give a much larger volume": f"box / cylinder = {ratios}: {_yes(box['agrees'])}",
+        "3. box phalanges give a much larger volume": f"box / cylinder = {ratios}: {box_said}",
     }
 
 

@@ -13,8 +13,11 @@ from pathlib import Path
 from typing import Any
 
 
-def _verdict(flag: bool) -> str:
-    return "agrees" if flag else "disagrees"
+def _verdict(data: dict[str, Any]) -> str:
+    """A finding's verdict (:func:`handeval.report.findings.verdict`): agrees, disagrees or box only."""
+    from handeval.report.findings import verdict
+
+    return verdict(data)
 
 
 def _s(value: float) -> str:
@@ -51,7 +54,7 @@ def write_readings_report(path: Path, data: dict[str, Any]) -> Path:
     add("| reading | goal | " + " | ".join(titles[f] for f in findings) + " | agree |")
     add("| --- | --- | " + " | ".join("---" for _ in findings) + " | --- |")
     for v in data["verdicts"]:
-        cells = [_verdict(v["findings"][f]["agrees"]) for f in findings]
+        cells = [_verdict(v["findings"][f]) for f in findings]
         add(f"| `{v['reading']}` | {v['goal']} | " + " | ".join(cells) + f" | {v['agrees']} of {len(findings)} |")
     add("")
     add("The numbers behind each verdict:")
@@ -59,7 +62,7 @@ def write_readings_report(path: Path, data: dict[str, Any]) -> Path:
     for v in data["verdicts"]:
         add(f"- **{v['variant']}**")
         for f in findings:
-            add(f"  - {titles[f]}: {_verdict(v['findings'][f]['agrees'])}. {v['evidence'][f]}")
+            add(f"  - {titles[f]}: {_verdict(v['findings'][f])}. {v['evidence'][f]}")
     add("")
     add("## Best spacing per radius")
     add("")
@@ -104,16 +107,16 @@ def write_readings_report(path: Path, data: dict[str, Any]) -> Path:
             f"({', '.join(f'`{n}`' for n in confirmed) or 'none'}) ran again at `{data['confirm']}`. "
             f"{len(flips)} of {len(data['confirmation'])} verdicts flip"
             + (": " + "; ".join(f"`{c['reading']}`, {c['goal']} goal, {titles[c['finding']]}: "
-                                f"{_verdict(c[data['resolution']])} at {data['resolution']}, "
-                                f"{_verdict(c[data['confirm']])} at {data['confirm']}" for c in flips) + "." if flips else "."))
+                                f"{c[data['resolution']]} at {data['resolution']}, "
+                                f"{c[data['confirm']]} at {data['confirm']}" for c in flips) + "." if flips else "."))
         add("")
         add(f"| reading | goal | finding | {data['resolution']} | {data['confirm']} | numbers at {data['resolution']} | "
             f"numbers at {data['confirm']} |")
         add("| --- | --- | --- | --- | --- | --- | --- |")
         for c in data["confirmation"]:
             flip = " **(flips)**" if c["flips"] else ""
-            add(f"| `{c['reading']}` | {c['goal']} | {titles[c['finding']]} | {_verdict(c[data['resolution']])} | "
-                f"{_verdict(c[data['confirm']])}{flip} | {c['evidence_' + data['resolution']]} | "
+            add(f"| `{c['reading']}` | {c['goal']} | {titles[c['finding']]} | {c[data['resolution']]} | "
+                f"{c[data['confirm']]}{flip} | {c['evidence_' + data['resolution']]} | "
                 f"{c['evidence_' + data['confirm']]} |")
     add("")
     add("## Work done")
