@@ -109,7 +109,7 @@ def test_confirmation_compares_the_verdicts_of_two_results(readings_run):
     assert all(c["evidence_test"] == c["evidence_fine"] for c in same)
     for other in READING_NAMES[1:]:
         rows = confirmation_rows(verdicts, SimpleNamespace(rows=tables[other]), "as-written", "test", "fine")
-        theirs = {(g, f): bool(paper_findings(goal_rows(tables[other], g))[f]["agrees"])
+        theirs = {(g, f): verdict(paper_findings(goal_rows(tables[other], g))[f])
                   for g in available_goals() for f in FINDINGS}
         for c in rows:
             assert c["fine"] == theirs[(c["goal"], c["finding"])]
