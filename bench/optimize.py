@@ -45,6 +45,7 @@ seed = {seed}
 trials = {trials}
 parallel = 4
 resolution = "{resolution}"
+field_engine = "{engine}"
 """
 
 WHOLE_PROBLEM = """
@@ -77,13 +78,21 @@ layout_search = "{mode}"
 inner_trials = {inner}
 whole_hand = false
 direct_test = false
+field_engine = "{engine}"
+confirm_field_engine = "{confirm_engine}"
 """
+
+
+def design_with(design, values):
+    from handeval.optimize.problem import design_with as with_values
+
+    return with_values(design, values)
 
 
 def problem(template: str, **values):
     from handeval.optimize.problem import problem_from_dict
 
-    text = template.format(design=DESIGN, radii=RADII, **values)
+    text = template.format(design=DESIGN, radii=values.pop("radii", RADII), **values)
     return problem_from_dict(tomllib.loads(text), ROOT, source=text)
 
 
@@ -100,61 +109,174 @@ def header() -> None:
 
 
 def part_a(base: Path, args) -> None:
-    from handeval.design.layout import paper_layout
     from handeval.optimize.constraints import layout_violations
     from handeval.optimize.evaluate import Evaluator
     from handeval.optimize.search import normalisation_used, objective_value, reference_volumes, run_search
 
-    thetas = [math.radians(90 + 5 * k) for k in range(19)]
-    spacings = [2.5e-3 * k for k in range(41)]
+    lattice = layout_problem(args, sampler="tpe", trials=1, lattice=True)
+    theta_p, s_p = lattice.parameters  # the grid's nodes are the lattice's, bit for bit (shared stored results)
+    thetas = [theta_p.value(k) for k in range(theta_p.steps + 1)]
+    spacings = [s_p.value(k) for k in range(s_p.steps + 1)]
     grid_n = len(thetas) * len(spacings)
-    budget = grid_n // 10
-    prob = layout_problem(args, sampler="tpe", trials=budget)
+    prob = layout_problem(args, sampler="tpe", trials=1)
     with session(base / "store", args.workers) as s:
         evaluator = Evaluator(prob, prob.search.resolution, s)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         reference = reference_volumes(prob, evaluator)
-        layouts = [prob.design.replace(fingers=paper_layout(t, sp)) for t in thetas for sp in spacings]
+        layouts = [design_with(prob.design, {"layout.theta": t, "layout.spacing": sp}) for t in thetas for sp in spacings]
         feasible = [d for d in layouts if not layout_violations(d, prob.constraints)]
-        fields_start = time.perf_counter()
-        volumes = evaluator.evaluate(feasible, stage="grid layouts")
+        if args.grid_from:
+            volumes = grid_from(args.grid_from, feasible, prob, evaluator, args.goal)
+        else:
+            volumes = evaluator.evaluate(feasible, stage="grid layouts")
+            write_grid(base / "grid.csv", feasible, volumes, args.goal)
         grid_s = time.perf_counter() - start
+        lookup = GridLookup(feasible, volumes)
         scored = [(objective_value(prob, v, reference), d) for v, d in zip(volumes, feasible) if v is not None]
-        grid_best, grid_design = max(scored, key=lambda x: x[0])
-        from handeval.study.sweep import paper_layout_of
-
-        gt, gs = paper_layout_of(grid_design)
+        scored.sort(key=lambda x: -x[0])
+        grid_best, grid_design = scored[0]
+        evaluations = len(feasible) * len(prob.objective.radii)
+        budget = len(feasible) // 10  # trials; each costs at most one feasible layout: <= 1/10 of the grid's evaluations
         print(f"(a) grid: {grid_n} layouts ({len(feasible)} feasible, {grid_n - len(feasible)} with fingers touching "
-              f"at rest), {len(feasible) * len(prob.objective.radii)} layout evaluations, {grid_s:.1f} s "
-              f"(of which fields and reference {fields_start - start:.1f} s); best objective {grid_best:.4f} at "
-              f"theta {math.degrees(gt):.0f} deg, s {gs * 1e3:.1f} mm; goal {prob.objective.goal}, normalised by "
-              f"{normalisation_used(prob, reference)}; load average {os.getloadavg()[0]:.1f}", flush=True)
+              f"at rest), {evaluations} layout evaluations, {grid_s:.1f} s wall ({time.process_time() - cpu:.1f} s CPU "
+              f"in this process); best objective {grid_best:.4f} at {_layout(grid_design)}; goal {prob.objective.goal}, "
+              f"normalised by {normalisation_used(prob, reference)}, field engine {args.field_engine}; load average "
+              f"{os.getloadavg()[0]:.1f}", flush=True)
         landscape(scored, grid_best, thetas, spacings)
+        # the same hand turned about the palm axis on the same hand points: what the discretisation alone does
+        k = args.rotations
+        top = [d for _, d in scored[: args.confirm_top]]
+        grid_pick = rotation_confirm(prob, evaluator, reference, top, k, "grid")
+        rows = []
         for space in args.spaces.split(","):
             for sampler in args.samplers.split(","):
-                passed = []
-                for seed in args.seeds:
+                for seed in (args.lattice_seeds or args.seeds) if space == "lattice" else args.seeds:
                     p = layout_problem(args, sampler=sampler, trials=budget, seed=seed, lattice=space == "lattice")
                     start = time.perf_counter()
-                    result = run_search(p, base / f"a_{space}_{sampler}_{seed}", s)
+                    # on the lattice every trial is a grid node: its value is the grid's (GridLookup), not recomputed
+                    result = run_search(p, base / f"a_{space}_{sampler}_{seed}", s,
+                                        evaluator=lookup if space == "lattice" else evaluator)
                     wall = time.perf_counter() - start
                     best = result.best
-                    evaluations = sum(t.feasible for t in result.trials) * len(prob.objective.radii)
+                    used = sum(t.feasible for t in result.trials) * len(prob.objective.radii)
                     reached = next((i + 1 for i, v in enumerate(result.best_so_far()) if v >= 0.98 * grid_best), None)
-                    passed.append(best.value >= 0.98 * grid_best)
-                    print(f"(a) {space} {sampler} seed {seed}: {len(result.trials)} trials (1/{grid_n / len(result.trials):.1f} "
-                          f"of the grid), {evaluations} layout evaluations, {wall:.1f} s; best {best.value:.4f} = "
-                          f"{best.value / grid_best:.4f} x the grid's at theta {math.degrees(best.params['layout.theta']):.1f} "
-                          f"deg, s {best.params['layout.spacing'] * 1e3:.1f} mm; within 2 % after "
-                          f"{reached if reached else 'never'} trials -> {'PASS' if passed[-1] else 'FAIL'}", flush=True)
-                if len(args.seeds) > 1:
-                    print(f"(a) {space} {sampler}: within 2 % of the grid's best with {sum(passed)} of {len(passed)} seeds")
+                    stated = best.value >= 0.98 * grid_best
+                    ranked = sorted((t for t in result.trials if t.feasible), key=lambda t: (-t.value, t.number))
+                    picks, seen = [], set()
+                    for t in ranked:
+                        key = (round(t.params["layout.theta"], 12), round(t.params["layout.spacing"], 12))
+                        if key not in seen:
+                            seen.add(key)
+                            picks.append(design_with(prob.design, t.params))
+                        if len(picks) == args.confirm_top:
+                            break
+                    pick = rotation_confirm(prob, evaluator, reference, picks, k, f"{space} {sampler} seed {seed}")
+                    aware = pick[0] >= 0.98 * grid_pick[0]
+                    rows.append((space, sampler, stated, aware))
+                    print(f"(a) {space} {sampler} seed {seed}: {len(result.trials)} trials, {used} layout evaluations "
+                          f"(1/{evaluations / used:.1f} of the grid's), {wall:.1f} s; best {best.value:.4f} = "
+                          f"{best.value / grid_best:.4f} x the grid's best at {_layout(design_with(prob.design, best.params))}; "
+                          f"within 2 % after {reached if reached else 'never'} trials -> {'PASS' if stated else 'FAIL'} "
+                          f"(as stated); its pick over {k} rotations {pick[0]:.4f} = {pick[0] / grid_pick[0]:.3f} x the "
+                          f"grid's pick -> {'PASS' if aware else 'FAIL'} (rotation mean); load average "
+                          f"{os.getloadavg()[0]:.1f}", flush=True)
+        for space in args.spaces.split(","):
+            for sampler in args.samplers.split(","):
+                mine = [r for r in rows if r[0] == space and r[1] == sampler]
+                print(f"(a) {space} {sampler}: within 2 % of the grid's best with {sum(r[2] for r in mine)} of "
+                      f"{len(mine)} seeds as stated; {sum(r[3] for r in mine)} of {len(mine)} by the rotation mean")
+
+
+def _node(design) -> tuple[int, int]:
+    from handeval.study.sweep import paper_layout_of
+
+    t, sp = paper_layout_of(design)
+    return round(math.degrees(t) * 1000), round(sp * 1e6)  # millidegrees, micrometres
+
+
+class GridLookup:
+    """Stands for the evaluator on the lattice: a node's volumes are the grid's (the same designs, bit for bit)."""
+
+    field_summaries: list = []
+
+    def __init__(self, designs, volumes):
+        self.table = {_node(d): v for d, v in zip(designs, volumes)}
+
+    def evaluate(self, designs, stage: str = ""):
+        return [self.table[_node(d)] for d in designs]
+
+
+def write_grid(path: Path, designs, volumes, goal: str) -> None:
+    """The grid's volumes, one row per (layout, radius): theta (deg), s (mm), r_mm, <goal>_cm3."""
+    import csv
+
+    from handeval.study.sweep import paper_layout_of
+
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["theta", "s", "r_mm", f"{goal}_cm3"])
+        for d, v in zip(designs, volumes):
+            t, sp = paper_layout_of(d)
+            for r, x in (v or {}).items():
+                w.writerow([repr(math.degrees(t)), repr(sp * 1e3), repr(r * 1e3), repr(x * 1e6)])
+
+
+def grid_from(path: Path, designs, prob, evaluator, goal: str):
+    """The grid's volumes from an earlier run's CSV (write_grid's columns), checked: 16 seeded random nodes are
+    evaluated again and must give the same volumes (else the CSV is refused: another code or engine made it)."""
+    import csv
+    import random
+
+    table: dict = {}
+    for row in csv.DictReader(open(path)):
+        key = (round(float(row["theta"]) * 1000), round(float(row["s"]) * 1000))
+        table.setdefault(key, {})[round(float(row["r_mm"]) * 1e-3, 9)] = float(row[f"{goal}_cm3"])
+    radii = prob.objective.radii
+    volumes, cm3 = [], []  # m^3 for the objective; cm^3 as written, to compare with a fresh evaluation
+    for d in designs:
+        entry = table.get(_node(d))
+        if entry is None or set(entry) != {round(r, 9) for r in radii}:
+            raise SystemExit(f"--grid-from {path}: no row for every radius at {_layout(d)}")
+        volumes.append({r: entry[round(r, 9)] * 1e-6 for r in radii})
+        cm3.append({r: entry[round(r, 9)] for r in radii})
+    check = random.Random(0).sample(range(len(designs)), 16)
+    fresh = evaluator.evaluate([designs[i] for i in check], stage="grid check")
+    bad = [i for i, v in zip(check, fresh) if v is None or any(v[r] * 1e6 != cm3[i][r] for r in radii)]
+    print(f"(a) grid read from {path}: {len(designs)} layouts; 16 seeded random nodes evaluated again: "
+          f"{16 - len(bad)} identical", flush=True)
+    if bad:
+        raise SystemExit(f"--grid-from {path}: {len(bad)} of 16 nodes differ (e.g. {_layout(designs[bad[0]])}): "
+                         "computed by other code or another engine")
+    return volumes
+
+
+def rotation_confirm(prob, evaluator, reference, designs, count: int, label: str) -> tuple[float, object]:
+    """Each design's objective averaged over ``count`` rotations of the hand; prints them; the best (mean, design)."""
+    import statistics
+
+    from handeval.optimize.evaluate import rotation_volumes
+    from handeval.optimize.search import objective_value
+
+    start = time.perf_counter()
+    out = []
+    for design, vols in zip(designs, rotation_volumes(evaluator, designs, count)):
+        values = [objective_value(prob, v, reference) for v in vols if v is not None]
+        mean = statistics.fmean(values)
+        out.append((mean, design))
+        spread = statistics.stdev(values) / mean if mean > 0 and len(values) > 1 else math.nan
+        print(f"(a)   {label}: {_layout(design)}: {' '.join(f'{v:.3f}' for v in values)}; mean {mean:.4f}, "
+              f"sd/mean {spread:.0%}, as searched (0 deg) {values[0]:.4f}", flush=True)
+    best = max(out, key=lambda x: x[0])
+    print(f"(a)   {label}: pick {_layout(best[1])}, rotation mean {best[0]:.4f} ({len(designs) * count} layouts, "
+          f"{time.perf_counter() - start:.1f} s)", flush=True)
+    return best
 
 
 def layout_problem(args, *, sampler: str, trials: int, seed: int = 0, lattice: bool = False):
     """(a)'s problem; ``lattice``: theta and s stepped as the dense grid (the search sees only grid nodes)."""
     return problem(LAYOUT_PROBLEM, sampler=sampler, trials=trials, resolution=args.resolution, goal=args.goal, seed=seed,
-                   theta_step=":5" if lattice else "", s_step=":2.5" if lattice else "")
+                   theta_step=":5" if lattice else "", s_step=":2.5" if lattice else "", engine=args.field_engine,
+                   radii=args.radii)
 
 
 def landscape(scored, best: float, thetas, spacings) -> None:
@@ -170,6 +292,8 @@ def landscape(scored, best: float, thetas, spacings) -> None:
     ds = round(1e4 * (spacings[1] - spacings[0]))
     steps = [abs(value[(t, s + ds)] - v) / max(v, value[(t, s + ds)]) for (t, s), v in value.items()
              if (t, s + ds) in value and min(v, value[(t, s + ds)]) > 0.1 * best]
+    top = sorted(value.items(), key=lambda kv: -kv[1])[:6]
+    print("(a) grid's best nodes: " + "; ".join(f"{v:.3f} at {t} deg, {sp / 10:g} mm" for (t, sp), v in top), flush=True)
     print(f"(a) grid landscape: {sum(v == 0 for v in value.values())} of {len(value)} feasible layouts score 0; "
           f"{sum(v >= 0.98 * best for v in value.values())} within 2 % of the best, "
           f"{sum(v >= 0.9 * best for v in value.values())} within 10 %; between neighbours 2.5 mm apart in s (both above "
@@ -178,32 +302,37 @@ def landscape(scored, best: float, thetas, spacings) -> None:
 
 
 def part_c(base: Path, args) -> None:
+    from handeval.design.layout import paper_layout
     from handeval.optimize.evaluate import Evaluator
+    from handeval.study.runner import layout_task
 
     prob = layout_problem(args, sampler="tpe", trials=1)
+    n = len(prob.objective.radii)
     with session(base / "store_c", args.workers) as s:
         evaluator = Evaluator(prob, prob.search.resolution, s)
         start = time.perf_counter()
         evaluator.triangulation
         tri_s = time.perf_counter() - start
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         keys = evaluator.load_fields([prob.design])
-        field_s = time.perf_counter() - start
-        start = time.perf_counter()
-        evaluator.volumes([prob.design], keys, stage="one layout")
-        layout_s = time.perf_counter() - start
-        from handeval.design.layout import paper_layout
-
+        field_s, field_cpu = time.perf_counter() - start, time.process_time() - cpu
         designs = [prob.design.replace(fingers=paper_layout(math.radians(t), 0.04)) for t in range(100, 180, 5)]
-        start = time.perf_counter()
-        evaluator.volumes(designs, keys * len(designs), stage="16 layouts")
-        batch_s = (time.perf_counter() - start) / len(designs)
+        per_layout = {}
+        for name, task in (("objective", evaluator.task), ("study", layout_task)):  # the search's task, the study's
+            evaluator.task = task
+            start = time.perf_counter()
+            vols = evaluator.volumes(designs, keys * len(designs), stage=f"16 layouts, {name} task")
+            per_layout[name] = ((time.perf_counter() - start) / len(designs), vols)
+    (objective_s, v_objective), (study_s, v_study) = per_layout["objective"], per_layout["study"]
+    same = v_objective == v_study
     points = sum(int(r["points_computed"]) for r in evaluator.field_summaries)
-    n = len(prob.objective.radii)
-    print(f"(c) one finger design, {n} radii, {args.resolution}: fields {field_s:.1f} s ({points} simulated points), "
-          f"then superposition + region {layout_s:.2f} s for its {n} radii (one layout), {batch_s:.2f} s per layout "
-          f"in a batch of 16; triangulation of {len(evaluator.hand_points)} hand points (once) {tri_s:.1f} s; "
-          f"a finger design costs {field_s / batch_s:.0f} layouts")
+    print(f"(c) one finger design, {n} radii, {args.resolution}, field engine {args.field_engine}: fields {field_s:.1f} s "
+          f"wall ({points} simulated points; {field_cpu:.1f} s CPU in this process), then per layout (its {n} radii, in a "
+          f"batch of 16) {objective_s:.2f} s with the search's task (the objective's goal only) against {study_s:.2f} s "
+          f"with the study's (both goals and the finger-contact test): {study_s / objective_s:.2f} x; volumes "
+          f"{'identical' if same else 'DIFFERENT'}; triangulation of {len(evaluator.hand_points)} hand points (once) "
+          f"{tri_s:.1f} s; a finger design's fields cost {field_s / objective_s:.0f} layouts; load average "
+          f"{os.getloadavg()[0]:.1f}", flush=True)
 
 
 def part_b(base: Path, args) -> None:
@@ -213,17 +342,19 @@ def part_b(base: Path, args) -> None:
     from handeval.optimize.search import run_search
 
     with session(base / "store_b", args.workers) as s:
-        runs = [("tpe", "inner"), ("random", "inner"), ("confirm", ""), ("cmaes", "inner")]
+        runs = [("tpe", "inner"), ("random", "inner"), ("cmaes", "inner"), ("confirm", "")]
         for sampler, mode in runs + ([("tpe", "joint")] if args.joint else []):
             if sampler == "confirm":
                 prob = problem(WHOLE_PROBLEM, sampler="tpe", mode="inner", trials=args.trials_b, resolution=args.resolution,
-                               confirm=args.confirm, inner=args.inner_b)
+                               confirm=args.confirm, inner=args.inner_b, engine=args.engine_b,
+                               confirm_engine=args.confirm_engine_b)
                 start = time.perf_counter()
                 c = confirm(prob, run_search(prob, base / "b_tpe_inner", s), s)
                 print_confirmation(c, args.confirm, time.perf_counter() - start)
                 continue
             prob = problem(WHOLE_PROBLEM, sampler=sampler, mode=mode, trials=args.trials_b, resolution=args.resolution,
-                           confirm=args.confirm, inner=args.inner_b)
+                           confirm=args.confirm, inner=args.inner_b, engine=args.engine_b,
+                           confirm_engine=args.confirm_engine_b)
             start, cpu = time.perf_counter(), time.process_time()
             result = run_search(prob, base / f"b_{sampler}_{mode}", s)
             wall = time.perf_counter() - start
@@ -241,9 +372,10 @@ def part_b(base: Path, args) -> None:
 
 def print_confirmation(c, resolution: str, wall: float) -> None:
     w, b = c.winner, c.baseline
-    for cand in c.candidates:
-        print(f"(b) candidate {cand.label}: search {cand.search_value:.4f}, confirmed {cand.confirmed_value:.4f}")
-    print(f"(b) baseline {b.label}: {b.confirmed_value:.4f}")
+    for cand in [*c.candidates, b]:
+        print(f"(b) {'candidate' if cand is not b else 'baseline'} {cand.label}: search {cand.search_value:.4f}, "
+              f"confirmed {cand.confirmed_value:.4f} (rotations: {' '.join(f'{v:.3f}' for v in cand.rotation_values)}); "
+              f"{_layout(cand.design)}")
     gain = w.confirmed_value / b.confirmed_value - 1 if b.confirmed_value > 0 else math.inf
     print(f"(b) confirmation at {resolution} ({wall:.1f} s): winner {w.label} {w.confirmed_value:.4f} "
           f"({w.method}) vs {b.label} {b.confirmed_value:.4f}: {gain:+.1%}; "
@@ -267,12 +399,28 @@ def main() -> None:
     parser.add_argument("--goal", default="stable", help="(a, c) the acquisition measure: stable (default) or paper")
     parser.add_argument("--seeds", type=lambda text: [int(x) for x in text.split(",")], default=[0],
                         help="(a) comma-separated search seeds (a success rate over several)")
+    parser.add_argument("--lattice-seeds", type=lambda text: [int(x) for x in text.split(",")], default=None,
+                        help="(a) seeds of the lattice searches (default --seeds; they cost no layout evaluation)")
     parser.add_argument("--spaces", default="continuous",
                         help="(a) comma-separated: continuous (the box), lattice (the grid's own nodes only)")
     parser.add_argument("--samplers", default="tpe,cmaes,random", help="(a) comma-separated samplers")
     parser.add_argument("--inner-b", type=int, default=16, help="(b) layouts per finger design (inner search)")
     parser.add_argument("--joint", action="store_true", help="(b) also the joint search (every parameter in one space)")
     parser.add_argument("--store", type=Path, default=None, help="keep the stores here (default: a temporary folder)")
+    parser.add_argument("--field-engine", default="mujoco",
+                        help="finger fields' engine ([search] field_engine): mujoco (default here: the statics engine "
+                             "gives a 1e10 N force where the sphere grazes the finger's side, which the quick grid "
+                             "samples for the paper finger at r = 20 mm), statics, auto")
+    parser.add_argument("--grid-from", type=Path, default=None,
+                        help="(a) the dense grid's volumes from an earlier run's grid.csv (checked on 16 nodes)")
+    parser.add_argument("--radii", default=RADII, help="(a, c) the objective's sphere radii (default the four)")
+    parser.add_argument("--engine-b", default="auto", help="(b) the search's field engine (default the tool's, auto)")
+    parser.add_argument("--confirm-engine-b", default="mujoco",
+                        help="(b) the confirmation's field engine (default mujoco: the Table III finger's d = 10 mm "
+                             "puts grazing points on the quick grid at r = 20 mm, see --field-engine)")
+    parser.add_argument("--rotations", type=int, default=8,
+                        help="(a) rotations of the hand about the palm axis (0 to 45 deg) each pick is measured at")
+    parser.add_argument("--confirm-top", type=int, default=3, help="(a) distinct best layouts of each method measured so")
     args = parser.parse_args()
     import optuna
 

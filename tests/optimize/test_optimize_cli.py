@@ -118,6 +118,7 @@ def test_rerun_resumes_and_computes_nothing(tiny_run):
         (('object_radii = "40 mm"', 'object_radii = "40 mm"\ncombine = "best"'), "objective.combine"),
         (('object_radii = "40 mm"', 'object_radii = "40 mm"\nweights = [1, 2]'), "objective.weights"),
         (('resolution = "test"', 'resolution = "ultra"'), "search.resolution"),
+        (('resolution = "test"', 'resolution = "test"\nfield_engine = "fast"'), "search.field_engine"),
     ],
 )
 def test_bad_input_names_the_field(tmp_path, examples_dir, capsys, change, field):

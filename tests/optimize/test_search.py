@@ -120,3 +120,20 @@ def test_base_normalisation_is_one_scale_for_every_radius():
     assert reference == sphere_volumes(radii) and normalisation_used(problem, reference) == "object"
     default = dataclasses.replace(problem, objective=dataclasses.replace(problem.objective, normalise="object"))
     assert reference_volumes(default, _FixedVolumes(base)) == sphere_volumes(radii)
+
+
+def test_stepped_range_is_searched_on_every_node_including_the_last(tmp_path):
+    # "90:180:5 deg" in radians is no whole number of steps in Optuna's decimal check; as step indices it is
+    problem = toy.toy_problem("random", trials=40, parallel=4).replace(parameters=())
+    from handeval.optimize.problem import parameter_from_toml
+
+    theta = parameter_from_toml("layout.theta", "90:180:5 deg", problem.design)
+    spacing = parameter_from_toml("layout.spacing", "20:100:2.5 mm", problem.design)
+    assert theta.steps == 18 and theta.value(18) == theta.high == math.radians(90) + 18 * math.radians(5)
+    assert theta.distribution().high == 18 and spacing.distribution().high == 32
+    result = toy.run(tmp_path, problem=problem.replace(parameters=(theta, spacing)))
+    for t in result.trials:
+        k = (t.params["layout.theta"] - theta.low) / theta.step
+        assert abs(k - round(k)) < 1e-9 and theta.low <= t.params["layout.theta"] <= theta.high
+        k = (t.params["layout.spacing"] - spacing.low) / spacing.step
+        assert abs(k - round(k)) < 1e-9

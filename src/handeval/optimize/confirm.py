@@ -4,11 +4,20 @@ Quick-grid volumes move by 5-15 % with the resolution, and an optimiser finds
 that noise. So the top ``confirm_top`` distinct feasible trials are evaluated
 again at ``confirm_resolution``:
 
-1. by superposition of their single-finger fields (as in the search);
+1. by superposition of their single-finger fields (as in the search), at
+   ``confirm_rotations`` rotations of the whole hand about the palm axis
+   (0 to 45 deg; the same hand on other alignments with the hand points),
+   their mean being the superposed value: under the stable goal a rotation
+   by a few degrees, which changes nothing physical, moves a layout's value
+   by tens of per cent at quick resolution (``bench/optimize.py``), and a
+   search (or a grid) picks the luckiest alignment;
 2. with the whole-hand field (``handeval.force_field(design, finger=None)``,
    every finger simulated together, so finger-finger contact counts) on the
    same hand points, where there are at most ``whole_hand_max_points`` of
-   them; this value, where computed, is the confirmed objective.
+   them; this value (at one alignment), where computed, is the confirmed objective.
+
+The fields are computed with ``confirm_field_engine`` (default the search's
+``field_engine``).
 
 The *baseline* is the base design at its best layout on a grid
 (``baseline_thetas`` x ``baseline_spacings``, the paper's 4 x 8 by default),
@@ -39,7 +48,7 @@ from handeval.design.errors import DesignError
 from handeval.design.layout import paper_layout
 from handeval.design.types import HandDesign
 from handeval.optimize.constraints import design_violations, layout_violations
-from handeval.optimize.evaluate import Evaluator
+from handeval.optimize.evaluate import Evaluator, rotation_volumes
 from handeval.optimize.problem import OptimizationProblem
 from handeval.optimize.search import SearchResult, objective_value, reference_volumes
 from handeval.study.sweep import paper_layout_of
@@ -66,6 +75,9 @@ class Candidate:
     superposed : dict of radius to volume, m^3
     whole_hand : dict of radius to volume (m^3), or None where not computed
     superposed_value, whole_hand_value : float
+    rotation_values : list of float
+        The objective by superposition at each of the confirmation's rotations of the hand about the palm axis
+        (:func:`handeval.optimize.evaluate.rotation_angles`); ``superposed`` and ``superposed_value`` are their mean.
     """
 
     label: str
@@ -76,6 +88,14 @@ class Candidate:
     whole_hand: dict[float, float] | None = None
     superposed_value: float = math.nan
     whole_hand_value: float = math.nan
+    rotation_values: list[float] = dataclasses.field(default_factory=list)
+
+    @property
+    def rotation_spread(self) -> float:
+        """Standard deviation of :attr:`rotation_values` over their mean (NaN with one rotation or a zero mean)."""
+        values = self.rotation_values
+        mean = float(np.mean(values)) if values else math.nan
+        return float(np.std(values, ddof=1)) / mean if len(values) > 1 and mean > 0 else math.nan
 
     @property
     def confirmed_value(self) -> float:
@@ -199,6 +219,17 @@ def direct_volume(evaluator: Evaluator, design: HandDesign, radius: float, spaci
 # -- the confirmation -------------------------------------------------------------
 
 
+def mean_over_rotations(problem: OptimizationProblem, volumes: list[dict[float, float] | None],
+                        reference: dict[float, float]) -> tuple[dict[float, float] | None, list[float]]:
+    """The mean volume per radius (m^3) over one design's rotations, and the objective at each; (None, []) if one
+    rotation failed."""
+    if not volumes or any(v is None for v in volumes):
+        return None, []
+    done = [v for v in volumes if v is not None]
+    mean = {r: float(np.mean([v[r] for v in done])) for r in problem.objective.radii}
+    return mean, [objective_value(problem, v, reference) for v in done]
+
+
 def baseline_layouts(problem: OptimizationProblem) -> list[HandDesign]:
     """The base design at every feasible layout of the baseline grid (the base design alone without a paper layout)."""
     base = problem.design
@@ -241,8 +272,9 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
 
     log = log or (lambda line: None)
     settings = problem.search
-    evaluator = Evaluator(problem, settings.confirm_resolution, session)
+    evaluator = Evaluator(problem, settings.confirm_resolution, session, settings.confirm_field_engine)
     reference = reference_volumes(problem, evaluator)
+    rotations = settings.confirm_rotations
 
     layouts = baseline_layouts(problem)
     volumes = evaluator.evaluate(layouts, stage="baseline layouts")
@@ -253,20 +285,25 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
     best_layout = paper_layout_of(layouts[index])
     label = "base design" if best_layout is None else (
         f"base design at its best grid layout (theta {math.degrees(best_layout[0]):.4g} deg, s {best_layout[1] * 1e3:.4g} mm)")
-    base_volumes = volumes[index]
-    assert base_volumes is not None  # scored holds evaluated layouts only
-    baseline = Candidate(label, layouts[index].replace(name=f"{problem.design.name}_baseline"), None, math.nan,
-                         base_volumes, superposed_value=value)
-
+    # the baseline's layout is picked at one alignment with the hand points, as the search picks its trials; then
+    # both are measured at every rotation, so neither keeps the luck of its alignment
     trials = top_trials(problem, result)
     designs = [design_with(problem.design, dict(t.params), name=f"{problem.name}_trial{t.number}") for t in trials]
-    volumes = evaluator.evaluate(designs, stage="candidate layouts") if designs else []
+    base_design = layouts[index].replace(name=f"{problem.design.name}_baseline")
+    measured = rotation_volumes(evaluator, [base_design, *designs], rotations, stage="candidate layouts")
+    base_volumes, base_values = mean_over_rotations(problem, measured[0], reference)
+    if base_volumes is None:
+        raise DesignError("design", problem.design.name, "a base design whose best baseline layout can be evaluated "
+                          "at every rotation")
+    baseline = Candidate(label, base_design, None, math.nan, base_volumes,
+                         superposed_value=objective_value(problem, base_volumes, reference), rotation_values=base_values)
     candidates = []
-    for t, design, vol in zip(trials, designs, volumes):
+    for t, design, turned in zip(trials, designs, measured[1:]):
+        vol, values = mean_over_rotations(problem, turned, reference)
         if vol is None:
             continue
         candidates.append(Candidate(f"trial {t.number}", design, t.number, t.value, vol,
-                                    superposed_value=objective_value(problem, vol, reference)))
+                                    superposed_value=objective_value(problem, vol, reference), rotation_values=values))
     log(f"handeval: confirmation: {len(candidates)} candidates and the baseline at {settings.confirm_resolution.name} "
         f"resolution ({len(evaluator.hand_points)} hand points)")
 

@@ -3,12 +3,15 @@
 A batch of designs costs, per distinct finger design and object radius, one
 single-finger field (the study runner's field stage: chunks keyed by content,
 so a finger seen before, in this run or any other study on the same store, is
-not simulated again), and per design and radius one *layout task*: the study
-runner's own (``handeval.study.runner.layout_task``, stored under
-``handeval.study.layout_results.layout_key``): superposition of that field at
-the design's fingers and the acquisition region, under both goals, on hand
-points shared by every design (triangulated once). So a resumed search, or a
-layout ``handeval study`` already computed on the same points, costs nothing.
+not simulated again), and per design and radius one *layout task* (:func:`objective_layout_task`,
+stored under ``handeval.study.layout_results.layout_key``): superposition of
+that field at the design's fingers (``handeval.study.runner.superpose_and_region``,
+the study runner's own) and the acquisition region under the objective's goal
+only, on hand points shared by every design (triangulated once). So a resumed
+or repeated search costs nothing. The study's layout task finds the region
+under both goals and tests finger contact at rest; the search needs neither
+(constraints are checked before), and finding one region instead of two
+halves a layout's cost (``bench/optimize.py --part c`` measures both).
 
 The hand points are fixed for a problem and resolution: within the largest
 palm radius and up to the longest finger the parameter bounds allow, so that
@@ -17,13 +20,35 @@ every design is measured on the same points whatever the batch holds.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from handeval.design.types import HandDesign
 from handeval.optimize.problem import OptimizationProblem, Resolution, SearchParameter
 from handeval.study.sweep import GridSpec, Series, Study
+
+def objective_layout_task(context: Any, job: Any) -> Any:
+    """A task: superposition and region of one (design, radius) under the context's goal, as a stored Dataset.
+
+    Parameters
+    ----------
+    context : handeval.study.runner.LayoutContext
+    job : handeval.study.runner.LayoutJob
+
+    Returns
+    -------
+    xarray.Dataset
+        :func:`handeval.study.layout_results.summary_dataset` of ``count`` (elements), ``volume_m3`` (the
+        region's volume, m^3) and ``volume_<goal>_m3`` (the same), the layout task's names for them.
+    """
+    from handeval.study.layout_results import summary_dataset
+    from handeval.study.runner import superpose_and_region
+
+    _, region = superpose_and_region(context, job)
+    return summary_dataset({"count": int(region.count), "volume_m3": float(region.volume),
+                            f"volume_{context.goal}_m3": float(region.volume)})
+
 
 def _upper(parameters: Sequence[SearchParameter], path_start: str, default: float) -> float:
     """The largest value the parameters whose path starts with ``path_start`` allow (``default`` if none)."""
@@ -44,12 +69,14 @@ def largest_finger(problem: OptimizationProblem) -> float:
     return total + _upper(problem.parameters, "palm.base_height", design.palm.base_height)
 
 
-def grid_spec(problem: OptimizationProblem, res: Resolution) -> GridSpec:
-    """The study grid of ``res`` with hand points fixed for every design of ``problem``."""
+def grid_spec(problem: OptimizationProblem, res: Resolution, field_engine: str | None = None) -> GridSpec:
+    """The study grid of ``res`` with hand points fixed for every design of ``problem`` (fields by ``field_engine``,
+    default the search's)."""
     radius = _upper(problem.parameters, "palm.radius", problem.design.palm.radius)
     top = largest_finger(problem) + max(problem.objective.radii)
     return GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, hand_radius=radius,
-                    hand_top=top, mirror=True, goal=problem.objective.goal)
+                    hand_top=top, mirror=True, goal=problem.objective.goal,
+                    field_engine=field_engine or problem.search.field_engine)
 
 
 class Evaluator:
@@ -61,13 +88,15 @@ class Evaluator:
     res : Resolution
     session : handeval.study.StudySession
         Its executor, store and progress run every stage.
+    field_engine : str or None
+        The finger fields' engine (default ``problem.search.field_engine``).
     """
 
-    def __init__(self, problem: OptimizationProblem, res: Resolution, session: Any):
+    def __init__(self, problem: OptimizationProblem, res: Resolution, session: Any, field_engine: str | None = None):
         self.problem = problem
         self.res = res
         self.session = session
-        self.grid = grid_spec(problem, res)
+        self.grid = grid_spec(problem, res, field_engine)
         self.field_summaries: list[dict[str, Any]] = []
         self.layouts_evaluated = 0
         self._hand_points: np.ndarray | None = None
@@ -75,6 +104,8 @@ class Evaluator:
         self._fields: dict[str, Any] = {}
         self._identities: dict[str, dict[str, list[str]]] = {}
         self._hand_identity: Any = None
+        # the layout task (a module-level function of (context, job) returning a summary Dataset with volume_m3)
+        self.task: Callable[[Any, Any], Any] = objective_layout_task
 
     def study(self, designs: Sequence[HandDesign]) -> Study:
         """A study of one series per design (its radii the objective's)."""
@@ -126,24 +157,25 @@ class Evaluator:
                 for s in self.summaries(designs, field_keys, stage)]
 
     def summaries(self, designs: Sequence[HandDesign], field_keys: Sequence[dict[float, str]], stage: str = "layouts") -> list[dict[float, dict[str, Any]] | None]:
-        """The layout task's summary per radius of each design (``volume_m3`` under the goal, ``volume_stable_m3``,
-        ``volume_paper_m3``, counts), as :meth:`volumes`."""
+        """The layout task's summary per radius of each design (:func:`objective_layout_task`: ``count``,
+        ``volume_m3`` under the goal), as :meth:`volumes`."""
         from handeval.study.layout_results import layout_key, points_identity, summary_from_dataset
-        from handeval.study.runner import LayoutContext, LayoutJob, layout_task, region_settings
+        from handeval.study.runner import LayoutContext, LayoutJob, region_settings
         from handeval.study.stage import Task
 
         if not designs:
             return []
         if self._hand_identity is None:
             self._hand_identity = points_identity(self.hand_points)
-        settings = region_settings(self.study([self.problem.design]))
+        # the goal is in the settings; the task's name keeps its results apart from another task's
+        settings = {**region_settings(self.study([self.problem.design])), "task": self.task.__name__}
         # one name for every design, so that equal layouts share their stored result (the name is in the key)
         named = [d.replace(name=self.problem.design.name) for d in designs]
         jobs = [LayoutJob(i, d, keys[r], r) for i, (d, keys) in enumerate(zip(named, field_keys))
                 for r in self.problem.objective.radii]
         tasks = [Task(layout_key(field=self._identities[j.field_key], design=j.design, radius=j.radius,
                                  hand_points=self._hand_identity, region=settings),
-                      layout_task, j, label=f"layout {designs[j.case_index].name}, r={j.radius * 1e3:g} mm") for j in jobs]
+                      self.task, j, label=f"layout {designs[j.case_index].name}, r={j.radius * 1e3:g} mm") for j in jobs]
         used = {j.field_key for j in jobs}
         context = LayoutContext.build(self.hand_points, self.triangulation, {k: self._fields[k] for k in used},
                                       self.grid.level, self.grid.goal)
@@ -162,3 +194,38 @@ class Evaluator:
         keys = self.load_fields(designs)
         return self.volumes(designs, keys, stage)
 
+
+
+def rotated(design: HandDesign, angle: float) -> HandDesign:
+    """``design`` with every finger turned by ``angle`` rad about the palm axis: the same hand (the palm is a disc)."""
+    import dataclasses
+
+    return design.replace(fingers=tuple(dataclasses.replace(f, angle=f.angle + angle) for f in design.fingers))
+
+
+def rotation_angles(count: int) -> list[float]:
+    """``count`` rotations about the palm axis, rad: 45 deg x j / count, j = 0 .. count - 1.
+
+    The hand points are a square grid in x and y, so a rotation by 90 deg or a
+    mirror image lines the hand up with them as before; a layout symmetric
+    about the x axis (the paper's) makes rotations by ``a`` and ``-a`` the same.
+    So 0 to 45 deg covers every distinct alignment.
+    """
+    import math
+
+    return [math.pi / 4 * j / count for j in range(count)]
+
+
+def rotation_volumes(evaluator: "Evaluator", designs: Sequence[HandDesign], count: int,
+                     stage: str = "rotated layouts") -> list[list[dict[float, float] | None]]:
+    """Volumes (m^3 per radius) of each design at :func:`rotation_angles` (``count``), one list per design.
+
+    The same hand at ``count`` alignments with the hand points: how far its
+    value moves between them is the discretisation's share of the objective
+    (nothing physical changes). The fields are loaded once for all.
+    """
+    if not designs:
+        return []
+    turned = [rotated(d, a) for d in designs for a in rotation_angles(count)]
+    flat = evaluator.evaluate(turned, stage=stage)
+    return [flat[i * count:(i + 1) * count] for i in range(len(designs))]

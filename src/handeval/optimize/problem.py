@@ -41,6 +41,9 @@ An optimisation file (TOML; docs/optimize.md, ``examples/optimize_paper_hand.tom
     direct_spacing = "20 mm"              # its starts: a hand grid of this spacing
     baseline_thetas = "100, 120, 140, 160 deg"   # the base design's layout grid (the paper's)
     baseline_spacings = "0:70:10 mm"
+    field_engine = "auto"                 # the finger fields' engine, as a study's [grid] field_engine
+    confirm_field_engine = "mujoco"       # the confirmation's (default: field_engine)
+    confirm_rotations = 4                 # each confirmed design measured at this many rotations about the palm axis
 
 Everything is parsed here into frozen dataclasses (SI units inside); every
 bad value is a :class:`~handeval.design.DesignError` naming its field.
@@ -153,13 +156,35 @@ class SearchParameter:
             return value
         return value / parse_scalar(f"1 {self.unit}", self.dimension, self.path)
 
+    @property
+    def steps(self) -> int | None:
+        """How many steps a stepped range has (its values are ``low + k step``, k = 0 .. steps); None otherwise."""
+        return None if self.step is None else round((self.high - self.low) / self.step)
+
     def distribution(self) -> Any:
-        """The Optuna distribution of this parameter (SI values)."""
+        """The Optuna distribution of this parameter.
+
+        SI values for a continuous range, the choices for a categorical, and for
+        a stepped range the step index k (an integer, 0 .. :attr:`steps`;
+        :meth:`value` gives its SI value). Not Optuna's stepped float: Optuna
+        checks that ``high - low`` is a whole number of steps in decimal
+        arithmetic on the floats' shortest reprs, which an angle in radians
+        almost never is ("90:180:5 deg" would lose its last node, 180 deg).
+        """
         import optuna
 
         if self.choices is not None:
             return optuna.distributions.CategoricalDistribution(self.choices)
-        return optuna.distributions.FloatDistribution(self.low, self.high, step=self.step)
+        if self.steps is not None:
+            return optuna.distributions.IntDistribution(0, self.steps)
+        return optuna.distributions.FloatDistribution(self.low, self.high)
+
+    def value(self, sampled: Any) -> Any:
+        """The SI value (or choice) of what Optuna sampled from :meth:`distribution`."""
+        if self.step is not None:
+            k = int(sampled)
+            return self.high if k == self.steps else self.low + k * self.step
+        return sampled
 
 
 @dataclasses.dataclass(frozen=True)
@@ -240,6 +265,9 @@ class SearchSettings:
     direct_radius: float | None = None
     baseline_thetas: tuple[float, ...] = tuple(math.radians(t) for t in (100.0, 120.0, 140.0, 160.0))
     baseline_spacings: tuple[float, ...] = tuple(s * 1e-3 for s in (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0))
+    field_engine: str = "auto"
+    confirm_field_engine: str | None = None
+    confirm_rotations: int = 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -311,6 +339,12 @@ def with_shape(design: HandDesign, shape: str) -> HandDesign:
             # shape is one of the validated categorical choices (cylinder or capsule here)
             phalanges.append(dataclasses.replace(p, shape=cast(Any, shape), diameter=size, width=None, depth=None))
     return design.replace(finger=dataclasses.replace(design.finger, phalanges=tuple(phalanges)))
+
+
+def values_of(parameters: "tuple[SearchParameter, ...]", sampled: "dict[str, Any]") -> dict[str, Any]:
+    """The SI values (or choices) of an Optuna trial's ``sampled`` parameters, by path (:meth:`SearchParameter.value`)."""
+    by_path = {p.path: p for p in parameters}
+    return {path: by_path[path].value(x) if path in by_path else x for path, x in sampled.items()}
 
 
 def design_with(base: HandDesign, values: "dict[str, Any]", name: str | None = None) -> HandDesign:
@@ -457,6 +491,12 @@ def search_from_toml(data: Any) -> SearchSettings:
         "direct_test": _bool(table, "direct_test", where, True),
         "random_baseline": _bool(table, "random_baseline", where, True),
     }
+    from handeval.field.statics_engine import FIELD_ENGINES
+
+    changes["field_engine"] = _choice(table, "field_engine", where, "auto", FIELD_ENGINES)
+    if "confirm_field_engine" in table:
+        changes["confirm_field_engine"] = _choice(table, "confirm_field_engine", where, "auto", FIELD_ENGINES)
+    changes["confirm_rotations"] = _int(table, "confirm_rotations", where, 4, 1)
     if "direct_spacing" in table:
         changes["direct_spacing"] = parse_scalar(table.pop("direct_spacing"), "length", "search.direct_spacing")
         if not changes["direct_spacing"] > 0:
@@ -511,6 +551,7 @@ __all__ = [
     "SearchSettings",
     "Resolution",
     "RESOLUTIONS",
+    "values_of",
     "load_problem",
     "problem_from_dict",
     "design_with",

@@ -54,7 +54,7 @@ from handeval.design.errors import DesignError
 from handeval.design.types import HandDesign
 from handeval.optimize.constraints import design_violations, layout_violations
 from handeval.optimize.evaluate import Evaluator
-from handeval.optimize.problem import OptimizationProblem, design_with
+from handeval.optimize.problem import OptimizationProblem, design_with, values_of
 
 JOURNAL = "optuna.journal"
 SEED_STRIDE = 1_000_003
@@ -135,7 +135,12 @@ def problem_fingerprint(problem: OptimizationProblem) -> str:
     """What a journal's trials depend on (everything but the trial count), as a short hash."""
     search = dataclasses.replace(problem.search, trials=0, confirm_top=0, confirm_resolution=problem.search.resolution,
                                  direct_test=False, whole_hand=False)
-    text = repr((problem.design.to_toml(), problem.parameters, problem.objective, problem.constraints, search))
+    parts: tuple[Any, ...] = (problem.design.to_toml(), problem.parameters, problem.objective, problem.constraints, search)
+    if any(p.step is not None for p in problem.parameters):
+        # stepped ranges are sampled as step indices (SearchParameter.distribution); a journal of the earlier
+        # stepped floats cannot be continued with them
+        parts += ("stepped ranges as indices",)
+    text = repr(parts)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -261,7 +266,7 @@ class Search:
                 study.ask(distributions)
             batch = [t for t in study.get_trials(deepcopy=False) if start <= t.number < end]
             began = time.perf_counter()
-            outcomes = self.evaluate_batch([dict(t.params) for t in batch], [t.number for t in batch])
+            outcomes = self.evaluate_batch([values_of(self.outer, t.params) for t in batch], [t.number for t in batch])
             elapsed = time.perf_counter() - began
             for trial, (value, attrs) in zip(batch, outcomes):
                 attrs = {**attrs, "batch": start // parallel, "batch_s": elapsed}
@@ -293,7 +298,7 @@ class Search:
             if t.number >= self.problem.search.trials or not t.state.is_finished():
                 continue
             attrs = t.user_attrs
-            params = dict(t.params)
+            params = values_of(self.outer, t.params)
             params.update(attrs.get("layout", {}))
             records.append(TrialRecord(
                 number=t.number, params=params, value=float(t.value) if t.value is not None else math.nan,
@@ -360,7 +365,7 @@ class Search:
                     study.sampler = make_sampler(self.sampler, trial_seed(trial_seed(self.problem.search.seed, numbers[f]), number))
                     trial = study.ask(distributions)
                     try:
-                        design = design_with(finger, dict(trial.params))
+                        design = design_with(finger, values_of(layout, trial.params))
                         reasons = layout_violations(design, self.problem.constraints)
                     except DesignError as error:
                         reasons = [str(error)]
@@ -379,7 +384,7 @@ class Search:
                 studies[f].tell(trial, value)
                 current = best[f]
                 if current is None or value > current[0]:
-                    best[f] = (value, dict(trial.params), vol)
+                    best[f] = (value, values_of(layout, trial.params), vol)
         out: list[tuple[float | None, dict[str, Any]]] = []
         for f in range(len(fingers)):
             attrs: dict[str, Any] = {"layouts": inner, "layouts_infeasible": infeasible[f]}
@@ -398,6 +403,8 @@ def suggest(trial: Any, name: str, distribution: Any) -> Any:
 
     if isinstance(distribution, optuna.distributions.CategoricalDistribution):
         return trial.suggest_categorical(name, distribution.choices)
+    if isinstance(distribution, optuna.distributions.IntDistribution):
+        return trial.suggest_int(name, distribution.low, distribution.high)
     return trial.suggest_float(name, distribution.low, distribution.high, step=distribution.step)
 
 
