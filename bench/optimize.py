@@ -316,6 +316,14 @@ def part_c(base: Path, args) -> None:
         start, cpu = time.perf_counter(), time.process_time()
         keys = evaluator.load_fields([prob.design])
         field_s, field_cpu = time.perf_counter() - start, time.process_time() - cpu
+        # a second finger design in the same session (its workers warm: what a search's next finger design costs)
+        from handeval.optimize.problem import design_with as with_values
+
+        other = with_values(prob.design, {"finger.phalanges[*].diameter": 0.011})
+        start = time.perf_counter()
+        evaluator.load_fields([other])
+        warm_s = time.perf_counter() - start
+        keys = evaluator.load_fields([prob.design])
         designs = [prob.design.replace(fingers=paper_layout(math.radians(t), 0.04)) for t in range(100, 180, 5)]
         per_layout = {}
         for name, task in (("objective", evaluator.task), ("study", layout_task)):  # the search's task, the study's
@@ -325,9 +333,10 @@ def part_c(base: Path, args) -> None:
             per_layout[name] = ((time.perf_counter() - start) / len(designs), vols)
     (objective_s, v_objective), (study_s, v_study) = per_layout["objective"], per_layout["study"]
     same = v_objective == v_study
-    points = sum(int(r["points_computed"]) for r in evaluator.field_summaries)
+    points = int(evaluator.field_summaries[0]["points_computed"])
     print(f"(c) one finger design, {n} radii, {args.resolution}, field engine {args.field_engine}: fields {field_s:.1f} s "
-          f"wall ({points} simulated points; {field_cpu:.1f} s CPU in this process), then per layout (its {n} radii, in a "
+          f"wall ({points} simulated points; {field_cpu:.1f} s CPU in this process; the first in the session), another "
+          f"finger design's (diameter 11 mm) in the same session {warm_s:.1f} s, then per layout (its {n} radii, in a "
           f"batch of 16) {objective_s:.2f} s with the search's task (the objective's goal only) against {study_s:.2f} s "
           f"with the study's (both goals and the finger-contact test): {study_s / objective_s:.2f} x; volumes "
           f"{'identical' if same else 'DIFFERENT'}; triangulation of {len(evaluator.hand_points)} hand points (once) "

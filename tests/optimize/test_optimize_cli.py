@@ -118,7 +118,8 @@ def test_rerun_resumes_and_computes_nothing(tiny_run):
         (('object_radii = "40 mm"', 'object_radii = "40 mm"\ncombine = "best"'), "objective.combine"),
         (('object_radii = "40 mm"', 'object_radii = "40 mm"\nweights = [1, 2]'), "objective.weights"),
         (('resolution = "test"', 'resolution = "ultra"'), "search.resolution"),
-        (('resolution = "test"', 'resolution = "test"\nfield_engine = "fast"'), "search.field_engine"),
+        (('parallel = 2', 'parallel = 2\nfield_engine = "fast"'), "search.field_engine"),
+        (('parallel = 2', 'parallel = 2\nconfirm_rotations = 0'), "search.confirm_rotations"),
     ],
 )
 def test_bad_input_names_the_field(tmp_path, examples_dir, capsys, change, field):
@@ -136,3 +137,27 @@ def test_resolutions_are_handeval_papers():
 
     for name, (finger, hand, levels) in RESOLUTIONS.items():
         assert (PAPER[name].finger_spacing, PAPER[name].hand_spacing, PAPER[name].tendon_levels) == (finger, hand, levels)
+
+
+def test_search_layout_task_gives_the_study_tasks_volumes_and_rotations_are_reported(tiny_run):
+    # the search's task finds the objective's goal only; the study's finds both goals: the same volume under the goal
+    import math as m
+
+    from handeval.optimize.evaluate import Evaluator, rotation_angles, rotated
+    from handeval.optimize.problem import load_problem
+    from handeval.study import open_study
+    from handeval.study.runner import layout_task
+
+    problem_path, out = tiny_run
+    problem = load_problem(problem_path)
+    designs = [problem.design, rotated(problem.design, m.radians(90))]
+    with open_study(out / "store", name="check", workers=1, quiet=True) as session:
+        evaluator = Evaluator(problem, problem.search.resolution, session)
+        ours = evaluator.evaluate(designs)
+        evaluator.task = layout_task
+        theirs = evaluator.evaluate(designs)
+    assert ours == theirs and all(v is not None for v in ours)
+    assert rotation_angles(4) == [0.0, m.pi / 16, m.pi / 8, 3 * m.pi / 16]
+    assert [f.angle for f in designs[1].fingers] == [f.angle + m.radians(90) for f in problem.design.fingers]
+    report = (out / "report.md").read_text()
+    assert "superposition (mean of 4 rotations)" in report and "sd / mean over the rotations" in report

@@ -129,7 +129,9 @@ def test_stepped_range_is_searched_on_every_node_including_the_last(tmp_path):
 
     theta = parameter_from_toml("layout.theta", "90:180:5 deg", problem.design)
     spacing = parameter_from_toml("layout.spacing", "20:100:2.5 mm", problem.design)
-    assert theta.steps == 18 and theta.value(18) == theta.high == math.radians(90) + 18 * math.radians(5)
+    # every node is the float "<number> deg" gives in a design file: 125 deg is math.radians(125), bit for bit
+    assert theta.steps == 18 and theta.value(18) == theta.high == math.radians(180)
+    assert all(theta.value(k) == math.radians(90 + 5 * k) for k in range(19))
     assert theta.distribution().high == 18 and spacing.distribution().high == 32
     result = toy.run(tmp_path, problem=problem.replace(parameters=(theta, spacing)))
     for t in result.trials:

@@ -126,6 +126,10 @@ class SearchParameter:
         Step of a stepped range, SI.
     choices : tuple or None
         A categorical's values (SI floats, or shape names).
+    written : tuple of str or None
+        A stepped range as written: low, step and unit (``("90", "5", "deg")``), so that its k-th node is the
+        value of ``"<low + k step> <unit>"`` (decimal arithmetic), the very float a design file or a study's
+        grid with that number gives.
     """
 
     path: str
@@ -134,6 +138,7 @@ class SearchParameter:
     high: float = math.nan
     step: float | None = None
     choices: tuple[Any, ...] | None = None
+    written: tuple[str, str, str] | None = None
 
     @property
     def is_layout(self) -> bool:
@@ -183,7 +188,13 @@ class SearchParameter:
         """The SI value (or choice) of what Optuna sampled from :meth:`distribution`."""
         if self.step is not None:
             k = int(sampled)
-            return self.high if k == self.steps else self.low + k * self.step
+            if self.written is None:
+                return self.high if k == self.steps else self.low + k * self.step
+            from decimal import Decimal
+
+            low, step, unit = self.written
+            return parse_scalar(f"{format(Decimal(low) + k * Decimal(step), 'f')} {unit}".strip(), self.dimension,
+                                f"parameters.{self.path}")
         return sampled
 
 
@@ -432,7 +443,11 @@ def parameter_from_toml(path: str, raw: Any, design: HandDesign) -> SearchParame
             raise DesignError(where, raw, "high - low a whole number of steps")
         high = low + count * step
     set_value(design, path, low)  # the path exists
-    return SearchParameter(path, dimension, low, high, step)
+    written = (match["a"], match["step"], unit) if step is not None else None
+    parameter = SearchParameter(path, dimension, low, high, step, written=written)
+    if step is not None:
+        parameter = dataclasses.replace(parameter, high=parameter.value(parameter.steps))
+    return parameter
 
 
 def objective_from_toml(data: Any, design: HandDesign) -> Objective:
