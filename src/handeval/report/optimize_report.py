@@ -192,10 +192,13 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
     if confirmation is not None:
         c = confirmation
         lines += ["", f"## Confirmation at `{c.resolution}` resolution ({c.hand_points} hand points)", "",
-                  "| design | search objective | superposition | whole-hand field | confirmed |",
-                  "| --- | --- | --- | --- | --- |"]
+                  f"| design | search objective | superposition (mean of {problem.search.confirm_rotations} rotations) | "
+                  "sd / mean over the rotations | whole-hand field | confirmed |",
+                  "| --- | --- | --- | --- | --- | --- |"]
         for cand in [*c.candidates, c.baseline]:
+            spread = cand.rotation_spread
             lines.append(f"| {cand.label} | {_fmt(cand.search_value)} | {_fmt(cand.superposed_value)} | "
+                         f"{f'{spread:.0%}' if math.isfinite(spread) else '-'} | "
                          f"{_fmt(cand.whole_hand_value) if cand.whole_hand is not None else 'not computed'} | "
                          f"{_fmt(cand.confirmed_value)} |")
         lines += ["", "Region volumes at the confirmation resolution [cm^3] (confirmed method):", "",
