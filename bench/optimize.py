@@ -1,16 +1,26 @@
 """Benchmarks of handeval.optimize (issue 12). Each part prints its figures.
 
 (a) layout only: theta in [90, 180] deg, s in [0, 100] mm, the paper finger, four radii. The dense grid
-    (5 deg x 2.5 mm: 19 x 41 = 779 layouts) against TPE with at most a tenth of its evaluations, at the
-    same resolution; passes when the optimiser's best is within 2 % of the grid's.
+    (5 deg x 2.5 mm: 19 x 41 = 779 layouts) against TPE, CMA-ES and random search with 64 trials (at most a
+    tenth of its evaluations), at the same resolution, in the continuous box and on the grid's own lattice (whose
+    trials read the grid's values); passes as stated when the optimiser's best is within 2 % of the grid's. Also:
+    the grid's landscape, and each method's best layouts measured at --rotations rotations of the hand about the
+    palm axis (a physical no-op; the spread is the discretisation's), the best mean being its pick, against the
+    grid's pick made the same way. --grid-from reads an earlier run's grid.csv (checked on 16 nodes).
 (b) whole design: layout + link lengths (total length <= 140 mm) + pulley radii + stiffness + phalanx
     diameter. TPE, CMA-ES and random search at an equal budget of finger designs (inner layout search),
     the joint search (all parameters in one space) beside the nested one, and the TPE winner confirmed
     against the Table III finger at its best grid layout.
-(c) the cost of one finger-design evaluation (four radii, quick) against one layout evaluation.
+(c) the cost of one finger-design evaluation (four radii, quick; the session's first and a second one) against
+    one layout evaluation, with the search's layout task and the study's.
 
     python bench/optimize.py [--part a,b,c] [--resolution quick] [--workers N] [--trials-b N] [--inner-b N] [--joint]
-                             [--confirm quick]
+                             [--confirm quick] [--field-engine mujoco] [--engine-b auto] [--confirm-engine-b mujoco]
+                             [--seeds 0] [--lattice-seeds 0,1,2] [--spaces lattice,continuous] [--samplers ...]
+                             [--rotations 8] [--confirm-top 2] [--grid-from FILE] [--store DIR]
+
+(a) and (c) compute fields with MuJoCo's engine by default: the statics engine's forces where the sphere grazes
+the finger's side are wrong (1e10 N), and the quick grid samples such points for the paper finger at r = 20 mm.
 
 Each part runs in a fresh temporary store (nothing cached from earlier runs) unless --store DIR is given.
 """
