@@ -132,3 +132,21 @@ def test_free_finger_shared_where_the_object_is_clear_of_its_path(paper_design):
     for name in ("force", "moment", "contact_count", "status"):
         assert np.array_equal(getattr(solved, name), getattr(shared, name)), name
     np.testing.assert_allclose(shared.qpos, solved.qpos, rtol=0, atol=1e-9)
+
+
+def test_a_sphere_grazing_a_phalanx_side_is_no_contact(paper_design):
+    """The 20 mm sphere at |y| = r + d/2 = 25 mm touches the 10 mm cylinder's side exactly: its gap does not
+    change to first order with the joints, so no joint can press on it. Both exact engines report no force on the
+    object there, as MuJoCo's soft contact does (they used to report 1.6e10 N), while 0.1 mm further in the contact
+    is real and the two exact engines agree on it."""
+    points = np.array([[12.5, 25.0, 22.5], [12.5, 24.9, 22.5]]) * 1e-3
+    tensions = tension_levels(paper_design, 8)
+    exact = solve_points(paper_design, points, 0.02, tensions)
+    statics = force_field(paper_design, object_radius=0.02, points=points, finger=0, field_engine="statics").dataset
+    mujoco = force_field(paper_design, object_radius=0.02, points=points, finger=0, field_engine="mujoco").dataset
+    for force in (exact.force[0], statics["force"].values[0], mujoco["force"].values[0]):
+        assert np.all(force == 0.0)
+    assert np.all(statics["status"].values[0] != 1)  # not step-capped: the solve converges
+    inside = np.linalg.norm(statics["force"].values[1, -1])
+    assert inside > 100.0  # the real contact is kept (MuJoCo: about 214 N)
+    np.testing.assert_allclose(statics["force"].values[1], exact.force[1], rtol=STATICS_ENGINE_RTOL, atol=1e-9)

@@ -32,6 +32,7 @@ from handeval.statics.solver import (
     AUGMENT_WITHIN_RAD,
     AUGMENTATION_FACTORS,
     CONTACT_FORCE_THRESHOLD,
+    GRAZING_GRADIENT,
     LINE_SEARCH_HALVINGS,
     MAX_ITERATIONS,
     NEWTON_ZONE,
@@ -683,6 +684,16 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
     m = ng + 2 * n
     for j in range(n):
         grad_u[j] = geo.stiffness[j] * (q[j] - geo.springref[j]) - tension * geo.pulley_radii[j]
+    # grazing sphere rows (one per phalanx, the first n rows) never bind (GRAZING_GRADIENT)
+    for i in range(n):
+        norm = 0.0
+        for k in range(n):
+            norm += grad[i, k] * grad[i, k]
+        grazing = norm <= GRAZING_GRADIENT * GRAZING_GRADIENT and gap[i] >= 0.0
+        work[i] = grazing
+        if grazing:
+            multipliers[i] = 0.0
+            active[i] = False
     W[:] = 0.0
     for i in range(ng):
         c = -multipliers[i]
@@ -696,6 +707,11 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
         for k in range(n):
             A[i, k] = grad[i, k]
         b[i] = -gap[i]
+    for i in range(n):
+        if work[i]:  # a grazing row reads 0 >= -1: always satisfied, never active
+            for k in range(n):
+                A[i, k] = 0.0
+            b[i] = -1.0
     for k in range(n):
         b[ng + k] = geo.lower[k] - q[k]
         b[ng + n + k] = q[k] - geo.upper[k]

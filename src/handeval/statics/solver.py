@@ -75,6 +75,12 @@ LINE_SEARCH_HALVINGS = 30
 AUGMENT_WITHIN_RAD = 1e-4
 # Multiples of max|W| / |a|^2 tried for the augmentation of the Lagrangian Hessian.
 AUGMENTATION_FACTORS = (100.0, 1e4, 1e6)
+# A sphere contact whose gap changes by less than this per radian of every joint (m/rad), and is not negative, is
+# grazing: the sphere touches the phalanx's side, its normal out of the finger's plane, so the joints can neither
+# press on it nor be held by it (a binding row would need a force of torque / gradient, 1e9-1e10 N at an exact
+# tangency). Such a row never binds: it gets no multiplier. (A legitimate contact's gradient is of the order of
+# its lever arm, 1e-3-1e-1 m/rad; one that binds at 1e-6 m/rad would hold the tendon's 0.4 N m with 4e5 N.)
+GRAZING_GRADIENT = 1e-6
 
 
 @dataclasses.dataclass(frozen=True)
@@ -235,11 +241,20 @@ class FingerStatics:
         n = g.n
         P = len(ev.q)
         n_general = ev.gap.shape[1]
+        n_sphere = ev.sphere.gap.shape[1]
+        grazing = (np.sum(ev.grad[:, :n_sphere] ** 2, axis=2) <= GRAZING_GRADIENT**2) & (ev.gap[:, :n_sphere] >= 0.0)
+        if grazing.any():
+            multipliers, active = multipliers.copy(), active.copy()
+            multipliers[:, :n_sphere][grazing] = 0.0
+            active[:, :n_sphere][grazing] = False
         grad_u = g.stiffness * (ev.q - g.springref) - tension * g.pulley_radii
         W = np.einsum("pm,pmkl->pkl", -multipliers[:, :n_general], ev.hess)
         W[:, np.arange(n), np.arange(n)] += g.stiffness
         A = np.concatenate([ev.grad, np.broadcast_to(self._bound_rows, (P, 2 * n, n))], axis=1)
         b = np.concatenate([-ev.gap, g.lower - ev.q, ev.q - g.upper], axis=1)
+        if grazing.any():  # a grazing row reads 0 >= -1: always satisfied, never active
+            A[:, :n_sphere][grazing] = 0.0
+            b[:, :n_sphere][grazing] = -1.0
         # Penalise only the guessed rows that hold at the current pose already (a wrong guess then
         # costs one step that keeps such a contact, never a pull towards a distant one).
         reach = np.abs(b) / np.maximum(np.linalg.norm(A, axis=2), 1e-300)
