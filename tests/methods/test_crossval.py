@@ -147,3 +147,20 @@ def test_method1_acquires_what_method2_shows_is_held(examples_dir):
     assert pull.status[0] == PULLED_OUT and pull.pullout_force[0] > 0  # held until a finite force pulls it out
     direct = direct_test(box, object_radius=radius, starts=np.array([[0.0, 0.0, radius + 1e-4]]), friction=0.5)
     assert direct.outcome[0] == ACQUIRED
+
+
+def test_only_a_symmetric_layout_has_its_results_mirrored(paper_design):
+    """A symmetric layout simulates y >= 0 and negates y of its mirrored points' vectors; a layout that is not
+    symmetric simulates every point and flips nothing (its y < 0 results are its own)."""
+    from handeval.methods.crossval import _simulation_plan, suite_points
+
+    points = suite_points(0.04, TINY)
+    symmetric = with_layout(paper_design, math.radians(120), 0.07)
+    half, index, flip = _simulation_plan(symmetric, points)
+    assert len(half) < len(points)
+    np.testing.assert_array_equal(flip[:, 1], np.where(points[:, 1] < 0, -1.0, 1.0))
+    turned = symmetric.replace(fingers=tuple(dataclasses.replace(p, angle=p.angle + 0.1) for p in symmetric.fingers))
+    half, index, flip = _simulation_plan(turned, points)
+    np.testing.assert_array_equal(half, np.arange(len(points)))
+    np.testing.assert_array_equal(index, np.arange(len(points)))
+    assert np.all(flip == 1.0)

@@ -138,6 +138,21 @@ def mirror_symmetric(design: HandDesign) -> bool:
     return placements(1.0) == placements(-1.0)
 
 
+def _simulation_plan(design: HandDesign, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which of ``points`` (n, 3) m are simulated, and how every point's results come from them.
+
+    Returns ``half`` (k,) the indices simulated, ``index`` (n,) each point's simulation (into ``half``) and
+    ``flip`` (n, 3) the factors of its vectors: for a layout symmetric under y -> -y only y >= 0 is simulated
+    and a mirrored point's vectors have y negated; otherwise every point is its own simulation, unflipped.
+    """
+    if not mirror_symmetric(design):
+        everything = np.arange(len(points))
+        return everything, everything, np.ones((len(points), 3))
+    half, index = _mirror_index(points)
+    mirrored = points[:, 1] < -COORDINATE_QUANTUM_M
+    return half, index, np.where(mirrored[:, None], np.array([1.0, -1.0, 1.0]), 1.0)
+
+
 def _mirror_index(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Indices of the points with y >= 0, and for every point the index (into those) of its mirror image."""
     half = np.flatnonzero(points[:, 1] >= -COORDINATE_QUANTUM_M)
@@ -249,13 +264,8 @@ def simulate_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int
             raise DesignError("reuse", case.name, "arrays simulated for this case, grid and method 1 setting (its key differs)")
         arrays = dict(reuse)
     points = suite_points(case.radius, grid)
-    if mirror_symmetric(case.design):
-        half, index = _mirror_index(points)
-    else:
-        half, index = np.arange(len(points)), np.arange(len(points))
+    half, index, flip = _simulation_plan(case.design, points)
     sim_points = points[half]
-    mirrored = points[:, 1] < -COORDINATE_QUANTUM_M
-    flip = np.where(mirrored[:, None], np.array([1.0, -1.0, 1.0]), 1.0)  # a mirrored point's vectors: y negated
     hand = with_friction(case.design, case.friction)
     seconds: dict[str, float] = {}
     arrays.update(points=points, radius=np.asarray(case.radius), friction=np.asarray(case.friction), key=np.asarray(key))
@@ -302,8 +312,7 @@ def case_readings(case: CrossvalCase, grid: SuiteGrid, arrays: dict[str, np.ndar
         "radius_mm": case.radius * 1e3,
         "friction": case.friction,
         "points": int(len(points)),
-        "simulated_starts": int(np.sum(points[:, 1] >= -COORDINATE_QUANTUM_M)) if mirror_symmetric(case.design)
-        else int(len(points)),
+        "simulated_starts": int(len(_simulation_plan(case.design, points)[0])),
         "method1_outcomes": _counts(arrays["outcome"]),
     }
     ramp = ramp_region(forces, valid, case.radius, tri, case.friction)
