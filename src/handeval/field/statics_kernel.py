@@ -351,6 +351,7 @@ def _jacobi_eigh(M, vals, vecs):
     for i in range(n):
         for j in range(n):
             vecs[i, j] = 1.0 if i == j else 0.0
+    before = np.empty((2, n, n))
     for _ in range(100):
         off = 0.0
         for i in range(n):
@@ -358,6 +359,8 @@ def _jacobi_eigh(M, vals, vecs):
                 off += a[i, j] * a[i, j]
         if off == 0.0:
             break
+        before[0] = a
+        before[1] = vecs
         for p in range(n):
             for q in range(p + 1, n):
                 if a[p, q] == 0.0:
@@ -375,6 +378,14 @@ def _jacobi_eigh(M, vals, vecs):
                 for k in range(n):
                     vkp, vkq = vecs[k, p], vecs[k, q]
                     vecs[k, p], vecs[k, q] = c * vkp - sn * vkq, sn * vkp + c * vkq
+        # a sweep that changed no bit is a fixed point: the remaining sweeps would repeat it exactly
+        same = True
+        for i in range(n):
+            for j in range(n):
+                if a[i, j] != before[0, i, j] or vecs[i, j] != before[1, i, j]:
+                    same = False
+        if same:
+            break
     for i in range(n):
         vals[i] = a[i, i]
 
