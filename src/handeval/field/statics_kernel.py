@@ -49,7 +49,36 @@ _QP_UPDATES = 6  # solve_qp_batch's default
 _QP_MAX_CHANGES = 100  # solve_qp's default
 
 # numpy's error model: a division by zero gives inf or nan as in the NumPy reference, never an exception.
-_jit = njit(cache=True, nogil=True, error_model="numpy")
+# The helpers are compiled only as parts of solve_block (no Python or C entry points of their own, no cache
+# files: solve_block's cached machine code holds them); solve_block is the one entry point, cached.
+_jit = njit(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+_entry = njit(cache=True, nogil=True, error_model="numpy")
+
+
+# -- element-wise copies (numba compiles an array-to-array slice assignment, x[:] = y, into its general
+# broadcasting code: seconds of compilation per array type; these loops compile in a fraction of that)
+@_jit
+def _copy1(dst, src):
+    """dst[:] = src for (n,) arrays."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@_jit
+def _copy2(dst, src):
+    """dst[:] = src for (n, k) arrays."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@_jit
+def _copy3(dst, src):
+    """dst[:] = src for (n, k, l) arrays."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            for k in range(dst.shape[2]):
+                dst[i, j, k] = src[i, j, k]
 
 
 # -- geometry (handeval.statics.geometry) ------------------------------------------------------------
@@ -347,7 +376,8 @@ def _inverse_spd(H, out):
 def _jacobi_eigh(M, vals, vecs):
     """Eigenvalues (vals, n) and eigenvectors (columns of vecs) of the symmetric M (n, n), by cyclic Jacobi rotations."""
     n = M.shape[0]
-    a = M.copy()
+    a = np.empty((n, n))
+    _copy2(a, M)
     for i in range(n):
         for j in range(n):
             vecs[i, j] = 1.0 if i == j else 0.0
@@ -359,8 +389,8 @@ def _jacobi_eigh(M, vals, vecs):
                 off += a[i, j] * a[i, j]
         if off == 0.0:
             break
-        before[0] = a
-        before[1] = vecs
+        _copy2(before[0], a)
+        _copy2(before[1], vecs)
         for p in range(n):
             for q in range(p + 1, n):
                 if a[p, q] == 0.0:
@@ -586,24 +616,6 @@ def _solve_dual(H, g, A, b, x, multipliers, active_out):
     return True
 
 
-@_jit
-def _solve_qp(H, g, A, b, guess, x, u, active, work, corrected, rows, M, rhs, sol):
-    """solve_qp_batch for one problem: the guessed active set corrected up to 6 times, then the dual method.
-
-    ``work``, ``corrected`` (m,) bool and the last four (see :func:`_solve_on_active_set`) are scratch.
-    """
-    m = len(b)
-    work[:] = guess
-    for _ in range(_QP_UPDATES + 1):
-        if _solve_on_active_set(H, g, A, b, work, x, u, corrected, rows, M, rhs, sol):
-            for i in range(m):
-                active[i] = work[i]
-            return True
-        for i in range(m):
-            work[i] = corrected[i]
-    return _solve_dual(H, g, A, b, x, u, active)
-
-
 # -- the SQP (handeval.statics.solver) ------------------------------------------------------------------
 @_jit
 def _convexify(W, A, rows_active, floor, out, sigma, Ws, base, L):
@@ -616,7 +628,7 @@ def _convexify(W, A, rows_active, floor, out, sigma, Ws, base, L):
     for i in range(n):
         for j in range(n):
             scale = max(scale, abs(out[i, j]))
-    Ws[:] = out
+    _copy2(Ws, out)
     for i in range(m):
         norm = 0.0
         for j in range(n):
@@ -668,28 +680,12 @@ def _merit(geo, q, gap, n_general, tension, weight):
 
 
 @_jit
-def _workspace(n, ng):
-    """The scratch arrays of :func:`_newton_step` for n joints and ng sphere and palm rows."""
-    m = ng + 2 * n
-    A = np.zeros((m, n))
-    for k in range(n):  # the joint-limit rows never change
-        A[ng + k, k] = 1.0
-        A[ng + n + k, k] = -1.0
-    floats = (np.empty(n), np.empty((n, n)), A, np.empty(m), np.empty((n, n)), np.empty(m), np.empty(n), np.empty(m),
-              np.empty((n, n)), np.empty(m), np.empty((n, n)), np.empty((n + m, n + m)), np.empty(n + m), np.empty(n + m))
-    flags = (np.empty(m, dtype=np.bool_), np.empty(m, dtype=np.bool_), np.empty(m, dtype=np.bool_))
-    return floats, flags, np.empty(m, dtype=np.int64)
+def _linearise(geo, q, gap, grad, hess, tension, multipliers, active, grad_u, W, A, b, grazing, near):
+    """The QP of the SQP step at pose q: fills grad_u (n,), W (n, n), A (m, n), b (m,), grazing and near (m,) bool.
 
-
-@_jit
-def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, lam, act, ws):
-    """The SQP step at pose q; fills step (n,), lam (m,), act (m,); returns (feasible, relative residual).
-
-    ``ws`` is a :func:`_workspace`.
+    ``multipliers`` and ``active`` (m,): the SQP's last ones (a grazing row's are cleared). Returns the
+    eigenvalue floor of the convexified Hessian.
     """
-    floats, flags, rows = ws
-    grad_u, W, A, b, H, sigma, g_aug, qp_u, Ws, base, L, M, rhs, sol = floats
-    near, work, corrected = flags
     n = len(q)
     ng = len(gap)
     m = ng + 2 * n
@@ -700,9 +696,9 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
         norm = 0.0
         for k in range(n):
             norm += grad[i, k] * grad[i, k]
-        grazing = norm <= GRAZING_GRADIENT * GRAZING_GRADIENT and gap[i] >= 0.0
-        work[i] = grazing
-        if grazing:
+        graze = norm <= GRAZING_GRADIENT * GRAZING_GRADIENT and gap[i] >= 0.0
+        grazing[i] = graze
+        if graze:
             multipliers[i] = 0.0
             active[i] = False
     W[:] = 0.0
@@ -719,7 +715,7 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
             A[i, k] = grad[i, k]
         b[i] = -gap[i]
     for i in range(n):
-        if work[i]:  # a grazing row reads 0 >= -1: always satisfied, never active
+        if grazing[i]:  # a grazing row reads 0 >= -1: always satisfied, never active
             for k in range(n):
                 A[i, k] = 0.0
             b[i] = -1.0
@@ -737,13 +733,23 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
     smallest_k = np.inf
     for k in range(n):
         smallest_k = min(smallest_k, geo.stiffness[k])
-    _convexify(W, A, near, 1e-6 * smallest_k, H, sigma, Ws, base, L)
-    g_aug[:] = grad_u
-    for i in range(m):
+    return 1e-6 * smallest_k
+
+
+@_jit
+def _augmented_gradient(grad_u, sigma, A, b, g_aug):
+    """g_aug (n,) = grad_u - sum_i sigma_i b_i A_i: the gradient that goes with the augmented Hessian."""
+    _copy1(g_aug, grad_u)
+    for i in range(len(b)):
         if sigma[i] != 0.0:
-            for k in range(n):
+            for k in range(len(grad_u)):
                 g_aug[k] -= sigma[i] * b[i] * A[i, k]
-    feasible = _solve_qp(H, g_aug, A, b, active, step, qp_u, act, work, corrected, rows, M, rhs, sol)
+
+
+@_jit
+def _step_multipliers(geo, tension, grad_u, A, b, sigma, step, qp_u, act, lam):
+    """The SQP multipliers lam (m,) of the QP's solution (step (n,), qp_u, act (m,)); returns the relative residual."""
+    n, m = len(step), len(b)
     for i in range(m):
         if act[i]:
             ax = 0.0
@@ -763,19 +769,23 @@ def _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, la
         worst = max(worst, abs(res))
         top_t = max(top_t, abs(tension * geo.pulley_radii[k]))
         top_s = max(top_s, abs(grad_u[k] + tension * geo.pulley_radii[k]))
-    return feasible, worst / max(max(top_t, top_s), 1e-300)
+    return worst / max(max(top_t, top_s), 1e-300)
 
 
-@_jit
-def _solve_point(geo, palm, center, radius, max_step, tensions, out_q, out_force, out_moment, out_count,
-                 out_status, out_iterations, out_depth):  # fmt: skip
-    """Every level of one feasible point, by continuation from rest; fills row ``[level]`` of each output."""
+@_entry
+def solve_block(geo, palm, centers, todo, radius, max_step, tensions, q_out, force, moment, count, status, iterations, depth):
+    """Solve the points ``todo`` (indices into ``centers`` and the outputs), one after the other.
+
+    Each point: every level by continuation from rest, filling row ``[point, level]`` of each
+    output. A point's numbers depend on its own inputs only (the scratch arrays are written
+    before they are read, the state is reset for each point).
+    """
     n = len(geo.lengths)
     ng = n + len(palm.phalanx)
     m = ng + 2 * n
     kin = np.zeros((6, n + 1, 2))
     local = np.zeros(7)
-    q = geo.rest.copy()
+    q = np.empty(n)
     gap = np.empty(ng)
     grad = np.empty((ng, n))
     hess = np.empty((ng, n, n))
@@ -787,101 +797,126 @@ def _solve_point(geo, palm, center, radius, max_step, tensions, out_q, out_force
     t_hess = np.empty((ng, n, n))
     t_normal = np.empty((n, 3))
     t_point = np.empty((n, 3))
-    _evaluate(geo, palm, center, radius, q, gap, grad, hess, normal, point, kin, local)
-    multipliers = np.zeros(m)
-    active = np.zeros(m, dtype=np.bool_)
+    multipliers = np.empty(m)
+    active = np.empty(m, dtype=np.bool_)
     step = np.empty(n)
     lam = np.empty(m)
     act = np.empty(m, dtype=np.bool_)
-    ws = _workspace(n, ng)
-    for level in range(len(tensions)):
-        tension = tensions[level]
-        converged = False
-        iterations = 0
-        weight = 1.0
-        previous = np.inf
-        for _ in range(MAX_ITERATIONS):
-            iterations += 1
-            feasible, residual = _newton_step(geo, q, gap, grad, hess, tension, multipliers, active, step, lam, act, ws)
-            size = 0.0
-            for k in range(n):
-                size = max(size, abs(step[k]))
-            small = (size <= STEP_TOLERANCE) or ((size <= NOISE_STEP) and (size > 0.1 * previous))
-            done = feasible and small and residual <= ACCEPT_RESIDUAL
-            if feasible and small and not done:  # a spoiled Hessian: restart from the springs alone
-                for i in range(m):
-                    lam[i] = 0.0
-                    act[i] = False
-            for i in range(m):
-                multipliers[i] = lam[i]
-                active[i] = act[i]
-            previous = size
-            if done:
-                converged = True
-            if not feasible or done:
-                break
-            displacement = 0.0
-            for k in range(n):
-                displacement += abs(step[k]) * geo.reach[k]
-            least_gap = np.inf
-            for j in range(n):
-                least_gap = min(least_gap, gap[j])
-            allowed = max(max_step, 0.9 * least_gap)
-            alpha = min(1.0, allowed / displacement)
-            top = -np.inf
-            for i in range(ng):
-                top = max(top, lam[i])
-            weight = max(weight, 2.0 * top + 1.0)
-            merit0 = _merit(geo, q, gap, ng, tension, weight)
-            for attempt in range(LINE_SEARCH_HALVINGS + 1):
-                for k in range(n):
-                    t_q[k] = min(max(q[k] + alpha * step[k], geo.lower[k]), geo.upper[k])
-                _evaluate(geo, palm, center, radius, t_q, t_gap, t_grad, t_hess, t_normal, t_point, kin, local)
-                accept = alpha * size < NEWTON_ZONE
-                if not accept:
-                    accept = _merit(geo, t_q, t_gap, ng, tension, weight) <= merit0
-                if accept or attempt == LINE_SEARCH_HALVINGS:
-                    q[:] = t_q
-                    gap[:] = t_gap
-                    grad[:] = t_grad
-                    hess[:] = t_hess
-                    normal[:] = t_normal
-                    point[:] = t_point
-                    break
-                alpha *= 0.5
-        # the level's answer
-        fx, fy, fz = 0.0, 0.0, 0.0
-        mx, my, mz = 0.0, 0.0, 0.0
-        count = 0
-        for j in range(n):
-            lj = multipliers[j]
-            if lj > CONTACT_FORCE_THRESHOLD:
-                count += 1
-            px, py, pz = lj * normal[j, 0], lj * normal[j, 1], lj * normal[j, 2]
-            fx += px
-            fy += py
-            fz += pz
-            ax, ay, az = point[j, 0] - center[0], point[j, 1] - center[1], point[j, 2] - center[2]
-            mx += ay * pz - az * py
-            my += az * px - ax * pz
-            mz += ax * py - ay * px
-        if count == 0:  # no phalanx pushes: no contact, zero force (as the MuJoCo engine reports it)
-            fx, fy, fz, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        depth = 0.0
-        for i in range(ng):
-            depth = max(depth, -gap[i])
-        out_q[level] = q
-        out_force[level, 0], out_force[level, 1], out_force[level, 2] = fx, fy, fz
-        out_moment[level, 0], out_moment[level, 1], out_moment[level, 2] = mx, my, mz
-        out_count[level] = count
-        out_status[level] = 0 if converged and count > 0 else (2 if converged else 1)
-        out_iterations[level] = iterations
-        out_depth[level] = depth
-
-
-@_jit
-def solve_block(geo, palm, centers, todo, radius, max_step, tensions, q, force, moment, count, status, iterations, depth):
-    """Solve the points ``todo`` (indices into ``centers`` and the outputs), one after the other."""
+    # the SQP step's arrays: the QP (gradient, Hessian, rows A x >= b) and the solvers' scratch
+    grad_u, W, H, Ws, L = np.empty(n), np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    A = np.zeros((m, n))
+    for k in range(n):  # the joint-limit rows never change
+        A[ng + k, k] = 1.0
+        A[ng + n + k, k] = -1.0
+    b, sigma, qp_u, base = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    g_aug = np.empty(n)
+    M, rhs, sol = np.empty((n + m, n + m)), np.empty(n + m), np.empty(n + m)
+    near, work, corrected = np.empty(m, dtype=np.bool_), np.empty(m, dtype=np.bool_), np.empty(m, dtype=np.bool_)
+    rows = np.empty(m, dtype=np.int64)
+    center = np.empty(3)
     for p in todo:
-        _solve_point(geo, palm, centers[p], radius, max_step, tensions, q[p], force[p], moment[p], count[p], status[p],
-                     iterations[p], depth[p])  # fmt: skip
+        _copy1(center, centers[p])
+        kin[:] = 0.0
+        local[:] = 0.0
+        _copy1(q, geo.rest)
+        _evaluate(geo, palm, center, radius, q, gap, grad, hess, normal, point, kin, local)
+        multipliers[:] = 0.0
+        active[:] = False
+        for level in range(len(tensions)):
+            tension = tensions[level]
+            converged = False
+            n_iter = 0
+            weight = 1.0
+            previous = np.inf
+            for _ in range(MAX_ITERATIONS):
+                n_iter += 1
+                # the SQP step: the QP at q, convexified, solved on the guessed active set (corrected up to
+                # _QP_UPDATES times, as solve_qp_batch), else by the dual method
+                floor = _linearise(geo, q, gap, grad, hess, tension, multipliers, active, grad_u, W, A, b, work, near)
+                _convexify(W, A, near, floor, H, sigma, Ws, base, L)
+                _augmented_gradient(grad_u, sigma, A, b, g_aug)
+                _copy1(work, active)
+                feasible = False
+                for _update in range(_QP_UPDATES + 1):
+                    if _solve_on_active_set(H, g_aug, A, b, work, step, qp_u, corrected, rows, M, rhs, sol):
+                        _copy1(act, work)
+                        feasible = True
+                        break
+                    _copy1(work, corrected)
+                if not feasible:
+                    feasible = _solve_dual(H, g_aug, A, b, step, qp_u, act)
+                residual = _step_multipliers(geo, tension, grad_u, A, b, sigma, step, qp_u, act, lam)
+                size = 0.0
+                for k in range(n):
+                    size = max(size, abs(step[k]))
+                small = (size <= STEP_TOLERANCE) or ((size <= NOISE_STEP) and (size > 0.1 * previous))
+                done = feasible and small and residual <= ACCEPT_RESIDUAL
+                if feasible and small and not done:  # a spoiled Hessian: restart from the springs alone
+                    for i in range(m):
+                        lam[i] = 0.0
+                        act[i] = False
+                for i in range(m):
+                    multipliers[i] = lam[i]
+                    active[i] = act[i]
+                previous = size
+                if done:
+                    converged = True
+                if not feasible or done:
+                    break
+                displacement = 0.0
+                for k in range(n):
+                    displacement += abs(step[k]) * geo.reach[k]
+                least_gap = np.inf
+                for j in range(n):
+                    least_gap = min(least_gap, gap[j])
+                allowed = max(max_step, 0.9 * least_gap)
+                alpha = min(1.0, allowed / displacement)
+                top = -np.inf
+                for i in range(ng):
+                    top = max(top, lam[i])
+                weight = max(weight, 2.0 * top + 1.0)
+                merit0 = _merit(geo, q, gap, ng, tension, weight)
+                for attempt in range(LINE_SEARCH_HALVINGS + 1):
+                    for k in range(n):
+                        t_q[k] = min(max(q[k] + alpha * step[k], geo.lower[k]), geo.upper[k])
+                    _evaluate(geo, palm, center, radius, t_q, t_gap, t_grad, t_hess, t_normal, t_point, kin, local)
+                    accept = alpha * size < NEWTON_ZONE
+                    if not accept:
+                        accept = _merit(geo, t_q, t_gap, ng, tension, weight) <= merit0
+                    if accept or attempt == LINE_SEARCH_HALVINGS:
+                        _copy1(q, t_q)
+                        _copy1(gap, t_gap)
+                        _copy2(grad, t_grad)
+                        _copy3(hess, t_hess)
+                        _copy2(normal, t_normal)
+                        _copy2(point, t_point)
+                        break
+                    alpha *= 0.5
+            # the level's answer
+            fx, fy, fz = 0.0, 0.0, 0.0
+            mx, my, mz = 0.0, 0.0, 0.0
+            touching = 0
+            for j in range(n):
+                lj = multipliers[j]
+                if lj > CONTACT_FORCE_THRESHOLD:
+                    touching += 1
+                px, py, pz = lj * normal[j, 0], lj * normal[j, 1], lj * normal[j, 2]
+                fx += px
+                fy += py
+                fz += pz
+                ax, ay, az = point[j, 0] - center[0], point[j, 1] - center[1], point[j, 2] - center[2]
+                mx += ay * pz - az * py
+                my += az * px - ax * pz
+                mz += ax * py - ay * px
+            if touching == 0:  # no phalanx pushes: no contact, zero force (as the MuJoCo engine reports it)
+                fx, fy, fz, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            deepest = 0.0
+            for i in range(ng):
+                deepest = max(deepest, -gap[i])
+            _copy1(q_out[p, level], q)
+            force[p, level, 0], force[p, level, 1], force[p, level, 2] = fx, fy, fz
+            moment[p, level, 0], moment[p, level, 1], moment[p, level, 2] = mx, my, mz
+            count[p, level] = touching
+            status[p, level] = 0 if converged and touching > 0 else (2 if converged else 1)
+            iterations[p, level] = n_iter
+            depth[p, level] = deepest
