@@ -22,6 +22,7 @@ that is not writable; ``NUMBA_CACHE_DIR`` overrides both); later processes load 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -51,7 +52,8 @@ _QP_MAX_CHANGES = 100  # solve_qp's default
 # numpy's error model: a division by zero gives inf or nan as in the NumPy reference, never an exception.
 # The helpers are compiled only as parts of solve_block (no Python or C entry points of their own, no cache
 # files: solve_block's cached machine code holds them); solve_block is the one entry point, cached.
-_jit = njit(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+_HELPER_OPTIONS: dict[str, Any] = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}  # numba options its stubs omit
+_jit = njit(nogil=True, error_model="numpy", **_HELPER_OPTIONS)
 _entry = njit(cache=True, nogil=True, error_model="numpy")
 
 
@@ -323,7 +325,7 @@ def _independent(A, rows, count, new):
     """Whether row ``new`` of A is independent of rows ``rows[:count]`` (the least-squares residual test of qp)."""
     n = A.shape[1]
     basis = np.zeros((count, n))
-    kept = 0
+    kept = np.int64(0)  # not a literal 0: one specialisation of the callees
     for i in range(count):
         v = A[rows[i]].copy()
         norm0 = math.sqrt(_dot(v, v))
@@ -488,7 +490,7 @@ def _solve_on_active_set(H, g, A, b, active, x, u, corrected, rows, M, rhs, sol)
     worst, least = _most_violated(A, b, x, n, active)
     violated = worst >= 0 and least < -FEASIBILITY_TOL
     if violated:
-        count = 0
+        count = np.int64(0)
         for i in range(m):
             if corrected[i]:
                 rows[count] = i
@@ -517,7 +519,7 @@ def _solve_dual(H, g, A, b, x, multipliers, active_out):
             s -= H_inv[i, j] * g[j]
         x[i] = s
     active = np.empty(m, dtype=np.int64)
-    n_active = 0
+    n_active = np.int64(0)  # not a literal 0: one specialisation of _lu_solve
     u = np.zeros(m + 1)
     u_plus = np.zeros(m + 1)
     is_active = np.zeros(m, dtype=np.bool_)
