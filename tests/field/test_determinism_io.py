@@ -7,6 +7,7 @@ import pytest
 
 from handeval import DesignError, force_field, load_field
 from handeval.field import FIELD_ENGINE, SettleSettings, build_field_model, grid_points, settle_levels
+from handeval.field.engine import START_OVERLAP_DEPTH, default_penetration_limit
 
 
 @pytest.fixture(scope="module")
@@ -30,6 +31,35 @@ def test_batch_threaded_and_single_are_bit_identical(paper_design, sample_points
         for i, single in enumerate(singles):
             np.testing.assert_array_equal(a[i], getattr(single, field.name)[0], err_msg=field.name)
 
+
+
+def test_points_starting_at_a_later_level_run_as_in_a_call_of_their_own(paper_design, sample_points):
+    # settle_levels(start_level=...): the whole hand's points simulated from rest and those continued from a
+    # later level run in one batch (handeval.field.hand); each must be bit-identical to its own call
+    model = build_field_model(paper_design, object_radius=0.04, finger=0, engine=FIELD_ENGINE)
+    tensions = np.linspace(5, 40, 4)[:, None]
+    settings = SettleSettings(nthread=2)
+    points = sample_points[:12]
+    ramp = settle_levels(model, points, tensions, settings)
+    later = np.arange(len(points)) % 3  # levels 0, 1, 2
+    start = np.where((later > 0)[:, None], ramp.qpos[np.arange(len(points)), np.maximum(later - 1, 0)], model.qpos0)
+    limit = default_penetration_limit(model)  # as the hand passes for the starts it continues from
+    mixed = settle_levels(
+        model, points, tensions, settings, initial_qpos=start, start_level=later,
+        start_overlap_depth=np.where(later > 0, limit, START_OVERLAP_DEPTH),
+    )
+    for first in (0, 1, 2):
+        rows = np.flatnonzero(later == first)
+        alone = settle_levels(
+            model, points[rows], tensions[first:], settings, initial_qpos=start[rows], start_overlap_depth=limit if first else START_OVERLAP_DEPTH
+        )
+        feasible = rows[mixed.status[rows, first] != 3]
+        for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+            np.testing.assert_array_equal(getattr(mixed, name)[rows, first:], getattr(alone, name), err_msg=name)
+            assert not getattr(mixed, name)[feasible, :first].any(), name  # the levels before are left empty
+        np.testing.assert_array_equal(mixed.timestep[rows], alone.timestep)
+    np.testing.assert_array_equal(mixed.force[later == 0], ramp.force[later == 0])  # from rest: the plain call's numbers
+    assert (mixed.contact_count[later > 0] > 0).any()
 
 def test_save_load_round_trip(paper_design, tmp_path):
     field = force_field(paper_design, object_radius=0.04, points="x=40:100:30mm,y=0mm,z=40:100:30mm", finger=0,

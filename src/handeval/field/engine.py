@@ -118,7 +118,9 @@ def default_penetration_limit(model: mujoco.MjModel) -> float:
     return 0.5 * min(sizes)
 
 
-def start_overlaps(model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarray, depth: float = START_OVERLAP_DEPTH) -> np.ndarray:
+def start_overlaps(
+    model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarray, depth: "float | np.ndarray" = START_OVERLAP_DEPTH
+) -> np.ndarray:
     """Which object positions overlap the hand (or palm) at the start pose.
 
     Parameters
@@ -134,19 +136,20 @@ def start_overlaps(model: mujoco.MjModel, positions: np.ndarray, qpos0: np.ndarr
     -------
     (n,) bool
         True where the sphere overlaps a finger geom or the palm deeper than
-        ``depth`` (m; default :data:`START_OVERLAP_DEPTH`).
+        ``depth`` (m, one for all or (n,) one per point; default :data:`START_OVERLAP_DEPTH`).
     """
     data = mujoco.MjData(model)
     obj = model.geom(OBJECT_GEOM).id
     others = [g for g in range(model.ngeom) if g != obj and model.geom_bodyid[g] != model.geom_bodyid[obj]]
     mocap = model.body_mocapid[model.body("object").id]
     out = np.zeros(len(positions), dtype=bool)
+    limits = np.broadcast_to(np.asarray(depth, dtype=float), (len(positions),))
     for i, (position, qpos) in enumerate(zip(positions, qpos0)):
         data.qpos[:] = qpos
         data.mocap_pos[mocap] = position
         mujoco.mj_kinematics(model, data)
         for g in others:
-            if mujoco.mj_geomDistance(model, data, g, obj, 0.0, None) < -depth:
+            if mujoco.mj_geomDistance(model, data, g, obj, 0.0, None) < -limits[i]:
                 out[i] = True
                 break
     return out
@@ -181,7 +184,8 @@ def settle_levels(
     *,
     initial_qpos: np.ndarray | None = None,
     progress: Callable[[int], None] | None = None,
-    start_overlap_depth: float = START_OVERLAP_DEPTH,
+    start_overlap_depth: "float | np.ndarray" = START_OVERLAP_DEPTH,
+    start_level: np.ndarray | None = None,
 ) -> SettleResult:
     """Settle a fixed object at each position through a ramp of tendon tensions.
 
@@ -203,9 +207,17 @@ def settle_levels(
         A caller iterating on the tension can restart from its last poses.
     progress : callable or None
         Called with the number of points finished, as they finish.
-    start_overlap_depth : float
+    start_overlap_depth : float or (n,) float
         A start pose whose object overlap is deeper than this is infeasible, m
         (a caller continuing from settled poses in contact passes the penetration limit).
+    start_level : (n,) int or None
+        The first level simulated at each point (default 0): a point with
+        ``start_level`` L > 0 starts at level L from its ``initial_qpos`` (the
+        settled pose of level L - 1, found by the caller), exactly as
+        ``settle_levels`` of that point alone with the levels ``tensions[L:]``
+        would run it; its levels before L are left empty (zeros) for the
+        caller (an infeasible start flags every level). Only the points that
+        start at level 0 share a free closing.
 
     Returns
     -------
@@ -230,17 +242,21 @@ def settle_levels(
     result.status[infeasible] = INFEASIBLE_START
     result.qpos[infeasible] = qpos0[infeasible][:, None, :]
     result.timestep[:] = model.opt.timestep
+    first = np.zeros(n, dtype=int) if start_level is None else np.asarray(start_level, dtype=int).reshape(n)
+    if ((first < 0) | (first >= n_levels)).any():
+        raise DesignError("start_level", "out of range", f"levels 0 to {n_levels - 1}")
     todo = np.flatnonzero(~infeasible)
     if progress is not None and infeasible.any():
         progress(int(infeasible.sum()))
     if len(todo) == 0:
         return result
-    runner = Scheduler(model, positions, tensions, qpos0, settings, limit, result, progress)
+    runner = Scheduler(model, positions, tensions, qpos0, settings, limit, result, progress, start_level=first)
     entry, simulated, main = None, 0, todo
-    if settings.share_free_closing and shares_free_closing(tensions[todo], qpos0[todo]):
-        entry, simulated = free_closing_entry(model, positions, tensions, qpos0, settings, limit, result, todo)
-        never = todo[entry.level[todo] >= n_levels]
-        main = todo[entry.level[todo] < n_levels]
+    sharing, later = todo[first[todo] == 0], todo[first[todo] > 0]
+    if settings.share_free_closing and shares_free_closing(tensions[sharing], qpos0[sharing]):
+        entry, simulated = free_closing_entry(model, positions, tensions, qpos0, settings, limit, result, sharing)
+        never = sharing[entry.level[sharing] >= n_levels]
+        main = np.concatenate([sharing[entry.level[sharing] < n_levels], later])
         if progress is not None and len(never):
             progress(len(never))
         for p in never:

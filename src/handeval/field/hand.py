@@ -55,7 +55,7 @@ from mujoco import batch as mjbatch
 
 from handeval.design.layout import finger_transforms
 from handeval.design.types import HandDesign
-from handeval.field.engine import SettleSettings, default_penetration_limit, settle_levels
+from handeval.field.engine import START_OVERLAP_DEPTH, SettleSettings, default_penetration_limit, settle_levels, start_overlaps
 from handeval.field.free_closing import FAR_AWAY, object_capsules
 from handeval.field.sensors import OBJECT_GEOM
 from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
@@ -458,31 +458,73 @@ def settle_hand(
     settled = np.isin(out.status, (CONVERGED, NO_CONTACT)) | ~before
     warm = coupled & (level >= 1) & settled.all(axis=1)
     report.warm_started = warm
-    whole = np.flatnonzero(coupled & ~warm)
-    if len(whole):
-        # from rest, on the hand model (its own shared free closing)
-        full = settle_levels(hand_model, positions[whole], per_level, hand_settings, progress=progress)
-        report.hand_steps += full.simulated_steps
-        for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
-            getattr(out, name)[whole] = getattr(full, name)
     # fingers that first meet at level L >= 1 after settled levels: the decomposed equilibrium of level
     # L - 1 is the whole hand's (no finger-finger force), so the hand continues from it at level L
-    # (at rest, the holding fingers pressing on the object within the penetration limit)
+    # (at rest, the holding fingers pressing on the object within the penetration limit); the others
+    # are simulated from rest. Both in one batch (settle_levels' start_level: each simulation runs as
+    # it would alone, so the numbers are those of one call per start level, in fewer batch calls),
+    # but a start level whose points all start from one pose: alone, they share a free closing.
     limit = settings.penetration_limit or default_penetration_limit(hand_model)
-    for first in np.unique(level[warm]).tolist():
-        rows = np.flatnonzero(warm & (level == first))
-        start = out.qpos[rows, first - 1]
+    separate = [first for first in np.unique(level[warm]).tolist() if _share_start(hand_model, positions, out, warm & (level == first), first, limit)]
+    together = np.flatnonzero(coupled & ~np.isin(level, separate) | coupled & ~warm)
+    start_level = np.where(warm[together], level[together], 0)
+    if len(together):
+        start = np.where(warm[together, None], out.qpos[together, np.maximum(start_level - 1, 0)], _rest_pose(hand_model))
         part = settle_levels(
-            hand_model, positions[rows], per_level[first:], hand_settings, initial_qpos=start, progress=progress,
-            start_overlap_depth=limit,
+            hand_model, positions[together], per_level, hand_settings, initial_qpos=start, progress=progress,
+            start_overlap_depth=np.where(start_level > 0, limit, START_OVERLAP_DEPTH), start_level=start_level,
         )
         report.hand_steps += part.simulated_steps
+        _merge_whole(out, part, together, start_level)
+    for first in separate:
+        rows = np.flatnonzero(warm & (level == first))
+        part = settle_levels(
+            hand_model, positions[rows], per_level[first:], hand_settings, initial_qpos=out.qpos[rows, first - 1],
+            progress=progress, start_overlap_depth=limit,
+        )
+        report.hand_steps += part.simulated_steps
+        shifted = SettleResult.empty(len(rows), n_levels, hand_model.nq)
         for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
-            getattr(out, name)[rows, first:] = getattr(part, name)
-        # a statics-settled level has no time step (0): the hand's is the point's then
-        out.timestep[rows] = np.where(out.timestep[rows] > 0, np.minimum(out.timestep[rows], part.timestep), part.timestep)
+            getattr(shifted, name)[:, first:] = getattr(part, name)
+        shifted.timestep[:] = part.timestep
+        _merge_whole(out, shifted, rows, np.full(len(rows), first))
     out.simulated_steps = report.finger_steps + report.hand_steps
     return report
+
+
+def _rest_pose(model: mujoco.MjModel) -> np.ndarray:
+    """(nq,) rad: the start pose of a simulation from rest (the ``rest`` keyframe, else qpos0), as settle_levels takes it."""
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "rest")
+    return model.key_qpos[key] if key >= 0 else model.qpos0
+
+
+def _share_start(hand_model, positions, out, rows, first, limit) -> bool:
+    """Whether the points ``rows`` (bool) continued from level ``first`` would share a free closing in a call of their own.
+
+    (Every feasible one starts from the same pose: settle_levels' shares_free_closing.)
+    """
+    idx = np.flatnonzero(rows)
+    start = out.qpos[idx, first - 1]
+    feasible = ~start_overlaps(hand_model, positions[idx], start, limit)
+    return bool(feasible.sum() > 1 and (start[feasible] == start[feasible][:1]).all())
+
+
+def _merge_whole(out: SettleResult, part: SettleResult, rows: np.ndarray, start_level: np.ndarray) -> None:
+    """Write the hand model's levels ``start_level`` onward of ``part`` (rows as ``rows``) into ``out``.
+
+    A point simulated from rest (start level 0) takes every level and the hand's
+    time step; one continued from level L >= 1 keeps its decomposed levels before
+    L, and its time step is the smaller of the two (a statics-settled level has
+    none, 0: the hand's is the point's then).
+    """
+    levels = np.arange(out.status.shape[1])[None, :] >= start_level[:, None]  # (k, n_levels)
+    for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
+        target, value = getattr(out, name), getattr(part, name)
+        mask = levels.reshape(levels.shape + (1,) * (value.ndim - 2))
+        target[rows] = np.where(mask, value, target[rows])
+    mine = out.timestep[rows]
+    warm = start_level > 0
+    out.timestep[rows] = np.where(warm, np.where(mine > 0, np.minimum(mine, part.timestep), part.timestep), part.timestep)
 
 
 def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions, settings, hand_settings, engine, radius, adr, report, rows) -> None:

@@ -78,11 +78,14 @@ class Scheduler:
     thread count.
     """
 
-    def __init__(self, model, positions, tensions, qpos0, settings, limit, result, progress, trace=None):
+    def __init__(self, model, positions, tensions, qpos0, settings, limit, result, progress, trace=None, start_level=None):
         self.model, self.positions, self.tensions, self.qpos0 = model, positions, tensions, qpos0
         self.settings, self.limit, self.result, self.progress, self.trace = settings, limit, result, progress, trace
         n, n_levels = tensions.shape[:2]
         self.n_levels = n_levels
+        # each point's first level (settle_levels' start_level): it starts there from qpos0, and only the
+        # points that start at level 0 take the free closing's entry
+        self.start_level = np.zeros(n, dtype=int) if start_level is None else start_level
         # releases a rerun of that level alone at the smaller step confirmed (the exact
         # statics lets go there too in ~95 % of the cases measured): kept, not rerun again
         self.confirmed = np.zeros((n, n_levels), dtype=bool)
@@ -116,7 +119,7 @@ class Scheduler:
         """Rerun point p from ``level`` at the model's step times ``factor`` (default: the retry's)."""
         if factor is None:
             factor = self.settings.retry_timestep_factor ** (iteration + 1)
-        start = self.qpos0[p] if level == 0 else self.result.qpos[p, level - 1]
+        start = self.qpos0[p] if level <= self.start_level[p] else self.result.qpos[p, level - 1]
         dt = self.model.opt.timestep * factor
         steps = int(np.ceil(self.settings.max_steps / factor))
         self.follow_ups.append(Task(_RERUN, p, level, self.n_levels, dt, steps, iteration, start, self._row()))
@@ -173,6 +176,7 @@ class Scheduler:
         free = entry.free
         close = np.abs(qpos[slots] - free.qpos[0, lv]).max(axis=1) <= REJOIN_TOLERANCE
         ok = close & (lv >= entry.near_level[p]) & (lv + 1 < self.n_levels) & entry.clean_after[lv]
+        ok &= self.start_level[p] == 0  # a point that starts later never took the free closing
         for s, row, at in zip(slots[ok], p[ok], lv[ok]):
             target, row = (self.result, row) if tasks[s].kind == _MAIN else (tasks[s].out, 0)
             for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
@@ -213,7 +217,7 @@ class Scheduler:
             if self.follow_ups:
                 return self.follow_ups.pop(0)
             p = int(pending.pop())  # fill asks for no more tasks than there are
-            lv = 0 if entry is None else int(entry.level[p])
+            lv = int(entry.level[p]) if entry is not None and self.start_level[p] == 0 else int(self.start_level[p])
             return Task(_MAIN, p, lv, self.n_levels, model.opt.timestep, settings.max_steps)
 
         def fill(slots) -> None:
@@ -226,7 +230,7 @@ class Scheduler:
             p = np.array([t.point for t in new])
             point[slots], kind[slots] = p, [t.kind for t in new]
             level[slots], stop[slots], cap[slots] = [t.level for t in new], [t.stop for t in new], [t.max_steps for t in new]
-            entered = np.array([t.kind == _MAIN and entry is not None for t in new])
+            entered = np.array([t.kind == _MAIN and entry is not None and self.start_level[t.point] == 0 for t in new])
             if entered.any():
                 assert entry is not None
                 batch.state[slots[entered]] = entry.states[entry.call[p[entered]]]
