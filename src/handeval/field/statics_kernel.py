@@ -74,15 +74,6 @@ def _copy2(dst, src):
             dst[i, j] = src[i, j]
 
 
-@_jit
-def _copy3(dst, src):
-    """dst[:] = src for (n, k, l) arrays."""
-    for i in range(dst.shape[0]):
-        for j in range(dst.shape[1]):
-            for k in range(dst.shape[2]):
-                dst[i, j, k] = src[i, j, k]
-
-
 # -- geometry (handeval.statics.geometry) ------------------------------------------------------------
 @_jit
 def _local_distance(shape, length, hd, hw, u, y, w, out):
@@ -667,14 +658,15 @@ def _convexify(W, A, rows_active, floor, out, sigma, Ws, base, L):
 
 
 @_jit
-def _merit(geo, q, gap, n_general, tension, weight):
+def _merit(stiffness, springref, pulley_radii, q, gap, n_general, tension, weight):
+    """The line search's merit at pose q (n,): spring energy - tendon work + weight x the sphere and palm overlap."""
     n = len(q)
     energy = 0.0
     work = 0.0
     for j in range(n):
-        d = q[j] - geo.springref[j]
-        energy += geo.stiffness[j] * d * d
-        work += q[j] * geo.pulley_radii[j]
+        d = q[j] - springref[j]
+        energy += stiffness[j] * d * d
+        work += q[j] * pulley_radii[j]
     violation = 0.0
     for i in range(n_general):
         violation += max(-gap[i], 0.0)
@@ -877,21 +869,21 @@ def solve_block(geo, palm, centers, todo, radius, max_step, tensions, q_out, for
                 for i in range(ng):
                     top = max(top, lam[i])
                 weight = max(weight, 2.0 * top + 1.0)
-                merit0 = _merit(geo, q, gap, ng, tension, weight)
+                merit0 = _merit(geo.stiffness, geo.springref, geo.pulley_radii, q, gap, ng, tension, weight)
                 for attempt in range(LINE_SEARCH_HALVINGS + 1):
                     for k in range(n):
                         t_q[k] = min(max(q[k] + alpha * step[k], geo.lower[k]), geo.upper[k])
                     _evaluate(geo, palm, center, radius, t_q, t_gap, t_grad, t_hess, t_normal, t_point, kin, local)
                     accept = alpha * size < NEWTON_ZONE
                     if not accept:
-                        accept = _merit(geo, t_q, t_gap, ng, tension, weight) <= merit0
-                    if accept or attempt == LINE_SEARCH_HALVINGS:
-                        _copy1(q, t_q)
-                        _copy1(gap, t_gap)
-                        _copy2(grad, t_grad)
-                        _copy3(hess, t_hess)
-                        _copy2(normal, t_normal)
-                        _copy2(point, t_point)
+                        accept = _merit(geo.stiffness, geo.springref, geo.pulley_radii, t_q, t_gap, ng, tension, weight) <= merit0
+                    if accept or attempt == LINE_SEARCH_HALVINGS:  # the trial becomes the pose (the arrays swap roles)
+                        q, t_q = t_q, q
+                        gap, t_gap = t_gap, gap
+                        grad, t_grad = t_grad, grad
+                        hess, t_hess = t_hess, hess
+                        normal, t_normal = t_normal, normal
+                        point, t_point = t_point, point
                         break
                     alpha *= 0.5
             # the level's answer
