@@ -16,6 +16,21 @@ if platform.machine() in ("x86_64", "AMD64"):
 
 import pytest  # noqa: E402
 
+
+def pytest_configure(config):
+    """Under pytest-xdist, compile the exact-statics kernel once, in the controller, before the workers start.
+
+    Numba caches the compiled kernel (~90 s CPU) on disk. Without this, on a fresh
+    checkout every worker, and every subprocess a test starts before the cache
+    exists, compiles it again. A run without xdist compiles it at its first use.
+    """
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    from handeval import load_design
+    from handeval.field.statics_engine import prepare_statics_kernel
+
+    prepare_statics_kernel(load_design(EXAMPLES / "paper_hand.toml"))
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 

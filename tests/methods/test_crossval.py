@@ -18,7 +18,9 @@ from handeval.methods.pullout import PULLED_OUT, PullSettings
 
 # A tiny grid for CI: 3 x 3 x 2 starts at 20 mm (12 simulated with the mirror).
 TINY = SuiteGrid(spacing=0.02, half_width=0.02, height=0.02)
-# The case of the tiny suite that is dumped and also run in method 1's quasi-static mode.
+# The suite's cases run at the tiny size in CI: one per phalanx shape and friction (the whole suite is bench/crossval.py).
+TINY_CASES = (0, 1, 5, 6)
+# The case of the tiny suite that is dumped and also run in method 1's quasi-static mode (index into the suite).
 DUMPED = 0
 
 
@@ -47,13 +49,19 @@ def tiny_dump(tmp_path_factory):
 def tiny_results(suite, tiny_dump):
     _, cases = suite
     # case DUMPED (frictionless: its quasi-static mode is the cheapest) also runs method 1's quasi-static mode
-    return [run_case(case, TINY, dump=tiny_dump if i == DUMPED else None, quasi_static=i == DUMPED)
-            for i, case in enumerate(cases)]
+    return [run_case(cases[i], TINY, dump=tiny_dump if i == DUMPED else None, quasi_static=i == DUMPED)
+            for i in TINY_CASES]
+
+
+def test_the_tiny_cases_cover_every_shape_and_friction(suite):
+    _, cases = suite
+    covered = {(cases[i].design.finger.phalanges[0].shape, cases[i].friction) for i in TINY_CASES}
+    assert covered == {(shape, mu) for shape in ("cylinder", "box") for mu in (0.0, 0.5)}
 
 
 def test_the_suite_runs_at_a_tiny_size(suite, tiny_results):
     _, cases = suite
-    assert [r["name"] for r in tiny_results] == [c.name for c in cases]
+    assert [r["name"] for r in tiny_results] == [cases[i].name for i in TINY_CASES]
     for res in tiny_results:
         assert res["points"] == 18 and res["simulated_starts"] == 12
         assert sum(res["method1_outcomes"].values()) == res["points"]
@@ -68,7 +76,7 @@ def test_the_suite_runs_at_a_tiny_size(suite, tiny_results):
                 assert set(r[side]) == set(DISAGREEMENT_PLACES)
     summary = suite_summary(tiny_results)
     for reading in ("stable", "paper", "stable-ramp"):  # against method 1 in water: every case
-        assert summary[reading]["frictionless"]["cases"] + summary[reading]["friction"]["cases"] == len(cases)
+        assert summary[reading]["frictionless"]["cases"] + summary[reading]["friction"]["cases"] == len(TINY_CASES)
 
 
 def test_a_dumped_case_gives_the_same_readings_without_simulating(suite, tiny_results, tiny_dump):
@@ -76,13 +84,13 @@ def test_a_dumped_case_gives_the_same_readings_without_simulating(suite, tiny_re
     from handeval.methods.compare import region_comparison
 
     _, cases = suite
-    case, arrays = cases[DUMPED], np.load(tiny_dump)
+    case, arrays, result = cases[DUMPED], np.load(tiny_dump), tiny_results[TINY_CASES.index(DUMPED)]
     assert arrays["force"].shape == (18, arrays["valid"].shape[1], 3) and float(arrays["friction"]) == case.friction
     for goal in ("stable", "paper"):
         cmp = region_comparison(case.design, case.radius, arrays["points"], arrays["outcome"], arrays["force"][:, -1],
                                 arrays["valid"][:, -1], goal=goal, friction=case.friction,
                                 held_on_palm=arrays["held_on_palm"])
-        reading = tiny_results[DUMPED]["readings"][goal]
+        reading = result["readings"][goal]
         assert cmp.method1_volume * 1e6 == pytest.approx(reading["method1_volume_cm3"], abs=1e-9)
         assert cmp.method3_volume * 1e6 == pytest.approx(reading["method3_volume_cm3"], abs=1e-9)
 
@@ -90,7 +98,7 @@ def test_a_dumped_case_gives_the_same_readings_without_simulating(suite, tiny_re
 def test_the_quasi_static_mode_is_compared_too(tiny_results):
     """With quasi_static, the readings are computed against method 1's quasi-static mode as well, and method 1's
     two modes are compared with each other under each goal."""
-    res = tiny_results[DUMPED]
+    res = tiny_results[TINY_CASES.index(DUMPED)]
     assert set(res["readings_quasi_static"]) == set(res["readings"]) == {"stable", "paper", "stable-ramp"}
     assert sum(res["method1_quasi_static_outcomes"].values()) == res["points"]
     assert set(res["method1_modes"]) == {"stable", "paper"}
@@ -99,7 +107,8 @@ def test_the_quasi_static_mode_is_compared_too(tiny_results):
         assert modes["water_cm3"] <= res["readings"][goal]["method1_volume_cm3"] + 1e-9
         assert modes["quasi_static_cm3"] <= res["readings_quasi_static"][goal]["method1_volume_cm3"] + 1e-9
         assert modes["nothing_to_compare"] == math.isnan(modes["jaccard"])
-    assert "readings_quasi_static" not in tiny_results[1] and "method1_modes" not in tiny_results[1]
+    assert all("readings_quasi_static" not in r and "method1_modes" not in r
+               for i, r in zip(TINY_CASES, tiny_results) if i != DUMPED)
     summary = suite_summary(tiny_results)
     assert summary["stable / quasi-static"]["frictionless"]["cases"] == 1
     assert summary["method 1 modes / stable"]["frictionless"]["cases"] == 1
@@ -113,7 +122,8 @@ def test_a_dump_is_reused_only_for_its_own_case(suite, tiny_results, tiny_dump):
     again = run_case(cases[DUMPED], TINY, reuse=tiny_dump, quasi_static=True)
     assert again["seconds"] == {}
     for label in ("readings", "readings_quasi_static", "method1_modes"):
-        assert json.dumps(again[label], sort_keys=True) == json.dumps(tiny_results[DUMPED][label], sort_keys=True)
+        assert json.dumps(again[label], sort_keys=True) == json.dumps(tiny_results[TINY_CASES.index(DUMPED)][label],
+                                                                      sort_keys=True)
     other = cases[1]
     assert other.friction != cases[DUMPED].friction
     with pytest.raises(DesignError, match="reuse"):
