@@ -6,7 +6,18 @@ import json
 
 from handeval.analysis.paper_run import _jsonable
 from handeval.analysis.readings_run import best_variant, evidence, judge, verdict_rows
-from handeval.report.findings import AGREES, BOX_MUCH_LARGER, BOX_ONLY, DISAGREES, NEITHER, RATIO, box_ratio
+from handeval.report.findings import (
+    AGREES,
+    BOX_MUCH_LARGER,
+    BOX_ONLY,
+    DISAGREES,
+    NEITHER,
+    RATIO,
+    UNCHECKED,
+    best_spacings,
+    box_ratio,
+    orientation_effect,
+)
 
 
 def _rows(volumes: dict[tuple[str, float], dict[float, float]]) -> list[dict]:
@@ -32,13 +43,17 @@ def test_box_only_has_no_ratio_and_does_not_agree():
     assert "box acquires, cylinder does not (80.0 / 0.0 cm^3)" in text and "degenerate" in text
 
 
-def test_a_ratio_agrees_or_not_by_the_threshold_and_neither_disagrees():
+def test_a_ratio_agrees_or_not_by_the_threshold_and_neither_cannot_be_checked():
     big = box_ratio(_rows({("cylinder", 40.0): {30.0: 10.0}, ("box", 40.0): {30.0: 10.0 * BOX_MUCH_LARGER}}))
     assert big["per_radius"][40.0]["outcome_best"] == RATIO and big["agrees"] and big["verdict"] == AGREES
     small = box_ratio(_rows({("cylinder", 40.0): {30.0: 10.0}, ("box", 40.0): {30.0: 11.0}}))
     assert small["per_radius"][40.0]["ratio_best"] == 1.1 and not small["agrees"] and small["verdict"] == DISAGREES
     none = box_ratio(_rows({("cylinder", 40.0): {30.0: 0.0}, ("box", 40.0): {30.0: 0.0}}))
-    assert none["per_radius"][40.0]["outcome_best"] == NEITHER and none["verdict"] == DISAGREES
+    assert none["per_radius"][40.0]["outcome_best"] == NEITHER and none["verdict"] == UNCHECKED
+    # neither acquiring at one radius beside a ratio below the threshold at another: that disagrees
+    part = box_ratio(_rows({("cylinder", 20.0): {30.0: 0.0}, ("box", 20.0): {30.0: 0.0},
+                            ("cylinder", 40.0): {30.0: 10.0}, ("box", 40.0): {30.0: 11.0}}))
+    assert part["verdict"] == DISAGREES
     # one radius box-only beside one below the threshold: that disagrees
     mixed = box_ratio(_rows({("cylinder", 20.0): {30.0: 0.0}, ("box", 20.0): {30.0: 5.0},
                              ("cylinder", 40.0): {30.0: 10.0}, ("box", 40.0): {30.0: 11.0}}))
@@ -64,3 +79,15 @@ def test_the_best_pick_prefers_a_real_ratio_and_the_table_says_box_only():
     table = {(r["reading"], r["finding"]): r for r in verdict_rows(verdicts)}
     assert table[("as-written", "box")]["verdict"] == BOX_ONLY and table[("as-written", "box")]["agrees"] is False
     assert table[("sizes-are-diameters", "box")]["verdict"] == AGREES
+
+
+def test_findings_without_any_region_cannot_be_checked_and_never_disagree():
+    """Every cylinder region empty: no best spacing and no spread over theta, so findings 1 and 2 are unchecked,
+    not "disagrees"; one region somewhere gives both a verdict again."""
+    empty = [{"series": "cylinder", "radius_mm": 40.0, "theta_deg": t, "s_mm": s, "volume_cm3": 0.0}
+             for t in (100.0, 120.0) for s in (30.0, 60.0)]
+    assert best_spacings(empty)["verdict"] == UNCHECKED and not best_spacings(empty)["agrees"]
+    assert orientation_effect(empty)["verdict"] == UNCHECKED and not orientation_effect(empty)["agrees"]
+    one = [dict(r, volume_cm3=5.0) if (r["theta_deg"], r["s_mm"]) == (120.0, 60.0) else r for r in empty]
+    assert best_spacings(one)["verdict"] == DISAGREES  # best s 60 mm, outside 30-50 mm
+    assert orientation_effect(one)["verdict"] == DISAGREES  # 0 and 5 cm^3 over theta: spread 200 %

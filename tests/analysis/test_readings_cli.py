@@ -41,7 +41,7 @@ def test_every_reading_goal_and_finding_has_a_verdict(readings_run):
     assert {(row["reading"], row["goal"], row["finding"]) for row in rows} == expected
     assert len(rows) == len(expected)
     assert all(row["agrees"] in ("true", "false") and row["evidence"] for row in rows)
-    assert all(row["verdict"] in ("agrees", "disagrees", "box only") for row in rows)
+    assert all(row["verdict"] in ("agrees", "disagrees", "box only", "cannot be checked") for row in rows)
     json.loads((readings_run / "readings.json").read_text(), parse_constant=_no_constant)  # strict JSON: no Infinity/NaN
 
 

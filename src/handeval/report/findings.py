@@ -19,6 +19,10 @@ thresholds that turn a number into "agrees" are named constants here.
    cylinder does not") or :data:`NEITHER`, its ratio is None (``null`` in
    JSON), and the finding does not agree; when every other radius agrees it is
    :data:`BOX_ONLY` rather than "disagrees" (:func:`verdict`).
+
+A finding with no data to judge (every region empty: no best spacing, no
+spread over theta, neither series acquiring) is :data:`UNCHECKED`, never
+"disagrees": an empty region says nothing about the paper's claim.
 """
 
 from __future__ import annotations
@@ -37,8 +41,8 @@ BOX_THETA_DEG = 120.0
 
 #: Outcomes of finding 3 at one radius: a ratio (the cylinder acquires), only the box acquires, neither does.
 RATIO, BOX_ONLY, NEITHER = "ratio", "box only", "neither"
-#: Verdicts of a finding (:func:`verdict`); BOX_ONLY is finding 3's third one.
-AGREES, DISAGREES = "agrees", "disagrees"
+#: Verdicts of a finding (:func:`verdict`); BOX_ONLY is finding 3's third one; UNCHECKED: no data to judge it.
+AGREES, DISAGREES, UNCHECKED = "agrees", "disagrees", "cannot be checked"
 
 
 def _values(rows: Sequence[dict[str, Any]], key: str) -> list[float]:
@@ -86,7 +90,9 @@ def best_spacings(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> d
                    "score": {float(s): float(v) for s, v in zip(spacings_all, score)}}
     lo, hi = PAPER_BEST_SPACING_MM
     agrees = overall is not None and lo <= overall["best_s_mm"] <= hi
-    return {"per_radius": per_radius, "overall": overall, "paper_range_mm": [lo, hi], "agrees": bool(agrees)}
+    said = UNCHECKED if overall is None else (AGREES if agrees else DISAGREES)
+    return {"per_radius": per_radius, "overall": overall, "paper_range_mm": [lo, hi], "agrees": bool(agrees),
+            "verdict": said}
 
 
 def orientation_effect(rows: Sequence[dict[str, Any]], series: str = "cylinder") -> dict[str, Any]:
@@ -109,12 +115,15 @@ def orientation_effect(rows: Sequence[dict[str, Any]], series: str = "cylinder")
             "weak": bool(not math.isnan(spread) and spread <= ORIENTATION_WEAK_SPREAD),
         }
     weak = sum(v["weak"] for v in per_radius.values())
+    agrees = bool(per_radius and weak > len(per_radius) / 2)
+    judged = any(not math.isnan(v["spread"]) for v in per_radius.values())
     return {
         "per_radius": per_radius,
         "weak_count": int(weak),
         "radii": len(per_radius),
         "threshold": ORIENTATION_WEAK_SPREAD,
-        "agrees": bool(per_radius and weak > len(per_radius) / 2),
+        "agrees": agrees,
+        "verdict": (AGREES if agrees else DISAGREES) if judged else UNCHECKED,
     }
 
 
@@ -160,10 +169,12 @@ def box_ratio(rows: Sequence[dict[str, Any]], cylinder: str = "cylinder", box: s
         said = BOX_ONLY
         reason = (f"the box acquires and the cylinder does not (0 cm^3) at r {', '.join(f'{r:g}' for r in box_only)} mm: "
                   "no ratio; the finding holds only in that degenerate sense")
+    elif not per_radius or all(v["outcome_best"] == NEITHER for v in per_radius.values()):
+        said = UNCHECKED
+        reason = "neither series acquires at any radius" if per_radius else "no radius with both series"
     else:
         said = DISAGREES
-        reason = (f"box/cylinder below {BOX_MUCH_LARGER:g}, or neither acquires, at some radius"
-                  if per_radius else "no radius with both series")
+        reason = f"box/cylinder below {BOX_MUCH_LARGER:g}, or neither acquires, at some radius"
     return {
         "per_radius": per_radius,
         "threshold": BOX_MUCH_LARGER,
@@ -185,7 +196,7 @@ def _ratio(box: float, cylinder: float) -> tuple[float | None, str]:
 
 
 def verdict(data: dict[str, Any]) -> str:
-    """A finding's verdict in one word: :data:`AGREES`, :data:`DISAGREES`, or (finding 3) :data:`BOX_ONLY`."""
+    """A finding's verdict: :data:`AGREES`, :data:`DISAGREES`, :data:`UNCHECKED` or (finding 3) :data:`BOX_ONLY`."""
     if "verdict" in data:
         return str(data["verdict"])
     return AGREES if data["agrees"] else DISAGREES

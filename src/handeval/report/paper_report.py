@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from handeval.report.findings import BOX_ONLY, NEITHER
+from handeval.report.findings import AGREES, BOX_ONLY, NEITHER, UNCHECKED, verdict
 from handeval.report.table import select
 
 
@@ -38,8 +38,14 @@ def _ratio_cell(ratio: float | None, outcome: str) -> str:
     return _f(ratio, 2)
 
 
-def _yes(flag: bool) -> str:
-    return "**agrees**" if flag else "**does not agree**"
+def _said(finding: dict[str, Any]) -> str:
+    """A finding's verdict (:func:`handeval.report.findings.verdict`) in bold words."""
+    said = verdict(finding)
+    if said == UNCHECKED:
+        return "**cannot be checked** (no region to judge it)"
+    if said == BOX_ONLY:
+        return "**box only**: the cylinder acquires nothing"
+    return "**agrees**" if said == AGREES else "**does not agree**"
 
 
 def write_paper_report(
@@ -76,7 +82,11 @@ def write_paper_report(
         lines.extend(goal_section(by_goal))
 
     conv = checks["convergence"]
-    if not _within(conv, 0.05):
+    if _all_empty(conv):
+        add("**Resolution caveat.** The convergence check below cannot be made: the reference layout's region is "
+            "empty at every spacing it compares. `--resolution fine` halves the spacings.")
+        add("")
+    elif not _within(conv, 0.05):
         add(f"**Resolution caveat.** The convergence check below is not met at this resolution: the reference "
             f"layout's volume changes by {_pct(conv['double_to_run_change'])} from twice the spacing to this run's "
             f"and by {_pct(conv['hand_half_change'])} when the hand points halve. Read the findings as preliminary; "
@@ -107,7 +117,7 @@ def write_paper_report(
     add("")
     if sp["overall"] is not None:
         add(f"Overall best spacing (mean over radii of the volume normalised by each radius's best): "
-            f"**{sp['overall']['best_s_mm']:g} mm**. The paper's finding {_yes(sp['agrees'])} with our data.")
+            f"**{sp['overall']['best_s_mm']:g} mm**. The paper's finding: {_said(sp)}.")
     else:
         add("No radius has a non-empty region: the overall best spacing is undefined, and the finding **cannot be checked**.")
     add("")
@@ -125,7 +135,7 @@ def write_paper_report(
         by_theta = ", ".join(f"{t:g} deg: {_f(v)}" for t, v in info["volume_cm3_by_theta"].items())
         add(f"| {radius:g} | {_s(info['s_mm'])} | {by_theta} | {_pct(info['spread'])} |")
     add("")
-    add(f"Weak for {ori['weak_count']} of {ori['radii']} radii: the paper's finding {_yes(ori['agrees'])} with our data.")
+    add(f"Weak for {ori['weak_count']} of {ori['radii']} radii: the paper's finding: {_said(ori)}.")
     add("")
 
     box = findings["box"]
@@ -145,7 +155,7 @@ def write_paper_report(
     if box["verdict"] == BOX_ONLY:
         add(f"The paper's finding **holds only in a degenerate sense**: {box['reason']}.")
     else:
-        add(f"The paper's finding {_yes(box['agrees'])} with our data.")
+        add(f"The paper's finding: {_said(box)}.")
     add("")
 
     add("## Grid artefact")
@@ -177,7 +187,8 @@ def write_paper_report(
         f"{_pct(conv['hand_half_change'])}. From twice the spacing (finger field subsampled to "
         f"{_f(2 * conv['finger_spacing_mm'], 2)} mm, hand points at {_f(2 * conv['hand_spacing_mm'], 2)} mm: "
         f"{_f(conv['double_volume_cm3'])} cm^3) to this run's spacing: {_pct(conv['double_to_run_change'])}. "
-        f"Target: at most 5%: {'met' if _within(conv, 0.05) else '**not met**'}.")
+        + ("Target: at most 5%: **cannot be checked** (the region is empty at every spacing)." if _all_empty(conv)
+           else f"Target: at most 5%: {'met' if _within(conv, 0.05) else '**not met**'}."))
     add("")
 
     add("## Infeasible positions and flagged layouts")
@@ -234,13 +245,12 @@ def _verdicts(findings: dict[str, Any]) -> dict[str, str]:
     sp, ori, box = findings["spacing"], findings["orientation"], findings["box"]
     best = ", ".join(f"{_s(v['best_s_mm'])}" for v in sp["per_radius"].values())
     spacing = (f"best s = {best} mm; overall {sp['overall']['best_s_mm']:g} mm" if sp["overall"] is not None
-               else "every region empty: cannot be checked")
+               else "every region empty")
     ratios = ", ".join(_ratio_cell(v["ratio_best"], v["outcome_best"]) for v in box["per_radius"].values()) or "n/a"
-    box_said = "box only: the cylinder acquires nothing" if box["verdict"] == BOX_ONLY else _yes(box["agrees"])
     return {
-        "1. spacings of 30-50 mm are best": f"{spacing}: {_yes(sp['agrees'])}",
-        "2. orientation has no strong effect": f"weak for {ori['weak_count']} of {ori['radii']} radii: {_yes(ori['agrees'])}",
-        "3. box phalanges give a much larger volume": f"box / cylinder = {ratios}: {box_said}",
+        "1. spacings of 30-50 mm are best": f"{spacing}: {_said(sp)}",
+        "2. orientation has no strong effect": f"weak for {ori['weak_count']} of {ori['radii']} radii: {_said(ori)}",
+        "3. box phalanges give a much larger volume": f"box / cylinder = {ratios}: {_said(box)}",
     }
 
 
@@ -259,7 +269,8 @@ def goal_section(by_goal: dict[str, Any]) -> list[str]:
     for finding in verdicts[goals[0]]:
         out.append(f"| {finding} | " + " | ".join(verdicts[g][finding] for g in goals) + " |")
     out.append("")
-    changed = [f for f in verdicts[goals[0]] if len({verdicts[g][f].rsplit(': ', 1)[-1] for g in goals}) > 1]
+    keys = dict(zip(verdicts[goals[0]], ("spacing", "orientation", "box")))
+    changed = [f for f, key in keys.items() if len({verdict(by_goal["findings"][g][key]) for g in goals}) > 1]
     out.append(f"Verdicts that change with the goal: {', '.join(changed) if changed else 'none'}.")
     out.append("")
     out.append("Layouts with a stable seat (frictionless field), per series and radius:")
@@ -281,6 +292,11 @@ def goal_section(by_goal: dict[str, Any]) -> list[str]:
             out.append(f"{total_with} of {total} cylinder layouts have a stable frictionless seat.")
         out.append("")
     return out
+
+
+def _all_empty(conv: dict[str, Any]) -> bool:
+    """Whether the convergence check's layout has an empty region at all three spacings (no change to measure)."""
+    return all(conv[k] == 0 for k in ("volume_cm3", "hand_half_volume_cm3", "double_volume_cm3"))
 
 
 def _within(conv: dict[str, Any], limit: float) -> bool:
