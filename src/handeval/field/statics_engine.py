@@ -96,7 +96,7 @@ def prepare_statics_kernel(design: HandDesign) -> None:
     (:attr:`handeval.study.Task.prepare`): the parent writes the cache, and
     every local worker (and every Dask or SLURM worker that shares the
     installation's file system and CPU model) then loads it instead of compiling
-    it again (~90 s CPU each). It solves one point of ``design`` (frictionless,
+    it again (~35-45 s CPU each, bench/force_field.py --compile-cost). It solves one point of ``design`` (frictionless,
     gravity off): the kernel's argument types do not depend on the design.
     """
     global _KERNEL_READY

@@ -17,6 +17,17 @@ Compiled with ``cache=True``: the first call of a fresh installation compiles
 (measured in bench/force_field.py) and writes the machine code to numba's
 cache (``__pycache__`` beside this file, or numba's user cache directory when
 that is not writable; ``NUMBA_CACHE_DIR`` overrides both); later processes load it.
+
+What the compilation costs, and how it is kept down: numba compiles every
+jitted function as a library of its own, links its callees' libraries into it
+and optimises and generates machine code for the whole again, so each level
+of calls repeats the work below it. Hence one entry point (:func:`solve_block`
+holds the per-point continuation and the QP's active-set loop; its callees
+call at most three levels deeper), helpers with no Python or C wrappers and no
+cache files of their own, and element-wise loops instead of array-to-array
+slice assignments (``x[:] = y`` compiles numba's general broadcasting code,
+seconds per array type). The hot loop allocates nothing: the line search's
+accepted trial arrays swap roles with the current ones.
 """
 
 from __future__ import annotations
