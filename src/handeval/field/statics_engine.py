@@ -222,6 +222,8 @@ def settle_statics(
 FREE_PATH_CLEARANCE = 1e-3
 # Samples of the free finger's path between two levels' equilibria (and from rest to the first).
 FREE_PATH_SAMPLES = 16
+# free_path_clear measures only the points within this of its reach from the path's bounding box, m.
+_BOX_MARGIN = 1e-6
 # A far-away sphere centre, m: the free finger's own solve.
 _FAR = np.array([[1e3, 0.0, 1e3]])
 
@@ -253,14 +255,22 @@ def free_path_clear(design: HandDesign, object_radius: float, positions: np.ndar
     bound = np.tile(np.where(np.array(g.shapes) == "box", np.hypot(g.half_depth, g.half_width), np.maximum(g.half_depth, g.half_width)), len(samples))
     length2 = np.maximum((axis * axis).sum(axis=1), 1e-300)
     reach = bound + statics.radius + FREE_PATH_CLEARANCE + chord  # (S * n,)
+    # a point farther than every reach from the box that holds every segment (x, z) is clear of each: only
+    # the others are measured (a margin far above the round-off of the exact test keeps its decisions)
+    ends = np.vstack([start, start + axis])
+    box_lo, box_hi = ends.min(axis=0), ends.max(axis=0)
+    outside = np.maximum(np.maximum(box_lo - positions[:, [0, 2]], positions[:, [0, 2]] - box_hi), 0.0)
+    far = (outside * outside).sum(axis=1) + positions[:, 1] ** 2 > (reach.max() + _BOX_MARGIN) ** 2
     clear = np.ones(len(positions), dtype=bool)
-    for lo in range(0, len(positions), OVERLAP_POINTS):  # bounded temporaries: (block, S * n)
-        c = positions[lo : lo + OVERLAP_POINTS]
+    near = np.flatnonzero(~far)
+    for lo in range(0, len(near), OVERLAP_POINTS):  # bounded temporaries: (block, S * n)
+        rows = near[lo : lo + OVERLAP_POINTS]
+        c = positions[rows]
         rel = c[:, None, [0, 2]] - start[None]
         s = np.clip((rel * axis[None]).sum(axis=2) / length2[None], 0.0, 1.0)
         off = rel - s[..., None] * axis[None]
         dist2 = (off * off).sum(axis=2) + c[:, None, 1] ** 2
-        clear[lo : lo + OVERLAP_POINTS] = (dist2 > reach[None] ** 2).all(axis=1)
+        clear[rows] = (dist2 > reach[None] ** 2).all(axis=1)
     if clear.any():
         clear[clear] = ~statics.rest_overlap(positions[clear])
     return clear
