@@ -150,3 +150,31 @@ def test_a_sphere_grazing_a_phalanx_side_is_no_contact(paper_design):
     inside = np.linalg.norm(statics["force"].values[1, -1])
     assert inside > 100.0  # the real contact is kept (MuJoCo: about 214 N)
     np.testing.assert_allclose(statics["force"].values[1], exact.force[1], rtol=STATICS_ENGINE_RTOL, atol=1e-9)
+
+
+def test_no_rigid_equilibrium_is_flagged_and_left_out_of_regions(paper_design):
+    """Two rigid contacts without a finite equilibrium, found on the fine grids of the readings (base height 0 and
+    10 mm). The 30 mm sphere on the straight finger's tip (z = 125 mm + r, base joints on the palm): its gap is
+    -2.8e-17 m by round-off and has a kink (the tip's far edge rises as the finger closes); it gave 1.4e20 N. The
+    10 mm sphere against the proximal phalanx at its pivot (x = r + d/2, z = 0): the contact has no lever arm.
+    Both exact engines flag these point-levels step-capped (the NumPy statics: not converged); they report no force
+    beyond a physical one, and a region never uses them: field_arrays counts them failed. MuJoCo's soft contact
+    resolves both (0 N and about 315 N) and converges, and its fields are used as they are."""
+    from handeval.region.superpose import field_arrays
+    from handeval.study.field_chunks import finger_design
+
+    cases = [(0.0, 0.03, [0.0, 0.0, 0.155]), (0.01, 0.01, [0.015, 0.0, 0.0])]
+    for base_height, radius, point in cases:
+        design = finger_design(dataclasses.replace(paper_design,
+                                                   palm=dataclasses.replace(paper_design.palm, base_height=base_height)))
+        points = np.array([point])
+        statics = force_field(design, object_radius=radius, points=points, finger=0, field_engine="statics")
+        ds = statics.dataset
+        assert np.all(ds["status"].values == 1), (base_height, radius)
+        assert np.linalg.norm(ds["force"].values, axis=-1).max() < 1e3  # never the 1e7-1e20 N it was
+        if base_height == 0.0:  # the NumPy statics agree (one level: it iterates to its cap, ~10 s a level)
+            assert not solve_points(design, points, radius, tension_levels(design, 8)[-1:]).converged.any()
+        assert field_arrays(statics)["failed"].all()
+        mujoco = force_field(design, object_radius=radius, points=points, finger=0, field_engine="mujoco",
+                             tendon_levels=2)
+        assert not field_arrays(mujoco)["failed"].any()

@@ -45,6 +45,7 @@ from handeval.statics.solver import (
     AUGMENTATION_FACTORS,
     CONTACT_FORCE_THRESHOLD,
     GRAZING_GRADIENT,
+    GRAZING_ROUNDOFF,
     LINE_SEARCH_HALVINGS,
     MAX_ITERATIONS,
     NEWTON_ZONE,
@@ -701,7 +702,7 @@ def _linearise(geo, q, gap, grad, hess, tension, multipliers, active, grad_u, W,
         norm = 0.0
         for k in range(n):
             norm += grad[i, k] * grad[i, k]
-        graze = norm <= GRAZING_GRADIENT * GRAZING_GRADIENT and gap[i] >= 0.0
+        graze = norm <= GRAZING_GRADIENT * GRAZING_GRADIENT and gap[i] >= -GRAZING_ROUNDOFF
         grazing[i] = graze
         if graze:
             multipliers[i] = 0.0

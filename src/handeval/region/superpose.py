@@ -56,6 +56,7 @@ from handeval.design.layout import finger_transforms
 from handeval.design.types import FingerDesign, HandDesign
 
 # Status codes of the ForceField schema (docs/interfaces.md).
+STATUS_STEP_CAPPED = 1
 STATUS_INFEASIBLE_START = 3
 STATUS_PENETRATED = 4
 
@@ -335,12 +336,18 @@ def field_arrays(finger_field: Any, level: int = -1) -> dict[str, Any]:
     if not -n_levels <= level < n_levels:
         raise DesignError("level", level, f"a level index in -{n_levels}..{n_levels - 1}")
     status = ds["status"].isel(level=level).values
+    failed = status >= STATUS_PENETRATED
+    if ds.attrs.get("field_engine") == "statics":
+        # The exact statics' step cap is no equilibrium (a rigid contact at a joint's pivot, or at a tangency whose
+        # gap has a kink: the force it holds is unbounded, 1e7-1e20 N, or the iterate cycles). MuJoCo's engine caps
+        # a settling that still moves a little (its forces are bounded and kept).
+        failed |= status == STATUS_STEP_CAPPED
     return {
         "points": ds["points"].transpose("point", "axis").values.astype(float),
         "force": ds["force"].isel(level=level).transpose("point", "axis").values.astype(float),
         "infeasible": status == STATUS_INFEASIBLE_START,
-        # penetrated, and any code beyond the schema's (a study's engine-error): no usable data
-        "failed": status >= STATUS_PENETRATED,
+        # penetrated, any code beyond the schema's (a study's engine-error), the exact statics' step cap: no usable data
+        "failed": failed,
         "object_radius": float(ds.attrs["object_radius"]),
     }
 

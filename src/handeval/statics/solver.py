@@ -75,12 +75,17 @@ LINE_SEARCH_HALVINGS = 30
 AUGMENT_WITHIN_RAD = 1e-4
 # Multiples of max|W| / |a|^2 tried for the augmentation of the Lagrangian Hessian.
 AUGMENTATION_FACTORS = (100.0, 1e4, 1e6)
-# A sphere contact whose gap changes by less than this per radian of every joint (m/rad), and is not negative, is
-# grazing: the sphere touches the phalanx's side, its normal out of the finger's plane, so the joints can neither
-# press on it nor be held by it (a binding row would need a force of torque / gradient, 1e9-1e10 N at an exact
+# A sphere contact whose gap changes by less than this per radian of every joint (m/rad), and is not negative
+# (beyond GRAZING_ROUNDOFF), is grazing: the sphere touches the phalanx's side, its normal out of the finger's
+# plane, so the joints can neither press on it nor be held by it (a binding row would need a force of torque / gradient, 1e9-1e10 N at an exact
 # tangency). Such a row never binds: it gets no multiplier. (A legitimate contact's gradient is of the order of
 # its lever arm, 1e-3-1e-1 m/rad; one that binds at 1e-6 m/rad would hold the tendon's 0.4 N m with 4e5 N.)
 GRAZING_GRADIENT = 1e-6
+# A gap down to this far below 0 counts as not negative for the grazing rule, m. At an exact tangency the gap is a
+# difference of lengths of 0.01-0.2 m that should cancel, and rounds to +-1e-17: the sphere on a straight finger's
+# tip (z = tip + r) came out at -2.8e-17 m, bound with a vanishing gradient and gave 1.4e20 N. A real overlap that
+# a contact must resolve is of the order of microns (MuJoCo's penetrations, a grid's nodes), never 1e-12 m.
+GRAZING_ROUNDOFF = 1e-12
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,7 +247,8 @@ class FingerStatics:
         P = len(ev.q)
         n_general = ev.gap.shape[1]
         n_sphere = ev.sphere.gap.shape[1]
-        grazing = (np.sum(ev.grad[:, :n_sphere] ** 2, axis=2) <= GRAZING_GRADIENT**2) & (ev.gap[:, :n_sphere] >= 0.0)
+        grazing = ((np.sum(ev.grad[:, :n_sphere] ** 2, axis=2) <= GRAZING_GRADIENT**2)
+                   & (ev.gap[:, :n_sphere] >= -GRAZING_ROUNDOFF))
         if grazing.any():
             multipliers, active = multipliers.copy(), active.copy()
             multipliers[:, :n_sphere][grazing] = 0.0
