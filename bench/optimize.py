@@ -10,17 +10,22 @@
 (b) whole design: layout + link lengths (total length <= 140 mm) + pulley radii + stiffness + phalanx
     diameter. TPE, CMA-ES and random search at an equal budget of finger designs (inner layout search),
     the joint search (all parameters in one space) beside the nested one, and the TPE winner confirmed
-    against the Table III finger at its best grid layout.
+    against the Table III finger at its best grid layout: at --confirm (fine) by superposition over 4
+    rotations, the whole-hand field (at the search resolution where the confirmation grid is too large), the
+    direct test on starts drawn from each region (--direct-starts-b); every part's wall and CPU time.
 (c) the cost of one finger-design evaluation (four radii, quick; the session's first and a second one) against
     one layout evaluation, with the search's layout task and the study's.
 
     python bench/optimize.py [--part a,b,c] [--resolution quick] [--workers N] [--trials-b N] [--inner-b N] [--joint]
-                             [--confirm quick] [--field-engine mujoco] [--engine-b auto] [--confirm-engine-b mujoco]
+                             [--confirm fine] [--field-engine auto] [--engine-b auto] [--confirm-engine-b auto]
+                             [--whole-hand-b on] [--direct-b on] [--direct-starts-b region] [--direct-samples-b 32]
+                             [--direct-spacing-b 20] [--baseline-pick-b search]
                              [--seeds 0] [--lattice-seeds 0,1,2] [--spaces lattice,continuous] [--samplers ...]
                              [--rotations 8] [--confirm-top 2] [--grid-from FILE] [--store DIR]
 
-(a) and (c) compute fields with MuJoCo's engine by default: the statics engine's forces where the sphere grazes
-the finger's side are wrong (1e10 N), and the quick grid samples such points for the paper finger at r = 20 mm.
+Every part computes its fields with the tool's default engine (auto: the exact statics for these frictionless,
+gravity-free fingers) unless told otherwise; before the grazing-contact fix of 2026-12-19 (8ec6355) (a) and the
+confirmation used MuJoCo's.
 
 Each part runs in a fresh temporary store (nothing cached from earlier runs) unless --store DIR is given.
 """
@@ -86,8 +91,12 @@ confirm_resolution = "{confirm}"
 confirm_top = 2
 layout_search = "{mode}"
 inner_trials = {inner}
-whole_hand = false
-direct_test = false
+whole_hand = {whole_hand}
+direct_test = {direct}
+direct_spacing = "{direct_spacing} mm"
+direct_starts = "{direct_starts}"
+direct_samples = {direct_samples}
+baseline_pick = "{baseline_pick}"
 field_engine = "{engine}"
 confirm_field_engine = "{confirm_engine}"
 """
@@ -354,51 +363,102 @@ def part_c(base: Path, args) -> None:
           f"{os.getloadavg()[0]:.1f}", flush=True)
 
 
+def whole_problem(args, sampler: str, mode: str = "inner"):
+    return problem(WHOLE_PROBLEM, sampler=sampler, mode=mode, trials=args.trials_b, resolution=args.resolution,
+                   confirm=args.confirm, inner=args.inner_b, engine=args.engine_b, confirm_engine=args.confirm_engine_b,
+                   whole_hand=str(args.whole_hand_b).lower(), direct=str(args.direct_b).lower(),
+                   direct_spacing=args.direct_spacing_b, baseline_pick=args.baseline_pick_b,
+                   direct_starts=args.direct_starts_b, direct_samples=args.direct_samples_b)
+
+
 def part_b(base: Path, args) -> None:
-    """TPE, then random search at the same budget, then the TPE winner's confirmation, then CMA-ES (and the joint
+    """TPE, then random search at the same budget, then CMA-ES, then the TPE winner's confirmation (and the joint
     search): each line printed as it ends, so a run cut short still reports the first comparisons."""
     from handeval.optimize.confirm import confirm
     from handeval.optimize.search import run_search
 
+    parts: dict[str, tuple[float, float, float]] = {}  # wall s, CPU s of this process, load average at the end
+    results = {}
     with session(base / "store_b", args.workers) as s:
         runs = [("tpe", "inner"), ("random", "inner"), ("cmaes", "inner"), ("confirm", "")]
         for sampler, mode in runs + ([("tpe", "joint")] if args.joint else []):
             if sampler == "confirm":
-                prob = problem(WHOLE_PROBLEM, sampler="tpe", mode="inner", trials=args.trials_b, resolution=args.resolution,
-                               confirm=args.confirm, inner=args.inner_b, engine=args.engine_b,
-                               confirm_engine=args.confirm_engine_b)
-                start = time.perf_counter()
+                prob = whole_problem(args, "tpe")
+                start, cpu = time.perf_counter(), time.process_time()
                 c = confirm(prob, run_search(prob, base / "b_tpe_inner", s), s)
-                print_confirmation(c, args.confirm, time.perf_counter() - start)
+                parts["confirmation"] = (time.perf_counter() - start, time.process_time() - cpu, os.getloadavg()[0])
+                print_confirmation(c, args.confirm, parts["confirmation"][0])
                 continue
-            prob = problem(WHOLE_PROBLEM, sampler=sampler, mode=mode, trials=args.trials_b, resolution=args.resolution,
-                           confirm=args.confirm, inner=args.inner_b, engine=args.engine_b,
-                           confirm_engine=args.confirm_engine_b)
+            prob = whole_problem(args, sampler, mode)
             start, cpu = time.perf_counter(), time.process_time()
             result = run_search(prob, base / f"b_{sampler}_{mode}", s)
-            wall = time.perf_counter() - start
+            wall, used = time.perf_counter() - start, time.process_time() - cpu
+            parts[f"{sampler} {mode}"] = (wall, used, os.getloadavg()[0])
+            results[(sampler, mode)] = result
             best = result.best
             feasible = sum(t.feasible for t in result.trials)
             print(f"(b) {sampler} {mode}: {len(result.trials)} trials ({feasible} feasible), "
-                  f"{sum(t.layouts for t in result.trials)} layouts, {wall:.1f} s wall ({time.process_time() - cpu:.1f} s "
-                  f"CPU in this process); best objective {best.value if best else float('nan'):.4f}"
-                  f"; best so far "
+                  f"{sum(t.layouts for t in result.trials)} layouts, {wall:.1f} s wall ({used:.1f} s "
+                  f"CPU in this process; {wall / max(feasible, 1):.1f} s per feasible finger design); best objective "
+                  f"{best.value if best else float('nan'):.4f}; best so far "
                   f"{' '.join(f'{v:.3g}' for v in result.best_so_far())}; load average {os.getloadavg()[0]:.1f}",
                   flush=True)
             if best is not None:
                 print(f"(b) {sampler} {mode} best: " + ", ".join(f"{k} {v:.4g}" for k, v in best.params.items()), flush=True)
+    random = results.get(("random", "inner"))
+    if random is not None and random.best is not None:
+        for key in (("tpe", "inner"), ("cmaes", "inner")):
+            other = results.get(key)
+            if other is None or other.best is None:
+                continue
+            mine, theirs = other.best_so_far(), random.best_so_far()
+            ahead = sum(a > b for a, b in zip(mine, theirs))
+            print(f"(b) {key[0]} against random search at equal budget ({len(mine)} finger designs each): best "
+                  f"{other.best.value:.4f} against {random.best.value:.4f} = {other.best.value / random.best.value:.2f} x; "
+                  f"best so far ahead after {ahead} of {len(mine)} trial counts, behind after "
+                  f"{sum(a < b for a, b in zip(mine, theirs))}", flush=True)
+    total = sum(p[0] for p in parts.values())
+    print("(b) wall time of each part: " + "; ".join(f"{k} {w:.0f} s wall, {u:.0f} s CPU in this process (load {load:.1f})"
+                                                  for k, (w, u, load) in parts.items())
+          + f"; total {total:.0f} s = {total / 60:.1f} min", flush=True)
 
 
 def print_confirmation(c, resolution: str, wall: float) -> None:
     w, b = c.winner, c.baseline
     for cand in [*c.candidates, b]:
+        whole = ""
+        if cand.whole_hand is not None:
+            whole = (f"; whole-hand field at {cand.whole_hand_resolution} {cand.whole_hand_value:.4f} (superposition there "
+                     f"{cand.whole_hand_superposed_value:.4f}; per radius whole / superposed cm^3: "
+                     + ", ".join(f"{r * 1e3:g} mm {cand.whole_hand[r] * 1e6:.1f}/"
+                                 f"{(cand.whole_hand_superposed or {}).get(r, math.nan) * 1e6:.1f}" for r in cand.whole_hand)
+                     + ")")
         print(f"(b) {'candidate' if cand is not b else 'baseline'} {cand.label}: search {cand.search_value:.4f}, "
-              f"confirmed {cand.confirmed_value:.4f} (rotations: {' '.join(f'{v:.3f}' for v in cand.rotation_values)}); "
-              f"{_layout(cand.design)}")
+              f"{resolution} superposition {cand.superposed_value:.4f} (rotations: "
+              f"{' '.join(f'{v:.3f}' for v in cand.rotation_values)}; per radius cm^3: "
+              + ", ".join(f"{r * 1e3:g} mm {v * 1e6:.1f}" for r, v in cand.superposed.items())
+              + f"), confirmed {cand.confirmed_value:.4f} ({cand.method}){whole}; {_layout(cand.design)}", flush=True)
+    if c.direct is not None:
+        d = c.direct
+        for who in ("winner", "baseline"):
+            x = d[who]
+            if d["starts"] == "region":
+                print(f"(b) direct test (method 1) r = {d['radius_m'] * 1e3:g} mm, {who}: {x['starts']} starts drawn from "
+                      f"method 3's region ({x['method3_volume_m3'] * 1e6:.1f} cm^3 at {resolution}), {x['acquired']} "
+                      f"acquired ({x['fraction']:.0%}), {x['failed']} failed: method 1 confirms "
+                      f"{x['volume_m3'] * 1e6:.1f} +- {x['stderr_m3'] * 1e6:.1f} cm^3", flush=True)
+                continue
+            ran = max(x["simulated"] - x["failed"], 1)
+            print(f"(b) direct test (method 1) r = {d['radius_m'] * 1e3:g} mm, starts every {d['spacing_m'] * 1e3:g} mm, "
+                  f"{who}: {x['starts']} starts ({x['simulated']} within reach simulated, {x['failed']} failed), "
+                  f"{x['acquired']} acquired ({x['acquired'] / ran:.1%} of the simulated feasible), acquired volume "
+                  f"{x['volume_m3'] * 1e6:.1f} cm^3 against method 3's region {x['method3_volume_m3'] * 1e6:.1f} cm^3 at "
+                  f"{resolution}", flush=True)
     gain = w.confirmed_value / b.confirmed_value - 1 if b.confirmed_value > 0 else math.inf
-    print(f"(b) confirmation at {resolution} ({wall:.1f} s): winner {w.label} {w.confirmed_value:.4f} "
-          f"({w.method}) vs {b.label} {b.confirmed_value:.4f}: {gain:+.1%}; "
-          f"{'; '.join(c.demotions) or 'no demotion'}", flush=True)
+    print(f"(b) confirmation at {resolution} ({wall:.1f} s; "
+          + "; ".join(f"{k} {t[0]:.0f} s wall, {t[1]:.0f} s CPU" for k, t in c.timings.items())
+          + f"): winner {w.label} {w.confirmed_value:.4f} ({w.method}) vs {b.label} {b.confirmed_value:.4f}: {gain:+.1%}; "
+          f"{'; '.join(c.demotions) or 'no demotion'}; load average {os.getloadavg()[0]:.1f}", flush=True)
 
 
 def _layout(design) -> str:
@@ -412,7 +472,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--part", default="a,c", help="comma-separated parts: a, b, c")
     parser.add_argument("--resolution", default="quick")
-    parser.add_argument("--confirm", default="quick", help="(b) confirmation resolution")
+    parser.add_argument("--confirm", default="fine", help="(b) confirmation resolution")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--trials-b", type=int, default=24, help="(b) finger designs per search")
     parser.add_argument("--goal", default="stable", help="(a, c) the acquisition measure: stable (default) or paper")
@@ -426,17 +486,25 @@ def main() -> None:
     parser.add_argument("--inner-b", type=int, default=16, help="(b) layouts per finger design (inner search)")
     parser.add_argument("--joint", action="store_true", help="(b) also the joint search (every parameter in one space)")
     parser.add_argument("--store", type=Path, default=None, help="keep the stores here (default: a temporary folder)")
-    parser.add_argument("--field-engine", default="mujoco",
-                        help="finger fields' engine ([search] field_engine): mujoco (default here: the statics engine "
-                             "gives a 1e10 N force where the sphere grazes the finger's side, which the quick grid "
-                             "samples for the paper finger at r = 20 mm), statics, auto")
+    parser.add_argument("--field-engine", default="auto",
+                        help="(a, c) finger fields' engine ([search] field_engine): auto (default: the exact statics "
+                             "where it applies), statics, mujoco")
     parser.add_argument("--grid-from", type=Path, default=None,
                         help="(a) the dense grid's volumes from an earlier run's grid.csv (checked on 16 nodes)")
     parser.add_argument("--radii", default=RADII, help="(a, c) the objective's sphere radii (default the four)")
     parser.add_argument("--engine-b", default="auto", help="(b) the search's field engine (default the tool's, auto)")
-    parser.add_argument("--confirm-engine-b", default="mujoco",
-                        help="(b) the confirmation's field engine (default mujoco: the Table III finger's d = 10 mm "
-                             "puts grazing points on the quick grid at r = 20 mm, see --field-engine)")
+    parser.add_argument("--confirm-engine-b", default="auto",
+                        help="(b) the confirmation's field engine (default the tool's, auto: the exact statics)")
+    parser.add_argument("--whole-hand-b", type=lambda t: t == "on", default=True,
+                        help="(b) on (default) / off: the whole-hand field in the confirmation")
+    parser.add_argument("--direct-b", type=lambda t: t == "on", default=True,
+                        help="(b) on (default) / off: the direct test on the winner and the baseline")
+    parser.add_argument("--direct-spacing-b", default="20", help="(b) the direct test's grid spacing, mm (with grid starts)")
+    parser.add_argument("--direct-starts-b", default="region",
+                        help="(b) the direct test's starts: region (default: samples of method 3's region) or grid")
+    parser.add_argument("--direct-samples-b", type=int, default=32, help="(b) starts drawn from each region (default 32)")
+    parser.add_argument("--baseline-pick-b", default="search",
+                        help="(b) where the Table III finger's best grid layout is picked: search (default) or confirm")
     parser.add_argument("--rotations", type=int, default=8,
                         help="(a) rotations of the hand about the palm axis (0 to 45 deg) each pick is measured at")
     parser.add_argument("--confirm-top", type=int, default=3, help="(a) distinct best layouts of each method measured so")

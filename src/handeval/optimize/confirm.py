@@ -14,21 +14,35 @@ again at ``confirm_resolution``:
 2. with the whole-hand field (``handeval.force_field(design, finger=None)``,
    every finger simulated together, so finger-finger contact counts) on the
    same hand points, where there are at most ``whole_hand_max_points`` of
-   them; this value (at one alignment), where computed, is the confirmed objective.
+   them; this value (at one alignment), where computed, is the confirmed
+   objective. Where the confirmation grid has more hand points (fine: 88,837
+   for the shipped example, about 30 min of whole-hand field per design on two
+   cores), the whole-hand field is computed at the *search* resolution instead,
+   for the winner and the baseline only, beside their superposition at that
+   resolution and alignment; the confirmed value stays the superposed one, and
+   a winner not above the baseline by the whole-hand field is demoted.
 
 The fields are computed with ``confirm_field_engine`` (default the search's
 ``field_engine``).
 
 The *baseline* is the base design at its best layout on a grid
 (``baseline_thetas`` x ``baseline_spacings``, the paper's 4 x 8 by default),
-measured the same way. The candidates are ranked by their confirmed value; a
+picked at the confirmation resolution (``baseline_pick = "confirm"``) or at the
+search resolution (``"search"``: as the search picks its trials, so both are
+selected on the same grid), then measured as the candidates. The candidates are ranked by their confirmed value; a
 candidate the search ranked higher that falls behind is *demoted*. If the
 first is not better than the baseline, its gain did not survive: it is
 demoted too and the baseline is the result. Finally the direct test (method 1,
 ``handeval.direct_test``: free spheres released on a coarse hand grid) is run
 on the winner and on the baseline for one radius; a winner whose directly
 tested acquisition volume is not larger than the baseline's is demoted as
-well. Every step's numbers are kept for the report.
+well. The starts are a hand grid of ``direct_spacing`` (``direct_starts = "grid"``), or
+``direct_samples`` points drawn from method 3's region at the confirmation resolution (``"region"``: the
+share of the predicted region that method 1 acquires, times its volume, is then the directly confirmed
+volume; far cheaper, and it tests exactly what the search optimised). Grid starts that no finger can reach (farther than the finger's length plus
+its half-width and the radius from every base joint, the sphere off the palm)
+are not simulated: a neutrally buoyant sphere that nothing touches stays where
+it is, ``missed``. Every step's numbers are kept for the report.
 
 Every simulation here is a study task (whole-hand field chunks, direct-test
 chunks) through the executor and the store, so a rerun costs nothing.
@@ -78,6 +92,11 @@ class Candidate:
     rotation_values : list of float
         The objective by superposition at each of the confirmation's rotations of the hand about the palm axis
         (:func:`handeval.optimize.evaluate.rotation_angles`); ``superposed`` and ``superposed_value`` are their mean.
+    whole_hand_resolution : str or None
+        The resolution of ``whole_hand``: the confirmation's (then it is the confirmed value) or the search's.
+    whole_hand_superposed : dict of radius to volume (m^3), or None
+        The superposition at ``whole_hand_resolution`` and the whole-hand field's alignment (0 deg), beside it.
+    whole_hand_superposed_value : float
     """
 
     label: str
@@ -89,6 +108,15 @@ class Candidate:
     superposed_value: float = math.nan
     whole_hand_value: float = math.nan
     rotation_values: list[float] = dataclasses.field(default_factory=list)
+    whole_hand_resolution: str | None = None
+    whole_hand_superposed: dict[float, float] | None = None
+    whole_hand_superposed_value: float = math.nan
+    confirm_resolution: str | None = None
+
+    @property
+    def whole_hand_confirms(self) -> bool:
+        """Whether the whole-hand field was computed at the confirmation resolution (it is then the confirmed value)."""
+        return self.whole_hand is not None and self.whole_hand_resolution == self.confirm_resolution
 
     @property
     def rotation_spread(self) -> float:
@@ -99,12 +127,17 @@ class Candidate:
 
     @property
     def confirmed_value(self) -> float:
-        """The whole-hand value where computed, else the superposed one."""
-        return self.whole_hand_value if self.whole_hand is not None else self.superposed_value
+        """The whole-hand value where computed at the confirmation resolution, else the superposed one."""
+        return self.whole_hand_value if self.whole_hand_confirms else self.superposed_value
+
+    @property
+    def confirmed_volumes(self) -> dict[float, float]:
+        """Region volume per radius (m^3) of the confirmed method."""
+        return self.whole_hand if self.whole_hand_confirms and self.whole_hand is not None else self.superposed
 
     @property
     def method(self) -> str:
-        return "whole-hand field" if self.whole_hand is not None else "superposition"
+        return "whole-hand field" if self.whole_hand_confirms else "superposition"
 
 
 @dataclasses.dataclass
@@ -119,6 +152,9 @@ class Confirmation:
     reference: dict[float, float]
     direct: dict[str, Any] | None
     hand_points: int
+    whole_hand_resolution: str | None = None
+    whole_hand_points: int = 0
+    timings: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
 
     @property
     def gain_survived(self) -> bool:
@@ -145,15 +181,22 @@ def whole_hand_chunk(arg: tuple[str, float, np.ndarray, int]) -> Any:
 
 
 def direct_chunk(arg: tuple[str, float, np.ndarray]) -> Any:
-    """A task: method 1 (the direct test, frictionless, in water) at some starts: ``outcome`` (start,)."""
+    """A task: method 1 (the direct test, frictionless, in water) at some starts: ``outcome`` (start,) and
+    ``held_on_palm`` (start,), the stable goal's counterpart (at rest anywhere on the palm, a finger pressing).
+
+    Each start is released :data:`handeval.methods.compare.SYMMETRY_BREAK` off it, as in ``handeval compare``.
+    """
     import xarray as xr
 
     from handeval.design.toml_format import design_from_toml
+    from handeval.methods.compare import SYMMETRY_BREAK
     from handeval.methods.direct import direct_test
 
     design_toml, radius, starts = arg
-    result = direct_test(design_from_toml(design_toml), object_radius=radius, starts=starts)
-    return xr.Dataset({"outcome": ("start", result.outcome.astype(np.int8))})
+    result = direct_test(design_from_toml(design_toml), object_radius=radius, starts=starts,
+                         symmetry_break=SYMMETRY_BREAK)
+    return xr.Dataset({"outcome": ("start", result.outcome.astype(np.int8)),
+                       "held_on_palm": ("start", result.held_on_palm.astype(np.int8))})
 
 
 def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, design: HandDesign) -> dict[float, float] | None:
@@ -188,32 +231,110 @@ def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, desig
     return out
 
 
-def direct_volume(evaluator: Evaluator, design: HandDesign, radius: float, spacing: float) -> dict[str, Any]:
-    """Method 1's acquisition volume (elements whose vertices all end acquired) on a hand grid of ``spacing``."""
+def out_of_reach(design: HandDesign, radius: float, starts: np.ndarray) -> np.ndarray:
+    """(n,) bool: the sphere at ``starts`` (n, 3) m, hand frame, is off the palm and beyond every finger's reach.
+
+    A finger's geoms stay within its length plus its largest half-width of its base joint, whatever its pose,
+    so a sphere farther than that plus its radius (and a millimetre) from every base joint is never touched.
+    """
+    from handeval.design.layout import finger_transforms
+    from handeval.methods.direct import PALM_CONTACT_GAP
+
+    finger = design.finger
+    length = sum(p.length for p in finger.phalanges)
+    half = max(max(x for x in (p.diameter, p.width, p.depth) if x is not None) for p in finger.phalanges) / 2
+    reach = length + half + radius + 1e-3
+    bases = np.array([t.apply(np.zeros((1, 3)))[0] for t in finger_transforms(design)])
+    far = (np.linalg.norm(starts[:, None, :] - bases[None], axis=2) > reach).all(axis=1)
+    return far & (starts[:, 2] > radius + PALM_CONTACT_GAP + 1e-3)
+
+
+def direct_outcomes(evaluator: Evaluator, design: HandDesign, radius: float, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Method 1 at each of ``starts`` (n, 3) m, hand frame, through the executor and the store: its outcome
+    (:data:`handeval.methods.direct.OUTCOME_NAMES`; a failed task's starts: failed) and whether it counts as
+    acquired under the evaluator's goal (``"stable"``: at rest anywhere on the palm, held there; ``"paper"``:
+    ``acquired``, the paper's disc), both (n,)."""
     from handeval.methods.direct import ACQUIRED, FAILED
-    from handeval.region import Triangulation
     from handeval.study.hashing import cache_key
-    from handeval.study.runner import hand_point_set
     from handeval.study.stage import Task
+
+    toml = dataclasses.replace(design, name="hand").to_toml()
+    tasks = []
+    for start in range(0, len(starts), DIRECT_CHUNK):
+        chunk = np.ascontiguousarray(starts[start : start + DIRECT_CHUNK])
+        key = cache_key("optimize-direct", code=_SOURCE, design=toml, radius=radius, starts=chunk)
+        tasks.append(Task(key, direct_chunk, (toml, radius, chunk), points=len(chunk), label=f"direct r={radius * 1e3:g} mm"))
+    if not tasks:
+        return np.zeros(0, dtype=np.int8), np.zeros(0, dtype=bool)
+    results = evaluator.session.run(f"direct test {design.name}", tasks)
+    outcome = np.concatenate([r["outcome"].values if r is not None else np.full(len(t.arg[2]), FAILED, dtype=np.int8)
+                              for r, t in zip(results, tasks)])
+    if evaluator.grid.goal == "stable":
+        on_palm = np.concatenate([r["held_on_palm"].values.astype(bool) if r is not None else np.zeros(len(t.arg[2]), bool)
+                                  for r, t in zip(results, tasks)])
+        return outcome, on_palm & (outcome != FAILED)
+    return outcome, outcome == ACQUIRED
+
+
+def direct_volume(evaluator: Evaluator, design: HandDesign, radius: float, spacing: float) -> dict[str, Any]:
+    """Method 1's acquisition volume (elements whose vertices all end acquired) on a hand grid of ``spacing``.
+
+    Returns ``volume_m3``, ``starts``, ``simulated`` (the others are out of every finger's reach:
+    :func:`out_of_reach`, ``missed``), ``acquired``, ``failed``.
+    """
+    from handeval.methods.direct import FAILED, MISSED
+    from handeval.region import Triangulation
+    from handeval.study.runner import hand_point_set
     from handeval.study.sweep import Series, Study
 
     grid = evaluator.grid.replace(hand_spacing=spacing)
     points = hand_point_set(Study("direct", (Series("d", design, (radius,)),), grid))
     points = points[points[:, 2] >= radius - 1e-9]
-    toml = dataclasses.replace(design, name="hand").to_toml()
-    tasks = []
-    for start in range(0, len(points), DIRECT_CHUNK):
-        chunk = np.ascontiguousarray(points[start : start + DIRECT_CHUNK])
-        key = cache_key("optimize-direct", code=_SOURCE, design=toml, radius=radius, starts=chunk)
-        tasks.append(Task(key, direct_chunk, (toml, radius, chunk), points=len(chunk), label=f"direct r={radius * 1e3:g} mm"))
-    results = evaluator.session.run(f"direct test {design.name}", tasks)
-    outcome = np.concatenate([r["outcome"].values if r is not None else np.full(len(t.arg[2]), FAILED, dtype=np.int8)
-                              for r, t in zip(results, tasks)])
+    outcome = np.full(len(points), MISSED, dtype=np.int8)
+    taken = np.zeros(len(points), dtype=bool)
+    run = np.flatnonzero(~out_of_reach(design, radius, points))
+    outcome[run], taken[run] = direct_outcomes(evaluator, design, radius, np.ascontiguousarray(points[run]))
     tri = Triangulation(points)
     simplices = tri.simplices
-    acquired = (outcome == ACQUIRED)[simplices].all(axis=1) & ~(outcome == FAILED)[simplices].any(axis=1)
-    return {"volume_m3": float(tri.volumes[acquired].sum()), "starts": int(len(points)),
-            "acquired": int((outcome == ACQUIRED).sum()), "failed": int((outcome == FAILED).sum())}
+    acquired = taken[simplices].all(axis=1) & ~(outcome == FAILED)[simplices].any(axis=1)
+    return {"volume_m3": float(tri.volumes[acquired].sum()), "starts": int(len(points)), "simulated": int(len(run)),
+            "acquired": int(taken.sum()), "failed": int((outcome == FAILED).sum())}
+
+
+def direct_on_region(evaluator: Evaluator, design: HandDesign, radius: float, samples: int, seed: int) -> dict[str, Any]:
+    """Method 1 at ``samples`` starts drawn from method 3's region (superposition, at the evaluator's resolution,
+    0 deg): element centroids, drawn without replacement with probability in proportion to element volume (seeded).
+
+    "Acquired" is :func:`direct_outcomes`'s, under the evaluator's goal. The acquired fraction estimates the share
+    of the region's volume that method 1 acquires; ``volume_m3`` is that
+    fraction times the region's volume (``method3_volume_m3``), with ``stderr_m3`` its binomial standard error.
+    """
+    from handeval.methods.direct import FAILED, OUTCOME_NAMES
+    from handeval.study.runner import LayoutContext, LayoutJob, superpose_and_region
+
+    key = evaluator.load_fields([design])[0][radius]
+    context = LayoutContext.build(evaluator.hand_points, evaluator.triangulation, {key: evaluator.field(key)},
+                                  evaluator.grid.level, evaluator.grid.goal)
+    _, region = superpose_and_region(context, LayoutJob(0, design, key, radius))
+    tri = region.triangulation
+    inside = np.flatnonzero(region.reaches_goal)
+    region_volume = float(region.volume)
+    out: dict[str, Any] = {"method3_volume_m3": region_volume, "starts": 0, "simulated": 0, "acquired": 0, "failed": 0,
+                           "volume_m3": 0.0, "stderr_m3": 0.0, "fraction": math.nan}
+    if not len(inside):
+        return out
+    weights = tri.volumes[inside]
+    count = min(samples, len(inside))
+    pick = np.random.default_rng(seed).choice(inside, size=count, replace=False, p=weights / weights.sum())
+    starts = np.ascontiguousarray(tri.points[tri.simplices[pick]].mean(axis=1))
+    outcome, taken = direct_outcomes(evaluator, design, radius, starts)
+    acquired, failed = int(taken.sum()), int((outcome == FAILED).sum())
+    fraction = acquired / count
+    out["outcomes"] = {name: int((outcome == code).sum()) for code, name in OUTCOME_NAMES.items()}
+    out.update(starts=count, simulated=count, acquired=acquired, failed=failed, fraction=fraction,
+               volume_m3=fraction * region_volume,
+               stderr_m3=math.sqrt(fraction * (1 - fraction) / count) * region_volume)
+    return out
 
 
 # -- the confirmation -------------------------------------------------------------
@@ -265,53 +386,88 @@ def top_trials(problem: OptimizationProblem, result: SearchResult) -> list[Any]:
     return out
 
 
+class _Clock:
+    """Wall and CPU seconds (this process) of each part of the confirmation, in order."""
+
+    def __init__(self) -> None:
+        import time
+
+        self._time = time
+        self.parts: dict[str, tuple[float, float]] = {}
+        self._start = (time.perf_counter(), time.process_time())
+
+    def lap(self, name: str) -> None:
+        wall, cpu = self._time.perf_counter(), self._time.process_time()
+        self.parts[name] = (wall - self._start[0], cpu - self._start[1])
+        self._start = (wall, cpu)
+
+
+def pick_baseline(problem: OptimizationProblem, evaluator: Evaluator, search_evaluator: Evaluator) -> tuple[HandDesign, float, str]:
+    """The base design at its best baseline layout: (design, its value where picked, the resolution it was picked at)."""
+    settings = problem.search
+    picker = search_evaluator if settings.baseline_pick == "search" else evaluator
+    reference = reference_volumes(problem, picker)
+    layouts = baseline_layouts(problem)
+    volumes = picker.evaluate(layouts, stage="baseline layouts")
+    scored = [(objective_value(problem, v, reference), i) for i, v in enumerate(volumes) if v is not None]
+    if not scored:
+        raise DesignError("design", problem.design.name, "a base design whose baseline layouts can be evaluated")
+    value, index = max(scored, key=lambda s: (s[0], -s[1]))
+    return layouts[index], value, picker.res.name
+
+
 def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
             log: Callable[[str], None] | None = None) -> Confirmation:
     """Confirm the search's best designs (see the module docstring)."""
     from handeval.optimize.problem import design_with
 
     log = log or (lambda line: None)
+    clock = _Clock()
     settings = problem.search
     evaluator = Evaluator(problem, settings.confirm_resolution, session, settings.confirm_field_engine)
+    search_evaluator = Evaluator(problem, settings.resolution, session)
     reference = reference_volumes(problem, evaluator)
     rotations = settings.confirm_rotations
 
-    layouts = baseline_layouts(problem)
-    volumes = evaluator.evaluate(layouts, stage="baseline layouts")
-    scored = [(objective_value(problem, v, reference), i) for i, v in enumerate(volumes) if v is not None]
-    if not scored:
-        raise DesignError("design", problem.design.name, "a base design whose baseline layouts can be evaluated")
-    value, index = max(scored, key=lambda s: (s[0], -s[1]))
-    best_layout = paper_layout_of(layouts[index])
-    label = "base design" if best_layout is None else (
-        f"base design at its best grid layout (theta {math.degrees(best_layout[0]):.4g} deg, s {best_layout[1] * 1e3:.4g} mm)")
     # the baseline's layout is picked at one alignment with the hand points, as the search picks its trials; then
     # both are measured at every rotation, so neither keeps the luck of its alignment
+    best_base, picked_value, picked_at = pick_baseline(problem, evaluator, search_evaluator)
+    best_layout = paper_layout_of(best_base)
+    label = "base design" if best_layout is None else (
+        f"base design at its best grid layout (theta {math.degrees(best_layout[0]):.4g} deg, s {best_layout[1] * 1e3:.4g} mm)")
+    clock.lap("baseline layouts")
     trials = top_trials(problem, result)
     designs = [design_with(problem.design, dict(t.params), name=f"{problem.name}_trial{t.number}") for t in trials]
-    base_design = layouts[index].replace(name=f"{problem.design.name}_baseline")
+    base_design = best_base.replace(name=f"{problem.design.name}_baseline")
     measured = rotation_volumes(evaluator, [base_design, *designs], rotations, stage="candidate layouts")
     base_volumes, base_values = mean_over_rotations(problem, measured[0], reference)
     if base_volumes is None:
         raise DesignError("design", problem.design.name, "a base design whose best baseline layout can be evaluated "
                           "at every rotation")
-    baseline = Candidate(label, base_design, None, math.nan, base_volumes,
-                         superposed_value=objective_value(problem, base_volumes, reference), rotation_values=base_values)
+    confirm_name = settings.confirm_resolution.name
+    baseline = Candidate(label, base_design, None, picked_value if picked_at == settings.resolution.name else math.nan,
+                         base_volumes, superposed_value=objective_value(problem, base_volumes, reference),
+                         rotation_values=base_values, confirm_resolution=confirm_name)
     candidates = []
     for t, design, turned in zip(trials, designs, measured[1:]):
         vol, values = mean_over_rotations(problem, turned, reference)
         if vol is None:
             continue
         candidates.append(Candidate(f"trial {t.number}", design, t.number, t.value, vol,
-                                    superposed_value=objective_value(problem, vol, reference), rotation_values=values))
-    log(f"handeval: confirmation: {len(candidates)} candidates and the baseline at {settings.confirm_resolution.name} "
+                                    superposed_value=objective_value(problem, vol, reference), rotation_values=values,
+                                    confirm_resolution=confirm_name))
+    log(f"handeval: confirmation: {len(candidates)} candidates and the baseline at {confirm_name} "
         f"resolution ({len(evaluator.hand_points)} hand points)")
+    clock.lap("superposition at the confirmation resolution")
 
-    if settings.whole_hand and len(evaluator.hand_points) <= settings.whole_hand_max_points:
+    whole_at: Evaluator | None = None
+    if settings.whole_hand:
+        whole_at = next((e for e in (evaluator, search_evaluator) if len(e.hand_points) <= settings.whole_hand_max_points),
+                        None)
+    if whole_at is evaluator:
         for candidate in [baseline, *candidates]:
-            candidate.whole_hand = whole_hand_volumes(problem, evaluator, candidate.design)
-            if candidate.whole_hand is not None:
-                candidate.whole_hand_value = objective_value(problem, candidate.whole_hand, reference)
+            _whole_hand(problem, evaluator, candidate, reference, None)
+        clock.lap("whole-hand field")
 
     demotions = []
     ranked = sorted(candidates, key=lambda c: (-c.confirmed_value, c.trial))
@@ -326,19 +482,42 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
                          f"baseline's {baseline.confirmed_value:.4g} ({winner.method}); the gain did not survive")
         winner = baseline
 
+    if whole_at is search_evaluator and whole_at is not None:
+        # the confirmation grid is too large for it: the winner and the baseline at the search resolution, each
+        # beside its superposition there at the same alignment; the whole hand has the last word on the order
+        search_reference = reference_volumes(problem, search_evaluator)
+        shown = [baseline] if winner is baseline else [winner, baseline]
+        for candidate in shown:
+            _whole_hand(problem, search_evaluator, candidate, search_reference, search_evaluator)
+        clock.lap("whole-hand field")
+        if winner is not baseline and winner.whole_hand is not None and baseline.whole_hand is not None \
+                and not winner.whole_hand_value > baseline.whole_hand_value:
+            demotions.append(f"{winner.label} is demoted: with the whole-hand field at {search_evaluator.res.name} "
+                             f"resolution it scores {winner.whole_hand_value:.4g} (superposition there "
+                             f"{winner.whole_hand_superposed_value:.4g}), the baseline {baseline.whole_hand_value:.4g} "
+                             f"({baseline.whole_hand_superposed_value:.4g}); the gain did not survive")
+            winner = baseline
+
     direct: dict[str, Any] | None = None
     if settings.direct_test and winner is not baseline:
         radius = settings.direct_radius
         if radius is None:
             weights = problem.objective.weights
             radius = problem.objective.radii[int(np.argmax(weights))]
-        direct = {"radius_m": radius, "spacing_m": settings.direct_spacing,
-                  "winner": direct_volume(evaluator, winner.design, radius, settings.direct_spacing),
-                  "baseline": direct_volume(evaluator, baseline.design, radius, settings.direct_spacing)}
+        direct = {"radius_m": radius, "spacing_m": settings.direct_spacing, "starts": settings.direct_starts,
+                  "samples": settings.direct_samples}
+        for who, candidate in (("winner", winner), ("baseline", baseline)):
+            if settings.direct_starts == "region":
+                direct[who] = direct_on_region(evaluator, candidate.design, radius, settings.direct_samples,
+                                               settings.seed)
+            else:
+                direct[who] = direct_volume(evaluator, candidate.design, radius, settings.direct_spacing)
+                direct[who]["method3_volume_m3"] = candidate.confirmed_volumes[radius]  # the region at the confirmation
         if direct["winner"]["volume_m3"] == direct["baseline"]["volume_m3"] == 0.0:
             direct["survived"] = None  # inconclusive: neither acquires on these starts
             demotions.append(f"the direct test (r = {radius * 1e3:g} mm) is inconclusive: neither {winner.label} nor "
-                             "the baseline acquires a whole element of its starts (a finer direct_spacing would tell)")
+                             "the baseline acquires " + ("any of its starts" if settings.direct_starts == "region" else
+                             "a whole element of its starts (a finer direct_spacing would tell)"))
         elif not direct["winner"]["volume_m3"] > direct["baseline"]["volume_m3"]:
             demotions.append(f"{winner.label} is demoted: in the direct test (r = {radius * 1e3:g} mm) it acquires "
                              f"{direct['winner']['volume_m3'] * 1e6:.4g} cm^3, the baseline "
@@ -347,8 +526,25 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
             winner = baseline
         else:
             direct["survived"] = True
-    return Confirmation(settings.confirm_resolution.name, ranked, baseline, winner, demotions, reference, direct,
-                        len(evaluator.hand_points))
+        clock.lap("direct test")
+    return Confirmation(confirm_name, ranked, baseline, winner, demotions, reference, direct,
+                        len(evaluator.hand_points), whole_at.res.name if whole_at is not None else None,
+                        len(whole_at.hand_points) if whole_at is not None else 0, clock.parts)
+
+
+def _whole_hand(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate,
+                reference: dict[float, float], superpose: Evaluator | None) -> None:
+    """``candidate``'s whole-hand volumes at ``evaluator``'s resolution (in place); with ``superpose``, also its
+    superposition there at the same alignment."""
+    candidate.whole_hand = whole_hand_volumes(problem, evaluator, candidate.design)
+    candidate.whole_hand_resolution = evaluator.res.name
+    if candidate.whole_hand is not None:
+        candidate.whole_hand_value = objective_value(problem, candidate.whole_hand, reference)
+    if superpose is not None:
+        volumes = superpose.evaluate([candidate.design], stage="superposition beside the whole hand")[0]
+        candidate.whole_hand_superposed = volumes
+        if volumes is not None:
+            candidate.whole_hand_superposed_value = objective_value(problem, volumes, reference)
 
 
 def figure_regions(problem: OptimizationProblem, confirmation: Confirmation, session: Any,
@@ -360,7 +556,7 @@ def figure_regions(problem: OptimizationProblem, confirmation: Confirmation, ses
     """
     if radius is None:
         radius = problem.objective.radii[int(np.argmax(problem.objective.weights))]
-    evaluator = Evaluator(problem, problem.search.confirm_resolution, session)
+    evaluator = Evaluator(problem, problem.search.confirm_resolution, session, problem.search.confirm_field_engine)
     shown = [confirmation.baseline] if confirmation.winner is confirmation.baseline else [confirmation.winner, confirmation.baseline]
     from handeval.study.runner import LayoutContext, LayoutJob, superpose_and_region
 

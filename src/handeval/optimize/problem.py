@@ -35,14 +35,17 @@ An optimisation file (TOML; docs/optimize.md, ``examples/optimize_paper_hand.tom
     layout_search = "inner"               # "inner" (a layout search per finger design) or "joint"
     inner_trials = 24
     random_baseline = true                # also run random search at the same budget (the convergence plot)
-    whole_hand = true                     # confirm with the whole-hand field (at most whole_hand_max_points)
-    whole_hand_max_points = 20000
+    whole_hand = true                     # confirm with the whole-hand field: at the confirmation resolution where it
+    whole_hand_max_points = 20000         # has at most this many hand points, else at the search resolution (winner, baseline)
     direct_test = true                    # the direct test on the winner and the baseline
     direct_spacing = "20 mm"              # its starts: a hand grid of this spacing
+    direct_starts = "grid"                # or "region": direct_samples starts drawn from method 3's region
+    direct_samples = 48
     baseline_thetas = "100, 120, 140, 160 deg"   # the base design's layout grid (the paper's)
     baseline_spacings = "0:70:10 mm"
+    baseline_pick = "confirm"             # its best layout picked at the confirmation resolution, or "search": at the search's
     field_engine = "auto"                 # the finger fields' engine, as a study's [grid] field_engine
-    confirm_field_engine = "mujoco"       # the confirmation's (default: field_engine)
+    confirm_field_engine = "auto"         # the confirmation's (default: field_engine)
     confirm_rotations = 4                 # each confirmed design measured at this many rotations about the palm axis
 
 Everything is parsed here into frozen dataclasses (SI units inside); every
@@ -68,6 +71,11 @@ SAMPLERS = ("tpe", "cmaes", "random")
 COMBINES = ("weighted-mean", "worst")
 NORMALISATIONS = ("object", "base")
 LAYOUT_SEARCHES = ("inner", "joint")
+# Where the confirmation picks the base design's best layout of the baseline grid: at the confirmation resolution,
+# or at the search resolution (as the search picks its trials; both then measured at the confirmation resolution).
+BASELINE_PICKS = ("confirm", "search")
+# The direct test's starts: a hand grid, or samples of method 3's region.
+DIRECT_STARTS = ("grid", "region")
 FINGER_CONTACT = ("rest", "closing", "allowed")
 SHAPE_PATH = "finger.shape"
 SHAPES = ("cylinder", "capsule", "box")
@@ -279,6 +287,9 @@ class SearchSettings:
     field_engine: str = "auto"
     confirm_field_engine: str | None = None
     confirm_rotations: int = 4
+    baseline_pick: str = "confirm"
+    direct_starts: str = "grid"
+    direct_samples: int = 48
 
 
 @dataclasses.dataclass(frozen=True)
@@ -512,6 +523,9 @@ def search_from_toml(data: Any) -> SearchSettings:
     if "confirm_field_engine" in table:
         changes["confirm_field_engine"] = _choice(table, "confirm_field_engine", where, "auto", FIELD_ENGINES)
     changes["confirm_rotations"] = _int(table, "confirm_rotations", where, 4, 1)
+    changes["baseline_pick"] = _choice(table, "baseline_pick", where, "confirm", BASELINE_PICKS)
+    changes["direct_starts"] = _choice(table, "direct_starts", where, "grid", DIRECT_STARTS)
+    changes["direct_samples"] = _int(table, "direct_samples", where, 48, 1)
     if "direct_spacing" in table:
         changes["direct_spacing"] = parse_scalar(table.pop("direct_spacing"), "length", "search.direct_spacing")
         if not changes["direct_spacing"] > 0:

@@ -197,22 +197,52 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
                   "| --- | --- | --- | --- | --- | --- |"]
         for cand in [*c.candidates, c.baseline]:
             spread = cand.rotation_spread
+            if cand.whole_hand is None:
+                whole = "not computed"
+            elif cand.whole_hand_confirms:
+                whole = _fmt(cand.whole_hand_value)
+            else:
+                whole = (f"{_fmt(cand.whole_hand_value)} at `{cand.whole_hand_resolution}` (superposition there "
+                         f"{_fmt(cand.whole_hand_superposed_value)})")
             lines.append(f"| {cand.label} | {_fmt(cand.search_value)} | {_fmt(cand.superposed_value)} | "
-                         f"{f'{spread:.0%}' if math.isfinite(spread) else '-'} | "
-                         f"{_fmt(cand.whole_hand_value) if cand.whole_hand is not None else 'not computed'} | "
+                         f"{f'{spread:.0%}' if math.isfinite(spread) else '-'} | {whole} | "
                          f"{_fmt(cand.confirmed_value)} |")
+        if c.whole_hand_resolution is not None and c.whole_hand_resolution != c.resolution:
+            lines += ["", f"The confirmation grid has {c.hand_points} hand points, more than `whole_hand_max_points` = "
+                      f"{problem.search.whole_hand_max_points}: the whole-hand field is computed at the search resolution "
+                      f"(`{c.whole_hand_resolution}`, {c.whole_hand_points} hand points, one alignment) for the winner and "
+                      "the baseline, beside their superposition there; the confirmed value is the superposed one."]
+        elif c.whole_hand_resolution is None and problem.search.whole_hand:
+            lines += ["", "The whole-hand field was not computed: both grids have more than `whole_hand_max_points` hand points."]
         lines += ["", "Region volumes at the confirmation resolution [cm^3] (confirmed method):", "",
                   "| design | " + " | ".join(f"r = {r * 1e3:g} mm" for r in o.radii) + " |",
                   "| --- |" + " --- |" * len(o.radii)]
         for cand in [*c.candidates, c.baseline]:
-            vol = cand.whole_hand if cand.whole_hand is not None else cand.superposed
+            vol = cand.confirmed_volumes
             lines.append(f"| {cand.label} | " + " | ".join(_fmt(vol[r] * 1e6) for r in o.radii) + " |")
         if c.direct is not None:
             d = c.direct
-            lines += ["", f"Direct test (method 1, r = {d['radius_m'] * 1e3:g} mm, starts every {d['spacing_m'] * 1e3:g} mm): "
-                      f"the winner acquires {_fmt(d['winner']['volume_m3'] * 1e6)} cm^3 ({d['winner']['acquired']} of "
-                      f"{d['winner']['starts']} starts), the baseline {_fmt(d['baseline']['volume_m3'] * 1e6)} cm^3 "
-                      f"({d['baseline']['acquired']} of {d['baseline']['starts']})."]
+            if d.get("starts") == "region":
+                lines += ["", f"Direct test (method 1, r = {d['radius_m'] * 1e3:g} mm) at up to {d['samples']} starts drawn "
+                          "from each design's method 3 region (element centroids, in proportion to volume): the share "
+                          "acquired times the region's volume is the directly confirmed volume.", "",
+                          "| design | starts | acquired | failed | acquired share | method 3's region [cm^3] | "
+                          "confirmed by method 1 [cm^3] |", "| --- | --- | --- | --- | --- | --- | --- |"]
+                for who in ("winner", "baseline"):
+                    x = d[who]
+                    share = f"{x['fraction']:.0%}" if math.isfinite(x["fraction"]) else "-"
+                    lines.append(f"| {who} | {x['starts']} | {x['acquired']} | {x['failed']} | {share} | "
+                                 f"{_fmt(x['method3_volume_m3'] * 1e6)} | {_fmt(x['volume_m3'] * 1e6)} "
+                                 f"± {_fmt(x['stderr_m3'] * 1e6)} |")
+            else:
+                lines += ["", f"Direct test (method 1, r = {d['radius_m'] * 1e3:g} mm, starts every "
+                          f"{d['spacing_m'] * 1e3:g} mm; starts beyond every finger's reach are not simulated: missed):", "",
+                          "| design | starts (simulated) | acquired | failed | acquired volume [cm^3] | method 3's region [cm^3] |",
+                          "| --- | --- | --- | --- | --- | --- |"]
+                for who in ("winner", "baseline"):
+                    x = d[who]
+                    lines.append(f"| {who} | {x['starts']} ({x['simulated']}) | {x['acquired']} | {x['failed']} | "
+                                 f"{_fmt(x['volume_m3'] * 1e6)} | {_fmt(x['method3_volume_m3'] * 1e6)} |")
         lines += [""]
         lines += [f"- {m}" for m in c.demotions] or ["- No candidate was demoted."]
         w = c.winner
