@@ -440,7 +440,7 @@ def print_confirmation(c, resolution: str, wall: float) -> None:
               + f"), confirmed {cand.confirmed_value:.4f} ({cand.method}){whole}; {_layout(cand.design)}", flush=True)
     if c.direct is not None:
         d = c.direct
-        for who in ("winner", "baseline"):
+        for who in [w for w in ("winner", "baseline") if w in d]:
             x = d[who]
             if d["starts"] == "region":
                 print(f"(b) direct test (method 1) r = {d['radius_m'] * 1e3:g} mm, {who}: {x['starts']} starts drawn from "

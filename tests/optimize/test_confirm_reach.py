@@ -22,3 +22,17 @@ def test_a_start_beyond_every_fingers_reach_is_missed_by_the_direct_test(paper_d
     # the skipped start is what method 1 finds there: nothing touches it, it stays, missed
     result = direct_test(paper_design, object_radius=radius, starts=beyond[None])
     assert result.outcome.tolist() == [MISSED]
+
+
+def test_a_whole_hand_value_confirms_only_at_the_confirmation_resolution(paper_design):
+    # at the search resolution it stands beside the superposition there; the confirmed value stays the superposed one
+    from handeval.optimize.confirm import Candidate
+
+    def candidate(at):
+        c = Candidate("c", paper_design, 0, 1.0, {0.02: 2e-4}, superposed_value=2.0, confirm_resolution="fine")
+        c.whole_hand, c.whole_hand_value, c.whole_hand_resolution = {0.02: 1e-4}, 1.0, at
+        return c
+
+    fine, quick = candidate("fine"), candidate("quick")
+    assert (fine.confirmed_value, fine.method, fine.confirmed_volumes) == (1.0, "whole-hand field", {0.02: 1e-4})
+    assert (quick.confirmed_value, quick.method, quick.confirmed_volumes) == (2.0, "superposition", {0.02: 2e-4})

@@ -34,7 +34,7 @@ candidate the search ranked higher that falls behind is *demoted*. If the
 first is not better than the baseline, its gain did not survive: it is
 demoted too and the baseline is the result. Finally the direct test (method 1,
 ``handeval.direct_test``: free spheres released on a coarse hand grid) is run
-on the winner and on the baseline for one radius; a winner whose directly
+on the winner (also where it is the baseline) and on the baseline for one radius; a winner whose directly
 tested acquisition volume is not larger than the baseline's is demoted as
 well. The starts are a hand grid of ``direct_spacing`` (``direct_starts = "grid"``), or
 ``direct_samples`` points drawn from method 3's region at the confirmation resolution (``"region"``: the
@@ -499,21 +499,25 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
             winner = baseline
 
     direct: dict[str, Any] | None = None
-    if settings.direct_test and winner is not baseline:
+    if settings.direct_test:
+        # on the winner always (its region checked by method 1), and on the baseline where the winner is another design
         radius = settings.direct_radius
         if radius is None:
             weights = problem.objective.weights
             radius = problem.objective.radii[int(np.argmax(weights))]
         direct = {"radius_m": radius, "spacing_m": settings.direct_spacing, "starts": settings.direct_starts,
                   "samples": settings.direct_samples}
-        for who, candidate in (("winner", winner), ("baseline", baseline)):
+        tested = [("winner", winner)] + ([("baseline", baseline)] if winner is not baseline else [])
+        for who, candidate in tested:
             if settings.direct_starts == "region":
                 direct[who] = direct_on_region(evaluator, candidate.design, radius, settings.direct_samples,
                                                settings.seed)
             else:
                 direct[who] = direct_volume(evaluator, candidate.design, radius, settings.direct_spacing)
                 direct[who]["method3_volume_m3"] = candidate.confirmed_volumes[radius]  # the region at the confirmation
-        if direct["winner"]["volume_m3"] == direct["baseline"]["volume_m3"] == 0.0:
+        if winner is baseline:
+            direct["survived"] = None  # nothing to compare: the baseline is the result
+        elif direct["winner"]["volume_m3"] == direct["baseline"]["volume_m3"] == 0.0:
             direct["survived"] = None  # inconclusive: neither acquires on these starts
             demotions.append(f"the direct test (r = {radius * 1e3:g} mm) is inconclusive: neither {winner.label} nor "
                              "the baseline acquires " + ("any of its starts" if settings.direct_starts == "region" else

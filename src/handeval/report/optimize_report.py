@@ -228,7 +228,7 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
                           "acquired times the region's volume is the directly confirmed volume.", "",
                           "| design | starts | acquired | failed | acquired share | method 3's region [cm^3] | "
                           "confirmed by method 1 [cm^3] |", "| --- | --- | --- | --- | --- | --- | --- |"]
-                for who in ("winner", "baseline"):
+                for who in [w for w in ("winner", "baseline") if w in d]:
                     x = d[who]
                     share = f"{x['fraction']:.0%}" if math.isfinite(x["fraction"]) else "-"
                     lines.append(f"| {who} | {x['starts']} | {x['acquired']} | {x['failed']} | {share} | "
@@ -239,7 +239,7 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
                           f"{d['spacing_m'] * 1e3:g} mm; starts beyond every finger's reach are not simulated: missed):", "",
                           "| design | starts (simulated) | acquired | failed | acquired volume [cm^3] | method 3's region [cm^3] |",
                           "| --- | --- | --- | --- | --- | --- |"]
-                for who in ("winner", "baseline"):
+                for who in [w for w in ("winner", "baseline") if w in d]:
                     x = d[who]
                     lines.append(f"| {who} | {x['starts']} ({x['simulated']}) | {x['acquired']} | {x['failed']} | "
                                  f"{_fmt(x['volume_m3'] * 1e6)} | {_fmt(x['method3_volume_m3'] * 1e6)} |")
