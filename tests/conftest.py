@@ -20,7 +20,7 @@ import pytest  # noqa: E402
 def pytest_configure(config):
     """Under pytest-xdist, compile the exact-statics kernel once, in the controller, before the workers start.
 
-    Numba caches the compiled kernel (~90 s CPU) on disk. Without this, on a fresh
+    Numba caches the compiled kernel (~40 s CPU) on disk. Without this, on a fresh
     checkout every worker, and every subprocess a test starts before the cache
     exists, compiles it again. A run without xdist compiles it at its first use.
     """
