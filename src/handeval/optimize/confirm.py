@@ -241,9 +241,8 @@ def out_of_reach(design: HandDesign, radius: float, starts: np.ndarray) -> np.nd
     from handeval.methods.direct import PALM_CONTACT_GAP
 
     finger = design.finger
-    length = sum(p.length for p in finger.phalanges)
-    half = max(max(x for x in (p.diameter, p.width, p.depth) if x is not None) for p in finger.phalanges) / 2
-    reach = length + half + radius + 1e-3
+    half = max(max(p.half_depth, p.half_width) for p in finger.phalanges)
+    reach = finger.length + half + radius + 1e-3
     bases = np.array([t.apply(np.zeros((1, 3)))[0] for t in finger_transforms(design)])
     far = (np.linalg.norm(starts[:, None, :] - bases[None], axis=2) > reach).all(axis=1)
     return far & (starts[:, 2] > radius + PALM_CONTACT_GAP + 1e-3)
