@@ -44,7 +44,7 @@ def _said(finding: dict[str, Any]) -> str:
     if said == UNCHECKED:
         return "**cannot be checked** (no region to judge it)"
     if said == BOX_ONLY:
-        return "**box only**: the cylinder acquires nothing"
+        return "**box only**"  # the ratio cell beside it says why: the box acquires, the cylinder does not
     return "**agrees**" if said == AGREES else "**does not agree**"
 
 
