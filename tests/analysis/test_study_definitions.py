@@ -134,3 +134,12 @@ def test_mirror_field_reflects_forces_and_moments():
     np.testing.assert_array_equal(full["points"].values[2], [0.05, -0.02, 0.1])
     np.testing.assert_array_equal(full["force"].values[2, 0], [1.0, -0.5, -2.0])
     np.testing.assert_array_equal(full["moment"].values[2, 0], [-0.1, 0.2, -0.3])  # a pseudo-vector
+
+
+def test_the_whole_hand_check_is_the_resolutions_default_unless_named():
+    assert paper_study("quick")[0].grid.whole_hand == "best"
+    assert paper_study("test")[0].grid.whole_hand == "off"
+    assert paper_study("fine", whole_hand="off")[0].grid.whole_hand == "off"
+    assert paper_study("test", whole_hand="flagged")[0].grid.whole_hand == "flagged"
+    with pytest.raises(DesignError, match="whole_hand"):
+        paper_study("quick", whole_hand="all")

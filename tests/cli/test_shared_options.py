@@ -63,6 +63,9 @@ def test_the_names_the_cli_checks_first_are_the_api_names():
     assert opt.PAPER_RESOLUTIONS == tuple(PAPER_RESOLUTIONS)
     assert opt.COMPARE_RESOLUTIONS == tuple(COMPARE_RESOLUTIONS)
     assert opt.GOALS == tuple(GOAL_NAMES)
+    from handeval.study.whole_hand import WHOLE_HAND_MODES
+
+    assert opt.WHOLE_HAND_MODES == WHOLE_HAND_MODES
 
 
 QUIET = ["--quiet"]
@@ -72,6 +75,7 @@ BAD = [
     (["paper", "--resolution", "bogus", *WORKERS, *QUIET], "--resolution"),
     (["paper", "--workers", "0", *QUIET], "--workers"),
     (["paper", "--goal", "anywhere", *WORKERS, *QUIET], "--goal"),
+    (["paper", "--whole-hand", "all", *WORKERS, *QUIET], "--whole-hand"),
     (["paper", "--scheduler", "tcp://127.0.0.1:1", "--cluster", SLURM, *QUIET], "--scheduler"),
     (["study", STUDY, "--radii", "40", *WORKERS, *QUIET], "--radii"),
     (["study", STUDY, "--tendon-levels", "0", *WORKERS, *QUIET], "--tendon-levels"),

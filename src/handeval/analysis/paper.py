@@ -120,7 +120,8 @@ def box_variant(design: HandDesign) -> HandDesign:
     return design.replace(name=f"{design.name}_box", finger=dataclasses.replace(design.finger, phalanges=phalanges))
 
 
-def paper_study(resolution: str = "quick", goal: str = "stable", design: HandDesign | None = None) -> tuple[Study, Resolution]:
+def paper_study(resolution: str = "quick", goal: str = "stable", design: HandDesign | None = None,
+                whole_hand: str | None = None) -> tuple[Study, Resolution]:
     """The Analysis II sweep (cylinder series and box variant) at a named resolution.
 
     ``goal`` names the region's goal (:func:`handeval.region.goal_for`); the
@@ -129,7 +130,8 @@ def paper_study(resolution: str = "quick", goal: str = "stable", design: HandDes
     replaces the Table III hand: the series "cylinder" is that design swept
     over the paper's layouts, and the box variant is its finger with the
     paper's boxes (:func:`box_variant`). Its own layout and object radii are
-    not used.
+    not used. ``whole_hand`` is the study's ``[grid] whole_hand`` ("best",
+    "flagged" or "off"); by default "best", and "off" at the test resolution.
     """
     if resolution not in RESOLUTIONS:
         raise DesignError("--resolution", resolution, f"one of {', '.join(RESOLUTIONS)}")
@@ -151,7 +153,7 @@ def paper_study(resolution: str = "quick", goal: str = "stable", design: HandDes
         # quick grid, 2026-12-19: one best layout under the stable goal, 11,250 hand points, 25 s CPU, 51 s wall
         # at load 8.7; the test resolution stays off to keep the test suite quick)
         grid=GridSpec(finger_spacing=res.finger_spacing, hand_spacing=res.hand_spacing, goal=goal,
-                      whole_hand="off" if resolution == "test" else "best"),
+                      whole_hand=whole_hand if whole_hand is not None else "off" if resolution == "test" else "best"),
     )
     return study, res
 

@@ -219,13 +219,15 @@ def run_paper(
     progress: Any = None,
     design: Any = None,
     design_source: str | None = None,
+    whole_hand: str | None = None,
 ) -> PaperRun:
     """Run Analysis II at ``resolution`` under ``goal`` ("stable" or "paper") and write every output into ``out_dir``.
 
     ``design`` (a HandDesign with the paper's layout; ``design_source``: the file it came from, for the report)
-    replaces the Table III hand (:func:`handeval.analysis.paper.paper_study`).
+    replaces the Table III hand (:func:`handeval.analysis.paper.paper_study`). ``whole_hand`` ("best", "flagged",
+    "off"; default: the resolution's) is the superposition check's ``[grid] whole_hand``.
     """
-    study, res = paper_study(resolution, goal, design)
+    study, res = paper_study(resolution, goal, design, whole_hand)
     started = time.perf_counter()
     result = run_study(study, executor=executor, store=store, progress=progress, tendon_levels=res.tendon_levels)
     note = None

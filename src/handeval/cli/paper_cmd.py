@@ -45,6 +45,11 @@ def paper_command(
     design: Optional[Path] = typer.Option(
         None, "--design", help="A design file (the paper's layout) instead of the Table III hand, e.g. handeval optimize's best_design.toml."
     ),
+    whole_hand: Optional[str] = typer.Option(
+        None, "--whole-hand", help="Check superposition against the whole-hand field: best (default; each radius's "
+        "best layout), flagged (also compute the layouts whose fingers close together with it) or off (the default at "
+        "--resolution test). At fine it costs minutes per layout."
+    ),
     workers: Optional[int] = opt.WORKERS,
     scheduler: Optional[str] = opt.SCHEDULER,
     cluster: Optional[Path] = opt.CLUSTER,
@@ -59,6 +64,8 @@ def paper_command(
     """
     opt.check_choice("--resolution", resolution, opt.PAPER_RESOLUTIONS)
     opt.check_choice("--goal", goal, opt.GOALS)
+    if whole_hand is not None:
+        opt.check_choice("--whole-hand", whole_hand, opt.WHOLE_HAND_MODES)
     from handeval.study.executors import check_executor_options
 
     check_executor_options(workers=workers, scheduler=scheduler, cluster=cluster)
@@ -68,13 +75,13 @@ def paper_command(
         from handeval.design.toml_format import load_design
 
         hand = load_design(design)
-        paper_study(resolution, goal, hand)  # refuses a design without the paper's layout, before anything runs
+        paper_study(resolution, goal, hand, whole_hand)  # refuses a design without the paper's layout, before anything runs
     from handeval.analysis.paper_run import run_paper
 
     folder = output_path(output, folder=True)
     executor, result_store, progress = study_execution(workers, scheduler, cluster, store, folder, quiet, store_dir)
     with executor, store_session(result_store):
         run = run_paper(folder, resolution=resolution, goal=goal, executor=executor, store=result_store, progress=progress,
-                        design=hand, design_source=None if design is None else str(design))
+                        design=hand, design_source=None if design is None else str(design), whole_hand=whole_hand)
     stages = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in run.timings.items())
     typer.echo(f"wrote {folder}/report.html, report.md, results.csv and figures ({stages})")
