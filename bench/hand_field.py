@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import functools
 import math
 import os
 import platform
@@ -163,12 +164,24 @@ def main() -> None:
     statuses = {name: int((ds["status"].values == code).sum()) for code, name in handeval.field.STATUS_NAMES.items()}
     print(f"statuses (point-levels): {statuses}")
     print(f"statuses of the points simulated whole: { {name: int((ds['status'].values[coupled] == code).sum()) for code, name in handeval.field.STATUS_NAMES.items()} }")
-    # the points simulated whole against their mirror images
+    # the points simulated whole against their mirror images, each simulated directly: the points that took
+    # their mirror image's levels (report.mirrored) are simulated again here, with settle_hand's mirror_whole off
+    mirrored = np.flatnonzero(report.mirrored)
+    direct = ds.copy(deep=True)
+    if len(mirrored):
+        hand_module.settle_hand = functools.partial(settle_hand, mirror_whole=False)
+        again = handeval.force_field(design, object_radius=RADIUS, points=points[mirrored], tendon_levels=8, settle=settle).dataset
+        hand_module.settle_hand = settle_hand
+        for name, variable in again.data_vars.items():
+            if "point" in variable.dims:
+                direct[name][{"point": mirrored}] = variable.values
+    print(f"points simulated whole as the mirror image of another (the layout is its own mirror image): {len(mirrored)}"
+          f" of {coupled.sum()}; against simulating them: {summary(force_difference(ds.isel(point=mirrored), direct.isel(point=mirrored), both(ds.isel(point=mirrored), direct.isel(point=mirrored), 0)))}")
     mirror = mirror_index(points)
     pairs = np.flatnonzero(coupled & (mirror >= 0) & (mirror != np.arange(n)))
-    a, b = ds.isel(point=pairs), ds.isel(point=mirror[pairs])
+    a, b = direct.isel(point=pairs), direct.isel(point=mirror[pairs])
     b = b.assign(force=b["force"] * xr.DataArray([1.0, -1.0, 1.0], dims="axis"))
-    print(f"points simulated whole against their mirror images ({len(pairs)} points), converged in both: {summary(force_difference(a, b, both(a, b, 0)))};"
+    print(f"points simulated whole (each simulated) against their mirror images ({len(pairs)} points), converged in both: {summary(force_difference(a, b, both(a, b, 0)))};"
           f" contact / no contact disagreements {contact_disagreements(a, b)}")
     # ... and against the reference setting (half the time step, twice the cap) on a subset
     rng = np.random.default_rng(0)

@@ -162,3 +162,54 @@ def test_a_contactless_cap_is_kept_on_the_hand_model(paper_design):
     assert kept.status[0, 0] == STEP_CAPPED and kept.timestep[0] == model.opt.timestep
     assert kept.steps[0, 0] == 20 * plain.steps_per_call and kept.simulated_steps == kept.steps[0, 0]
     assert np.isfinite(kept.qpos).all() and (kept.force == 0).all()
+
+
+def test_a_symmetric_hand_simulates_one_point_of_each_mirror_pair_whole(paper_design):
+    """The paper layout is its own mirror image (fingers 1 and 2 swapped); an asymmetric one is not.
+
+    Points simulated whole whose mirror images are simulated whole from the same
+    start take their levels mirrored (forces y-negated, moments x and z negated,
+    poses permuted, statuses and steps unchanged), from rest and continued from
+    the level before the fingers meet; every other value is bit-identical to
+    simulating every point (``mirror_whole=False``).
+    """
+    from handeval.design import FingerPlacement
+    from handeval.field import FIELD_ENGINE, build_field_model, tension_levels
+    from handeval.field.hand import settle_hand
+    from handeval.field.hand_mirror import hand_mirror_permutation, mirror_qpos_index
+
+    design = with_layout(paper_design, math.radians(120), 0.07)
+    radius = 0.04
+    hand_model = build_field_model(design, object_radius=radius, engine=FIELD_ENGINE)
+    finger_model = build_field_model(design, object_radius=radius, finger=0, engine=FIELD_ENGINE)
+    assert hand_mirror_permutation(hand_model) == (0, 2, 1)
+    skewed = design.replace(fingers=(FingerPlacement(0.0, 0.07), FingerPlacement(2.0, 0.07), FingerPlacement(-2.1, 0.07)))
+    assert hand_mirror_permutation(build_field_model(skewed, object_radius=radius, engine=FIELD_ENGINE)) is None
+    # bench grid points whose fingers meet: at the first level (from rest) and later (continued), and one decomposed
+    half = np.array([[0.024, 0.012, 0.057], [-0.048, 0.012, 0.093], [0.012, 0.036, 0.141], [0.0, 0.012, 0.153], [0.06, 0.03, 0.1]])
+    points = np.vstack([half, half * [1, -1, 1]])
+    tensions = tension_levels(design, 8)
+    settings = SettleSettings(nthread=1)
+    runs = [
+        settle_hand(design, hand_model, finger_model, points, tensions, settings, FIELD_ENGINE, finger_engine="statics", mirror_whole=m)
+        for m in (True, False)
+    ]
+    mirrored, direct = runs
+    targets = np.flatnonzero(mirrored.mirrored)
+    sources = targets - len(half)
+    assert len(targets) >= 3 and (points[targets, 1] < 0).all()
+    assert (mirrored.coupled_level[targets] >= 1).any() and (mirrored.coupled_level[targets] == 0).any()
+    assert not direct.mirrored.any() and mirrored.hand_steps < direct.hand_steps
+    a, b = mirrored.result, direct.result
+    others = np.setdiff1d(np.arange(len(points)), targets)
+    for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
+        assert np.array_equal(getattr(a, name)[others], getattr(b, name)[others]), name
+    index = mirror_qpos_index(hand_model, (0, 2, 1))
+    levels = np.arange(len(tensions))[None, :] >= np.where(mirrored.warm_started[targets], mirrored.coupled_level[targets], 0)[:, None]
+    assert np.array_equal(a.force[targets][levels], (a.force[sources] * [1, -1, 1])[levels])
+    assert np.array_equal(a.moment[targets][levels], (a.moment[sources] * [-1, 1, -1])[levels])
+    assert np.array_equal(a.qpos[targets][levels], a.qpos[sources][..., index][levels])
+    for name in ("contact_count", "status", "steps", "max_depth"):
+        assert np.array_equal(getattr(a, name)[targets][levels], getattr(a, name)[sources][levels]), name
+    assert np.array_equal(a.qpos[targets][~levels], b.qpos[targets][~levels])  # the decomposed levels before they meet
+    assert (np.linalg.norm(a.force[targets], axis=-1) > 0).sum() >= 4  # levels that press on the object

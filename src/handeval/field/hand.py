@@ -57,6 +57,7 @@ from handeval.design.layout import finger_transforms
 from handeval.design.types import HandDesign
 from handeval.field.engine import START_OVERLAP_DEPTH, SettleSettings, default_penetration_limit, settle_levels, start_overlaps
 from handeval.field.free_closing import FAR_AWAY, object_capsules
+from handeval.field.hand_mirror import hand_mirror_permutation, mirror_qpos_index, mirror_rows
 from handeval.field.sensors import OBJECT_GEOM
 from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
 from handeval.field.statics_engine import MUJOCO, STATICS
@@ -111,7 +112,8 @@ class HandSettleResult:
     mirroring, of ``n_fingers x n``); ``finger_engine``: what settled the
     fingers alone (``"statics"``: the exact-statics engine, whose
     ``finger_steps`` are 0; ``"mujoco"``); ``finger_seconds``: the wall time of
-    those finger solves, s.
+    those finger solves, s; ``mirrored`` (n,) bool: simulated whole as the
+    mirror image of another point (:func:`settle_hand`'s ``mirror_whole``).
     """
 
     result: SettleResult
@@ -125,6 +127,7 @@ class HandSettleResult:
     finger_points: int = 0
     finger_engine: str = MUJOCO
     finger_seconds: float = 0.0
+    mirrored: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 @dataclass
@@ -420,6 +423,7 @@ def settle_hand(
     *,
     progress: Callable[[int], None] | None = None,
     finger_engine: str = MUJOCO,
+    mirror_whole: bool = True,
 ) -> HandSettleResult:
     """The whole-hand field's settle results at hand-frame ``positions`` (n, 3) m, levels ``tensions`` (n_levels,) N.
 
@@ -432,6 +436,10 @@ def settle_hand(
     ``finger_model``) or ``"statics"`` (the exact-statics engine,
     :func:`~handeval.field.statics_engine.settle_statics`: frictionless, gravity
     off; the caller resolves it); the hand model is always MuJoCo's.
+    ``mirror_whole``: where the hand model is its own mirror image
+    (:func:`~handeval.field.hand_mirror.hand_mirror_permutation`), a point
+    simulated whole whose mirror image is simulated whole from the same start
+    takes that one's levels, mirrored (False simulates both).
     """
     n, n_levels, nf = len(positions), len(tensions), design.n_fingers
     out = SettleResult.empty(n, n_levels, hand_model.nq)
@@ -439,7 +447,10 @@ def settle_hand(
     # half the step penetrated where the quarter step held, tests/methods/test_compare.py)
     hand_settings = settings.replace(**HAND_SETTINGS) if design.contact.friction == 0 else settings
     coupled = np.zeros(n, dtype=bool)
-    report = HandSettleResult(out, coupled, np.full(n, -1, dtype=np.int16), np.zeros(n, dtype=np.int8), finger_engine=finger_engine)
+    report = HandSettleResult(
+        out, coupled, np.full(n, -1, dtype=np.int16), np.zeros(n, dtype=np.int8), finger_engine=finger_engine,
+        mirrored=np.zeros(n, dtype=bool),
+    )
     geometry = _FingerGeometry(finger_model, design)
     adr = [
         np.array([hand_model.jnt_qposadr[hand_model.joint(f"f{i}_j{j}").id] for j in range(finger_model.njnt)])
@@ -466,7 +477,13 @@ def settle_hand(
     # but a start level whose points all start from one pose: alone, they share a free closing.
     limit = settings.penetration_limit or default_penetration_limit(hand_model)
     separate = [first for first in np.unique(level[warm]).tolist() if _share_start(hand_model, positions, out, warm & (level == first), first, limit)]
-    together = np.flatnonzero(coupled & ~np.isin(level, separate) | coupled & ~warm)
+    # a point whose mirror image (the hand's own, fingers renumbered) is simulated whole from the same start
+    # takes that one's levels, mirrored (hand_mirror): the mirror-symmetric layout's grid simulates about half
+    perm = hand_mirror_permutation(hand_model) if mirror_whole else None
+    targets, sources = _mirror_pairs(hand_model, positions, out, coupled, level, warm, perm)
+    report.mirrored[targets] = True
+    simulate = coupled & ~report.mirrored
+    together = np.flatnonzero(simulate & ~np.isin(level, separate) | simulate & ~warm)
     start_level = np.where(warm[together], level[together], 0)
     if len(together):
         start = np.where(warm[together, None], out.qpos[together, np.maximum(start_level - 1, 0)], _rest_pose(hand_model))
@@ -477,7 +494,9 @@ def settle_hand(
         report.hand_steps += part.simulated_steps
         _merge_whole(out, part, together, start_level)
     for first in separate:
-        rows = np.flatnonzero(warm & (level == first))
+        rows = np.flatnonzero(simulate & warm & (level == first))
+        if not len(rows):
+            continue
         part = settle_levels(
             hand_model, positions[rows], per_level[first:], hand_settings, initial_qpos=out.qpos[rows, first - 1],
             progress=progress, start_overlap_depth=limit,
@@ -488,8 +507,41 @@ def settle_hand(
             getattr(shifted, name)[:, first:] = getattr(part, name)
         shifted.timestep[:] = part.timestep
         _merge_whole(out, shifted, rows, np.full(len(rows), first))
+    if len(targets):
+        assert perm is not None
+        own = np.arange(n_levels)[None, :] < np.where(warm[targets], level[targets], 0)[:, None]  # its decomposed levels
+        mirror_rows(out, sources, out, targets, mirror_qpos_index(hand_model, perm), ~own)
+        if progress is not None:
+            progress(len(targets))
     out.simulated_steps = report.finger_steps + report.hand_steps
     return report
+
+
+def _mirror_pairs(hand_model, positions, out, coupled, level, warm, perm) -> tuple[np.ndarray, np.ndarray]:
+    """The points simulated whole (``targets``, y < 0) that take the mirror image of another's (``sources``, y > 0).
+
+    ``perm``: :func:`~handeval.field.hand_mirror.hand_mirror_permutation` of the
+    hand model (None: no pairs). A pair's points coincide with each other's mirror
+    image (within :data:`MERGE_DISTANCE` in every coordinate), meet at the same
+    level and start the same way: both from rest, or both from the level before
+    they meet at decomposed poses that are each other's mirror image exactly.
+    Returns two (k,) int arrays.
+    """
+    none = np.zeros(0, dtype=np.intp)
+    if perm is None:
+        return none, none
+    index = mirror_qpos_index(hand_model, perm)
+    key = {tuple(k): i for i, k in zip(np.flatnonzero(coupled), np.round(positions[coupled] / MERGE_DISTANCE).astype(np.int64).tolist())}
+    targets, sources = [], []
+    for j in np.flatnonzero(coupled & (positions[:, 1] < 0)).tolist():
+        c = key.get(tuple(np.round(positions[j] * [1.0, -1.0, 1.0] / MERGE_DISTANCE).astype(np.int64).tolist()))
+        if c is None or positions[c, 1] <= 0 or level[c] != level[j] or warm[c] != warm[j]:
+            continue
+        if warm[j] and not np.array_equal(out.qpos[j, level[j] - 1], out.qpos[c, level[c] - 1][index]):
+            continue
+        targets.append(j)
+        sources.append(c)
+    return np.array(targets, dtype=np.intp), np.array(sources, dtype=np.intp)
 
 
 def _rest_pose(model: mujoco.MjModel) -> np.ndarray:
