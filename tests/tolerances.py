@@ -90,6 +90,13 @@ FIELD_BRANCH_FRACTION = 1e-3
 # most that angle times the finger's length (0.125 m): 1.3e-4 m, bounded by 2e-4 m.
 FIELD_REJOIN_QPOS_ATOL_RAD = 1e-3
 FIELD_REJOIN_DEPTH_ATOL_M = 2e-4
+# A level whose state repeats skips to its last call (handeval.field.cycles): the
+# state it restores is the one its cycle repeats within CYCLE_QPOS_TOL (1e-9 rad) and
+# CYCLE_QVEL_TOL (1e-7 rad/s), so everything after differs by that mismatch carried
+# on: measured on the bench hand, poses within 5e-9 rad and forces within 6e-10 of
+# the largest; bounds 1e-7 rad and 1e-8.
+FIELD_CYCLE_QPOS_ATOL_RAD = 1e-7
+FIELD_CYCLE_FORCE_RTOL = 1e-8
 
 # --- region (superposition, acquisition) -------------------------------------
 # Acquisition region (owner: region). The region of a synthetic sink of radius

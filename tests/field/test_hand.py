@@ -213,3 +213,33 @@ def test_a_symmetric_hand_simulates_one_point_of_each_mirror_pair_whole(paper_de
         assert np.array_equal(getattr(a, name)[targets][levels], getattr(a, name)[sources][levels]), name
     assert np.array_equal(a.qpos[targets][~levels], b.qpos[targets][~levels])  # the decomposed levels before they meet
     assert (np.linalg.norm(a.force[targets], axis=-1) > 0).sum() >= 4  # levels that press on the object
+
+
+def test_a_level_that_repeats_its_state_skips_to_its_last_call(paper_design):
+    """Points of the paper layout whose fingers meet and, at the second level, fall into a limit cycle.
+
+    With ``cycle_calls`` (the hand's settings) the repeating level skips to the
+    call that ends it: the same statuses and contacts, forces and poses within
+    the cycle tolerance carried on, in far fewer steps.
+    """
+    from handeval.field import FIELD_ENGINE, build_field_model, settle_levels, tension_levels
+    from handeval.field.hand import HAND_SETTINGS
+    from handeval.field.settle_result import STEP_CAPPED
+    from tests.tolerances import FIELD_CYCLE_FORCE_RTOL, FIELD_CYCLE_QPOS_ATOL_RAD
+
+    design = with_layout(paper_design, math.radians(120), 0.07)
+    model = build_field_model(design, object_radius=0.04, engine=FIELD_ENGINE)
+    points = np.array([[-0.036, 0.012, 0.081], [-0.012, 0.012, 0.045]])  # bench grid points
+    tensions = np.repeat(tension_levels(design, 8)[:, None], model.nu, axis=1)
+    settings = SettleSettings(nthread=1).replace(**HAND_SETTINGS)
+    assert settings.cycle_calls
+    skipped = settle_levels(model, points, tensions, settings)
+    every = settle_levels(model, points, tensions, settings.replace(cycle_calls=None))
+    assert skipped.simulated_steps < 0.7 * every.simulated_steps
+    assert skipped.steps.sum() == skipped.simulated_steps - (every.simulated_steps - every.steps.sum())  # simulated steps only
+    assert (every.status[:, 1] == STEP_CAPPED).all() and (every.contact_count[:, 1] > 0).all()  # the cycles press on the object
+    for name in ("status", "contact_count"):
+        assert np.array_equal(getattr(skipped, name), getattr(every, name)), name
+    scale = float(np.linalg.norm(every.force, axis=-1).max())
+    np.testing.assert_allclose(skipped.force, every.force, rtol=0, atol=FIELD_CYCLE_FORCE_RTOL * scale)
+    np.testing.assert_allclose(skipped.qpos, every.qpos, rtol=0, atol=FIELD_CYCLE_QPOS_ATOL_RAD)

@@ -39,6 +39,11 @@ within 1e-9; on a hand whose fingers meet, the coupled points are simulated
 on the hand model (never NaN, bit-identical serial and parallel), and at every
 decomposed point MuJoCo finds no finger-finger contact at any level's pose.
 
+A layout that is its own mirror image (the fingers renumbered,
+:mod:`~handeval.field.hand_mirror`) simulates one point of each mirror pair
+simulated whole from the same start, and mirrors its levels onto the other
+(``settle_hand(mirror_whole=False)`` simulates both).
+
 Memory stays flat in the number of points: hand points are processed in
 chunks of :data:`CHUNK_POINTS`.
 """
@@ -84,8 +89,11 @@ MERGE_DISTANCE = 1e-12
 # 257,560 -> 115,120 steps, against the reference setting (time step / 2, cap x 2; 60 points)
 # median 8.8e-4 instead of 1.3e-3, p95 0.53 in both, 3 contact / no-contact disagreements instead of
 # 10; 42 more of the 1,352 point-levels step-capped (contactless levels the quarter step had settled).
+# A level whose state repeats (a limit cycle, handeval.field.cycles) skips to its last call: measured
+# on the same bench (2026-12-20, 178 points simulated whole after the mirroring), 107,780 -> 95,710 hand
+# steps, forces within 6e-10 relative of running every call, statuses and contacts identical.
 # Frictionless designs only: a frictional hand keeps the caller's settings.
-HAND_SETTINGS = {"rerun_contactless_caps": False, "contactless_cap_calls": 20, "retry_timestep_factor": 0.5}
+HAND_SETTINGS = {"rerun_contactless_caps": False, "contactless_cap_calls": 20, "retry_timestep_factor": 0.5, "cycle_calls": 32}
 
 # Hand points per chunk: bounds the memory of the finger simulations and distance tests.
 CHUNK_POINTS = 4096

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from handeval.field.cycles import CycleWatch
 from handeval.field.extrapolation import extrapolate
 from handeval.field.free_closing import FAR_AWAY, REJOIN_TOLERANCE, TracedCall, divergent_calls
 from handeval.field.link_chains import LinkChains
@@ -183,6 +184,33 @@ class Scheduler:
                 getattr(target, name)[row, at + 1 :] = getattr(free, name)[0, at + 1 :]
             level[s] = stop[s] - 1  # finished once the level counter moves on
 
+    # -- limit cycles ----------------------------------------------------------------------
+    def _skip_cycles(self, watch, batch, ids, kind, qpos, qvel, steps, cap, quiet_calls, skipped) -> None:
+        """Skip each slot of ``ids`` whose level repeats an earlier call's state to its last call (:mod:`~handeval.field.cycles`).
+
+        Release checks are left alone (they end after a few calls without the object).
+        Records every slot's state at the start of this call.
+        """
+        settings = self.settings
+        watched = ids[kind[ids] != _CHECK]
+        if not len(watched):
+            return
+        key = np.concatenate([qpos[watched], qvel[watched]], axis=1)
+        rows, period = watch.repeats(watched, key, self.model.nq)
+        k = settings.steps_per_call
+        for row, lag in zip(rows.tolist(), period.tolist()):
+            s = int(watched[row])
+            r, before, quiet = watch.skip(s, lag, int(steps[s]), int(quiet_calls[s]), k, int(cap[s]), settings.contactless_cap_calls)
+            if r == 0:
+                continue
+            batch.state[s] = watch.state_ahead(s, lag, r)
+            skipped[s] += before - steps[s]
+            steps[s], quiet_calls[s] = before, quiet
+            watch.reset(np.array([s]))
+        again = np.isin(watched, watched[rows]) & (watch.recorded[watched] == 0)
+        key[again] = np.concatenate([qpos[watched[again]], qvel[watched[again]]], axis=1)
+        watch.record(watched, key, batch.state[watched])
+
     # -- the batch loop ----------------------------------------------------------------------
     def run(self, main_points: np.ndarray, entry: "Entry | None") -> int:
         """Run the first runs of ``main_points`` and everything that follows; return the steps simulated."""
@@ -210,6 +238,9 @@ class Scheduler:
         depth = np.zeros(nslot)
         free_calls = np.zeros(nslot, dtype=int)
         quiet_calls = np.zeros(nslot, dtype=int)  # whole calls of the level so far in which nothing touched the object
+        skipped = np.zeros(nslot, dtype=np.int32)  # steps of the level's limit cycle skipped (not simulated, not counted)
+        # limit cycles (SettleSettings.cycle_calls): not in the free closing's trace, whose every call is a rejoin point
+        watch = CycleWatch(nslot, model.nq + model.nv, batch.state.shape[1], settings.cycle_calls) if settings.cycle_calls and self.trace is None else None
         pending = list(main_points[::-1])
         simulated = 0
 
@@ -246,6 +277,9 @@ class Scheduler:
             timestep[slots] = [t.timestep for t in new]
             free_calls[slots] = 0
             quiet_calls[slots] = 0
+            skipped[slots] = 0
+            if watch is not None:
+                watch.reset(slots)
             warnings[slots] = batch.warning[slots, :, 1].sum(axis=1)
 
         fill(range(nslot))
@@ -253,6 +287,8 @@ class Scheduler:
         while (point >= 0).any():
             ids = np.flatnonzero(point >= 0).astype(np.int32)
             p = point[ids]
+            if watch is not None:
+                self._skip_cycles(watch, batch, ids, kind, qpos, qvel, steps, cap, quiet_calls, skipped)
             before = qpos[ids].copy()
             if trace is not None:
                 call = TracedCall(int(level[0]), int(steps[0]), float(depth[0]), batch.state[0].copy(), before[0], before[:0])  # poses: after the call
@@ -263,6 +299,8 @@ class Scheduler:
             if trace is not None:
                 call.poses = poses[0].copy()
             steps[ids] += k
+            if watch is not None:
+                watch.mark(ids, (sens[:, :, sensors.count] == 0).all(axis=1))
             deepest = deepest_contact(sens, sensors)  # (m, k), m
             depth[ids] = np.maximum(depth[ids], deepest.max(axis=1))
             speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
@@ -325,7 +363,7 @@ class Scheduler:
                 target.contact_count[r, at] = count[main]
                 target.status[r, at] = status[main]
                 target.qpos[r, at] = qpos[sl]
-                target.steps[r, at] = steps[sl]
+                target.steps[r, at] = steps[sl] - skipped[sl]
                 target.max_depth[r, at] = depth[sl]
                 for row, a, s in zip(r[pen[main]], at[pen[main]], sl[pen[main]]):
                     # a penetrated simulation stops: its later levels are flagged
@@ -339,7 +377,7 @@ class Scheduler:
                     target.contact_count[0, a] = count[i]
                     target.status[0, a] = status[i]
                     target.qpos[0, a] = qpos[s]
-                    target.steps[0, a] = steps[s]
+                    target.steps[0, a] = steps[s] - skipped[s]
                     target.max_depth[0, a] = depth[s]
                     if pen[i]:
                         target.status[0, a + 1 : stop[s]] = PENETRATED
@@ -361,7 +399,9 @@ class Scheduler:
                             finished[i] = True
                 going = slots[~finished]
                 ctrl[going] = self.tensions[point[going], level[going]]
-                steps[going], depth[going], free_calls[going], quiet_calls[going] = 0, 0.0, 0, 0
+                steps[going], depth[going], free_calls[going], quiet_calls[going], skipped[going] = 0, 0.0, 0, 0, 0
+                if watch is not None:
+                    watch.reset(going)
                 for s in slots[finished]:
                     self._finished(tasks[s])
                     tasks[s] = None

@@ -53,6 +53,14 @@ class SettleSettings:
         only the step cap ends it). Free fingers that settle do so in far fewer
         steps; fingers still moving that long without the object are jammed
         against each other in a limit cycle (docs/field-format.md, "Whole hand").
+    cycle_calls : int or None
+        Detect a level's limit cycle: when a simulation starts a call in the
+        state (joint angles and speeds, :data:`~handeval.field.cycles.CYCLE_QPOS_TOL`)
+        in which it started one of the level's last this many calls, it repeats
+        those calls forever, so it skips to the last call of the level (the step
+        cap's, or ``contactless_cap_calls``') at the same phase of the cycle and
+        runs only that one (:mod:`~handeval.field.cycles`); ``steps`` counts the
+        steps simulated. None: every call is simulated.
     check_released : bool
         Rerun a release first at that level alone (at the smaller step); if the
         finger lets go there again the release is genuine (measured: 406 of 443
@@ -116,6 +124,7 @@ class SettleSettings:
     rerun_released: bool = True
     rerun_contactless_caps: bool = True
     contactless_cap_calls: int | None = None
+    cycle_calls: int | None = None
     check_released: bool = True
     release_check_calls: int | None = 2
     release_check_timestep_factor: float | None = 0.5
@@ -142,6 +151,8 @@ class SettleSettings:
             raise DesignError("settle.retry_timestep_factor", self.retry_timestep_factor, "a factor in (0, 1)")
         if self.contactless_cap_calls is not None and self.contactless_cap_calls < 1:
             raise DesignError("settle.contactless_cap_calls", self.contactless_cap_calls, "a positive number of calls, or None")
+        if self.cycle_calls is not None and self.cycle_calls < 2:
+            raise DesignError("settle.cycle_calls", self.cycle_calls, "at least 2 calls, or None")
         if self.release_check_calls is not None and self.release_check_calls < 1:
             raise DesignError("settle.release_check_calls", self.release_check_calls, "a positive number of calls, or None")
         if self.release_check_timestep_factor is not None and not 0 < self.release_check_timestep_factor <= 1:
