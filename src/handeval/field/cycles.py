@@ -30,6 +30,10 @@ import numpy as np
 CYCLE_QPOS_TOL = 1e-9
 CYCLE_QVEL_TOL = 1e-7
 
+# Only levels that have run this many calls are compared (the cycles measured repeat from the 18th call on;
+# the levels that settle take 5 calls at the median): the comparison costs nothing where levels settle.
+MIN_CALLS = 10
+
 # A level skipped this many calls ahead at most (a safety bound: the caps are far below).
 _MAX_SKIP_CALLS = 100_000
 
@@ -61,20 +65,20 @@ class CycleWatch:
         of ``ids`` that repeat and, for each, the period in calls (the most
         recent earlier call whose state this is).
         """
-        n = np.minimum(self.recorded[ids], self.calls)
-        if not n.any():
+        long = np.flatnonzero(self.recorded[ids] >= MIN_CALLS)
+        if not len(long):
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64)
-        stored = self.key[ids]  # (m, calls, nkey)
-        diff = np.abs(stored - key[:, None, :])
+        slots = ids[long]
+        diff = np.abs(self.key[slots] - key[long, None, :])  # (l, calls, nkey)
         close = (diff[:, :, :nq] <= CYCLE_QPOS_TOL).all(axis=2) & (diff[:, :, nq:] <= CYCLE_QVEL_TOL).all(axis=2)
         # ring position of call c is c % calls; valid entries are the last n calls before the current one
-        now = self.recorded[ids]
+        now = self.recorded[slots]
         lag = (now[:, None] - np.arange(self.calls)[None, :]) % self.calls  # lag of each ring position, 0 means `calls`
         lag = np.where(lag == 0, self.calls, lag)
-        close &= lag <= n[:, None]
-        rows = np.flatnonzero(close.any(axis=1))
-        period = np.where(close[rows], lag[rows], self.calls + 1).min(axis=1)
-        return rows, period
+        close &= lag <= np.minimum(now, self.calls)[:, None]
+        found = np.flatnonzero(close.any(axis=1))
+        period = np.where(close[found], lag[found], self.calls + 1).min(axis=1)
+        return long[found], period
 
     def record(self, ids: np.ndarray, key: np.ndarray, state: np.ndarray) -> None:
         """The slots ``ids`` start a call in ``key`` (m, nkey) / ``state`` (m, nstate)."""

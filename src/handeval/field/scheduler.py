@@ -219,7 +219,8 @@ class Scheduler:
         mocap = int(model.body_mocapid[model.body("object").id])
         k, w = settings.steps_per_call, settings.window
         nslot = max(1, min(settings.batch_size, len(main_points) + len(self.follow_ups)))
-        batch = mjbatch.Batch(model, nsim=nslot, nthread=settings.nthread)
+        # one simulation (a free closing, a free group's) gains nothing from threads but their hand-offs
+        batch = mjbatch.Batch(model, nsim=nslot, nthread=1 if nslot == 1 else settings.nthread)
         batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         # bound before any call: a derived field bound later reads zero until the next call
         # (the extrapolation guard reads sensordata after a forward)
