@@ -171,7 +171,7 @@ def test_a_symmetric_hand_simulates_one_point_of_each_mirror_pair_whole(paper_de
     start take their levels mirrored (forces y-negated, moments x and z negated,
     poses permuted, statuses and steps unchanged), from rest and continued from
     the level before the fingers meet; every other value is bit-identical to
-    simulating every point (``mirror_whole=False``).
+    simulating every point (``mirror_whole=False``), and serial to parallel.
     """
     from handeval.design import FingerPlacement
     from handeval.field import FIELD_ENGINE, build_field_model, tension_levels
@@ -191,10 +191,12 @@ def test_a_symmetric_hand_simulates_one_point_of_each_mirror_pair_whole(paper_de
     tensions = tension_levels(design, 8)
     settings = SettleSettings(nthread=1)
     runs = [
-        settle_hand(design, hand_model, finger_model, points, tensions, settings, FIELD_ENGINE, finger_engine="statics", mirror_whole=m)
-        for m in (True, False)
+        settle_hand(design, hand_model, finger_model, points, tensions, settings.replace(nthread=t), FIELD_ENGINE, finger_engine="statics", mirror_whole=m)
+        for m, t in ((True, 1), (False, 1), (True, 2))
     ]
-    mirrored, direct = runs
+    mirrored, direct, parallel = runs
+    for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth", "timestep"):
+        assert np.array_equal(getattr(mirrored.result, name), getattr(parallel.result, name)), name  # serial = parallel
     targets = np.flatnonzero(mirrored.mirrored)
     sources = targets - len(half)
     assert len(targets) >= 3 and (points[targets, 1] < 0).all()
