@@ -82,15 +82,16 @@ def write_paper_report(
         lines.extend(goal_section(by_goal))
 
     conv = checks["convergence"]
+    finer = _finer_hint(meta["resolution"])
     if _all_empty(conv):
         add("**Resolution caveat.** The convergence check below cannot be made: the reference layout's region is "
-            "empty at every spacing it compares. `--resolution fine` halves the spacings.")
+            f"empty at every spacing it compares. {finer}")
         add("")
     elif not _within(conv, 0.05):
         add(f"**Resolution caveat.** The convergence check below is not met at this resolution: the reference "
-            f"layout's volume changes by {_pct(conv['double_to_run_change'])} from twice the spacing to this run's "
-            f"and by {_pct(conv['hand_half_change'])} when the hand points halve. Read the findings as preliminary; "
-            "`--resolution fine` halves the spacings.")
+            f"layout's volume {_change_text(conv['double_to_run_change'], conv['double_volume_cm3'])} from twice the "
+            f"spacing to this run's and {_change_text(conv['hand_half_change'], conv['volume_cm3'])} when the hand "
+            f"points halve. Read the findings as preliminary; {finer}")
         add("")
     add("## Reading of the paper")
     add("")
@@ -186,7 +187,8 @@ def write_paper_report(
         f"{_f(conv['hand_half_volume_cm3'])} cm^3 against {_f(conv['volume_cm3'])} cm^3, a change of "
         f"{_pct(conv['hand_half_change'])}. From twice the spacing (finger field subsampled to "
         f"{_f(2 * conv['finger_spacing_mm'], 2)} mm, hand points at {_f(2 * conv['hand_spacing_mm'], 2)} mm: "
-        f"{_f(conv['double_volume_cm3'])} cm^3) to this run's spacing: {_pct(conv['double_to_run_change'])}. "
+        f"{_f(conv['double_volume_cm3'])} cm^3) to this run's spacing: "
+        f"{_change_text(conv['double_to_run_change'], conv['double_volume_cm3'])}. "
         + ("Target: at most 5%: **cannot be checked** (the region is empty at every spacing)." if _all_empty(conv)
            else f"Target: at most 5%: {'met' if _within(conv, 0.05) else '**not met**'}."))
     add("")
@@ -292,6 +294,21 @@ def goal_section(by_goal: dict[str, Any]) -> list[str]:
             out.append(f"{total_with} of {total} cylinder layouts have a stable frictionless seat.")
         out.append("")
     return out
+
+
+def _change_text(change: float | None, before_cm3: float) -> str:
+    """A relative change in words: "changes by -48.9%", or what it is when the volume it starts from is empty."""
+    if change is None or math.isnan(change):
+        return "grows from an empty region (no relative change)" if before_cm3 == 0 else "changes by n/a"
+    return f"changes by {_pct(change)}"
+
+
+def _finer_hint(resolution: str) -> str:
+    """Where a finer answer comes from, after a resolution caveat."""
+    if resolution == "fine":
+        return ("`fine` is the finest built-in resolution: a study file (`handeval study`, `[grid]` finger_spacing and "
+                "hand_spacing) goes finer.")
+    return "`--resolution fine` halves the spacings."
 
 
 def _all_empty(conv: dict[str, Any]) -> bool:

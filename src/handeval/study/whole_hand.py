@@ -208,9 +208,10 @@ def _verdicts(tree: Any, path: str = "") -> dict[str, Any]:
 def check_lines(checks: Sequence[dict[str, Any]], verdicts: dict[str, Any] | None, mode: str = "best") -> list[str]:
     """Markdown: the table of the checks and the verdict sentence."""
     if mode == "off":
-        return ["Not checked in this run (`[grid] whole_hand = \"off\"`, the default below the fine resolution: a "
-                "whole-hand field on every hand point costs minutes per layout). `[grid] whole_hand = \"best\"` in a "
-                "study file, or `handeval paper --resolution fine`, checks each radius's best layout."]
+        return ["Not checked in this run (`[grid] whole_hand = \"off\"`, a study file's default, or `handeval paper "
+                "--whole-hand off`: a whole-hand field on every hand point costs minutes per layout at quick and tens "
+                "of minutes at fine). `[grid] whole_hand = \"best\"` in a study file, or `handeval paper` (its "
+                "default), checks each radius's best layout."]
     if not checks:
         return ["No layout was checked: every region of each series and radius is empty (no best layout), and no "
                 "layout was asked for (`[grid] whole_hand`)."]
