@@ -428,7 +428,8 @@ def print_confirmation(c, resolution: str, wall: float) -> None:
     for cand in [*c.candidates, b]:
         whole = ""
         if cand.whole_hand is not None:
-            whole = (f"; whole-hand field at {cand.whole_hand_resolution} {cand.whole_hand_value:.4f} (superposition there "
+            whole = (f"; whole-hand field at {cand.whole_hand_resolution} ({cand.whole_hand_scope}, "
+                     f"{cand.whole_hand_points} points simulated) {cand.whole_hand_value:.4f} (superposition there "
                      f"{cand.whole_hand_superposed_value:.4f}; per radius whole / superposed cm^3: "
                      + ", ".join(f"{r * 1e3:g} mm {cand.whole_hand[r] * 1e6:.1f}/"
                                  f"{(cand.whole_hand_superposed or {}).get(r, math.nan) * 1e6:.1f}" for r in cand.whole_hand)
@@ -440,25 +441,27 @@ def print_confirmation(c, resolution: str, wall: float) -> None:
               + f"), confirmed {cand.confirmed_value:.4f} ({cand.method}){whole}; {_layout(cand.design)}", flush=True)
     if c.direct is not None:
         d = c.direct
-        for who in [w for w in ("winner", "baseline") if w in d]:
+        for who in [w for w in ("candidate", "baseline") if w in d]:
             x = d[who]
             if d["starts"] == "region":
-                print(f"(b) direct test (method 1) r = {d['radius_m'] * 1e3:g} mm, {who}: {x['starts']} starts drawn from "
-                      f"method 3's region ({x['method3_volume_m3'] * 1e6:.1f} cm^3 at {resolution}), {x['acquired']} "
-                      f"acquired ({x['fraction']:.0%}), {x['failed']} failed: method 1 confirms "
-                      f"{x['volume_m3'] * 1e6:.1f} +- {x['stderr_m3'] * 1e6:.1f} cm^3", flush=True)
+                print(f"(b) direct test (method 1) r = {d['radius_m'] * 1e3:g} mm, {who} {x['design']}: {x['starts']} starts "
+                      f"drawn from method 3's region ({x['method3_volume_m3'] * 1e6:.1f} cm^3 at {resolution}), "
+                      f"{x['acquired']} acquired ({x['fraction']:.0%}), {x['failed']} failed; outcomes {x.get('outcomes')}: "
+                      f"method 1 confirms {x['volume_m3'] * 1e6:.1f} +- {x['stderr_m3'] * 1e6:.1f} cm^3", flush=True)
                 continue
             ran = max(x["simulated"] - x["failed"], 1)
             print(f"(b) direct test (method 1) r = {d['radius_m'] * 1e3:g} mm, starts every {d['spacing_m'] * 1e3:g} mm, "
-                  f"{who}: {x['starts']} starts ({x['simulated']} within reach simulated, {x['failed']} failed), "
-                  f"{x['acquired']} acquired ({x['acquired'] / ran:.1%} of the simulated feasible), acquired volume "
-                  f"{x['volume_m3'] * 1e6:.1f} cm^3 against method 3's region {x['method3_volume_m3'] * 1e6:.1f} cm^3 at "
-                  f"{resolution}", flush=True)
+                  f"{who} {x['design']}: {x['starts']} starts ({x['simulated']} within reach simulated, {x['failed']} "
+                  f"failed), {x['acquired']} acquired ({x['acquired'] / ran:.1%} of the simulated feasible), acquired "
+                  f"volume {x['volume_m3'] * 1e6:.1f} cm^3 against method 3's region {x['method3_volume_m3'] * 1e6:.1f} "
+                  f"cm^3 at {resolution}", flush=True)
     gain = w.confirmed_value / b.confirmed_value - 1 if b.confirmed_value > 0 else math.inf
     print(f"(b) confirmation at {resolution} ({wall:.1f} s; "
           + "; ".join(f"{k} {t[0]:.0f} s wall, {t[1]:.0f} s CPU" for k, t in c.timings.items())
           + f"): winner {w.label} {w.confirmed_value:.4f} ({w.method}) vs {b.label} {b.confirmed_value:.4f}: {gain:+.1%}; "
           f"{'; '.join(c.demotions) or 'no demotion'}; load average {os.getloadavg()[0]:.1f}", flush=True)
+    if c.verdict is not None:
+        print(f"(b) verdict: {c.verdict.text()}", flush=True)
 
 
 def _layout(design) -> str:

@@ -24,15 +24,18 @@ def test_a_start_beyond_every_fingers_reach_is_missed_by_the_direct_test(paper_d
     assert result.outcome.tolist() == [MISSED]
 
 
-def test_a_whole_hand_value_confirms_only_at_the_confirmation_resolution(paper_design):
-    # at the search resolution it stands beside the superposition there; the confirmed value stays the superposed one
+def test_a_whole_hand_value_confirms_only_at_every_point_of_the_confirmation_resolution(paper_design):
+    # at the search resolution, or near the superposed region only, it stands beside the superposition (a check of
+    # the verdict); the confirmed value stays the superposed one
     from handeval.optimize.confirm import Candidate
 
-    def candidate(at):
+    def candidate(at, scope="all"):
         c = Candidate("c", paper_design, 0, 1.0, {0.02: 2e-4}, superposed_value=2.0, confirm_resolution="fine")
         c.whole_hand, c.whole_hand_value, c.whole_hand_resolution = {0.02: 1e-4}, 1.0, at
+        c.whole_hand_scope = scope
         return c
 
-    fine, quick = candidate("fine"), candidate("quick")
+    fine, quick, near = candidate("fine"), candidate("quick"), candidate("fine", "region")
     assert (fine.confirmed_value, fine.method, fine.confirmed_volumes) == (1.0, "whole-hand field", {0.02: 1e-4})
     assert (quick.confirmed_value, quick.method, quick.confirmed_volumes) == (2.0, "superposition", {0.02: 2e-4})
+    assert (near.confirmed_value, near.method) == (2.0, "superposition")

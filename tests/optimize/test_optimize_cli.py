@@ -18,14 +18,17 @@ design = "{design}"
 "layout.spacing" = "30:90:10 mm"
 [objective]
 object_radii = "40 mm"
+goal = "paper"
 [search]
 trials = 4
 parallel = 2
 resolution = "test"
 confirm_resolution = "test"
 confirm_top = 2
-whole_hand = false
-direct_test = false
+whole_hand = true
+direct_test = true
+direct_starts = "region"
+direct_samples = 4
 baseline_thetas = "120 deg"
 baseline_spacings = "30, 60 mm"
 """
@@ -44,7 +47,7 @@ def tiny_run(tmp_path_factory, examples_dir):
 def test_tiny_optimisation_writes_every_output(tiny_run):
     _, out = tiny_run
     for name in ("best_design.toml", "best_study.toml", "trials.csv", "convergence.png", "parameter_slices.png",
-                 "regions.png", "report.md", "report.html", "optuna.journal"):
+                 "regions.png", "report.md", "report.html", "optuna.journal", "verdict.json"):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert [r["sampler"] for r in rows] == ["tpe"] * 4 + ["random"] * 4
@@ -94,10 +97,15 @@ def test_handeval_paper_refuses_a_design_without_the_paper_layout(tmp_path, exam
     assert not (tmp_path / "p").exists()
 
 
-def test_rerun_resumes_and_computes_nothing(tiny_run):
+def test_rerun_resumes_and_computes_nothing(tiny_run, capsys):
+    import json
+
     problem, out = tiny_run
     before = (out / "trials.csv").read_text()
+    capsys.readouterr()
     assert run_app(["optimize", str(problem), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    verdict = json.loads((out / "verdict.json").read_text())["verdict"]
+    assert f"verdict: {verdict} for trial" in capsys.readouterr().out  # the CLI says it, quiet or not
     after = (out / "trials.csv").read_text()
     strip = lambda text: [line.split(",")[:6] for line in text.splitlines()]  # noqa: E731 - wall times differ
     assert strip(after) == strip(before)
@@ -161,3 +169,31 @@ def test_search_layout_task_gives_the_study_tasks_volumes_and_rotations_are_repo
     assert [f.angle for f in designs[1].fingers] == [f.angle + m.radians(90) for f in problem.design.fingers]
     report = (out / "report.md").read_text()
     assert "superposition (mean of 4 rotations)" in report and "sd / mean over the rotations" in report
+
+
+def test_the_verdict_follows_its_checks_in_every_output(tiny_run):
+    """verdict.json, report.md and best_design.toml say the same, and the verdict is its checks' (real values: the
+    whole-hand field on the top candidate and the baseline, like for like, and the direct test on both)."""
+    import json
+
+    from handeval import load_design
+    from handeval.optimize.verdict import CONFIRMED, Check, decide
+
+    _, out = tiny_run
+    data = json.loads((out / "verdict.json").read_text())
+    checks = [Check(c["check"], c["how"], *(math.nan if c[k] is None else c[k] for k in ("candidate", "baseline")),
+                    c["says"]) for c in data["checks"]]
+    assert [c.name for c in checks] == ["superposition", "whole-hand field", "direct test"]
+    whole = checks[1]
+    assert math.isfinite(whole.candidate) and math.isfinite(whole.baseline)  # both computed
+    assert data["verdict"] == decide(checks)
+    for c in checks[:2]:  # a value check says the candidate exactly where it scores more
+        assert c.says == ("candidate" if c.candidate > c.baseline else "baseline")
+    report = (out / "report.md").read_text()
+    assert f"**Verdict: {data['verdict']}" in report
+    best = load_design(out / "best_design.toml")
+    if data["verdict"] == CONFIRMED:
+        assert data["best_design_is"] == "candidate" and not (out / "candidate_design.toml").exists()
+    else:
+        assert data["best_design_is"] == "baseline"
+        assert load_design(out / "candidate_design.toml").fingers != best.fingers

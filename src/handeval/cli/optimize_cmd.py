@@ -24,7 +24,9 @@ def optimize_command(
     """Search PROBLEM_FILE's parameters for the largest acquisition region, confirm the best, write a report.
 
     Writes best_design.toml, best_study.toml, trials.csv, convergence.png, parameter_slices.png,
-    regions.png, report.md and report.html (the regions interactive) into OUTPUT.
+    regions.png, report.md, report.html (the regions interactive) and verdict.json (confirmed gain, no
+    confirmed gain or inconclusive, with every check; candidate_design.toml unless the gain is confirmed)
+    into OUTPUT, and prints the verdict.
     """
     from handeval.design.errors import DesignError
     from handeval.study.executors import check_executor_options
@@ -50,3 +52,6 @@ def optimize_command(
         files = write_optimize_outputs(folder, problem, run.results, run.confirmation, run.region_panels,
                                        session.summary_rows(), run.timings)
     typer.echo(f"wrote {', '.join(str(f) for f in files)}")
+    if run.confirmation is not None and run.confirmation.verdict is not None:
+        typer.echo(f"verdict: {run.confirmation.verdict.text()} (best_design.toml: "
+                   f"{'the top candidate' if run.confirmation.gain_survived else 'the baseline'}; verdict.json)")

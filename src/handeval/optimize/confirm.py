@@ -12,15 +12,29 @@ again at ``confirm_resolution``:
    by tens of per cent at quick resolution (``bench/optimize.py``), and a
    search (or a grid) picks the luckiest alignment;
 2. with the whole-hand field (``handeval.force_field(design, finger=None)``,
-   every finger simulated together, so finger-finger contact counts) on the
-   same hand points, where there are at most ``whole_hand_max_points`` of
-   them; this value (at one alignment), where computed, is the confirmed
-   objective. Where the confirmation grid has more hand points (fine: 88,837
-   for the shipped example, about 30 min of whole-hand field per design on two
-   cores), the whole-hand field is computed at the *search* resolution instead,
-   for the winner and the baseline only, beside their superposition at that
-   resolution and alignment; the confirmed value stays the superposed one, and
-   a winner not above the baseline by the whole-hand field is demoted.
+   every finger simulated together, so fingers that meet count), at one
+   alignment, for the top candidate (after the ranking) and the baseline.
+   ``whole_hand_scope = "region"`` (the default): on the points that decide
+   the region, the vertices of each design's superposed region at the
+   confirmation resolution and every point within ``whole_hand_margin``
+   (default two hand spacings) of one, the superposition elsewhere; it tells
+   how much of the superposed region the whole hand keeps (and what it adds
+   within the margin), at a small share of the whole grid's cost.
+   ``"all"``: at every hand point; where the confirmation grid has at most
+   ``whole_hand_max_points`` of them, every candidate and the baseline get
+   it and it is their confirmed value. Either scope falls back to the search
+   resolution where the confirmation's would simulate more than
+   ``whole_hand_max_points`` points per design (fine, every point: 88,837
+   for the shipped example, about 30 min per design on two cores).
+3. with the direct test (method 1, ``handeval.direct_test``) on the top
+   candidate and the baseline at one radius: starts on a hand grid of
+   ``direct_spacing`` (``direct_starts = "grid"``; starts that no finger can
+   reach, farther than the finger's length plus its half-width and the
+   radius from every base joint and off the palm, are not simulated: a
+   neutrally buoyant sphere that nothing touches stays, ``missed``), or
+   ``direct_samples`` starts drawn from method 3's region (``"region"``: the
+   share acquired times the region's volume, with its binomial standard
+   error).
 
 The fields are computed with ``confirm_field_engine`` (default the search's
 ``field_engine``).
@@ -29,20 +43,14 @@ The *baseline* is the base design at its best layout on a grid
 (``baseline_thetas`` x ``baseline_spacings``, the paper's 4 x 8 by default),
 picked at the confirmation resolution (``baseline_pick = "confirm"``) or at the
 search resolution (``"search"``: as the search picks its trials, so both are
-selected on the same grid), then measured as the candidates. The candidates are ranked by their confirmed value; a
-candidate the search ranked higher that falls behind is *demoted*. If the
-first is not better than the baseline, its gain did not survive: it is
-demoted too and the baseline is the result. Finally the direct test (method 1,
-``handeval.direct_test``: free spheres released on a coarse hand grid) is run
-on the winner (also where it is the baseline) and on the baseline for one radius; a winner whose directly
-tested acquisition volume is not larger than the baseline's is demoted as
-well. The starts are a hand grid of ``direct_spacing`` (``direct_starts = "grid"``), or
-``direct_samples`` points drawn from method 3's region at the confirmation resolution (``"region"``: the
-share of the predicted region that method 1 acquires, times its volume, is then the directly confirmed
-volume; far cheaper, and it tests exactly what the search optimised). Grid starts that no finger can reach (farther than the finger's length plus
-its half-width and the radius from every base joint, the sphere off the palm)
-are not simulated: a neutrally buoyant sphere that nothing touches stays where
-it is, ``missed``. Every step's numbers are kept for the report.
+selected on the same grid), then measured as the candidates. The candidates are
+ranked by their confirmed value (superposition, or the whole hand where it
+confirms); a candidate the search ranked higher that falls behind is *demoted*.
+The top candidate is then judged against the baseline by the three checks
+(:mod:`handeval.optimize.verdict`): a confirmed gain where every check that
+decides says it is better, no confirmed gain where every one says it is not,
+*inconclusive* where they disagree. Only a confirmed gain makes it the winner.
+Every step's numbers are kept for the report.
 
 Every simulation here is a study task (whole-hand field chunks, direct-test
 chunks) through the executor and the store, so a rerun costs nothing.
@@ -65,6 +73,7 @@ from handeval.optimize.constraints import design_violations, layout_violations
 from handeval.optimize.evaluate import Evaluator, rotation_volumes
 from handeval.optimize.problem import OptimizationProblem
 from handeval.optimize.search import SearchResult, objective_value, reference_volumes
+from handeval.optimize.verdict import CONFIRMED, Check, Verdict, direct_check, value_check
 from handeval.study.sweep import paper_layout_of
 
 _SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
@@ -112,11 +121,15 @@ class Candidate:
     whole_hand_superposed: dict[float, float] | None = None
     whole_hand_superposed_value: float = math.nan
     confirm_resolution: str | None = None
+    whole_hand_scope: str | None = None
+    whole_hand_points: int = 0
 
     @property
     def whole_hand_confirms(self) -> bool:
-        """Whether the whole-hand field was computed at the confirmation resolution (it is then the confirmed value)."""
-        return self.whole_hand is not None and self.whole_hand_resolution == self.confirm_resolution
+        """Whether the whole-hand field was computed at every hand point of the confirmation resolution (it is then
+        the confirmed value)."""
+        return (self.whole_hand is not None and self.whole_hand_resolution == self.confirm_resolution
+                and self.whole_hand_scope == "all")
 
     @property
     def rotation_spread(self) -> float:
@@ -155,9 +168,12 @@ class Confirmation:
     whole_hand_resolution: str | None = None
     whole_hand_points: int = 0
     timings: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
+    verdict: Verdict | None = None
+    top: Candidate | None = None
 
     @property
     def gain_survived(self) -> bool:
+        """Whether the verdict is a confirmed gain (the top candidate is then the winner)."""
         return self.winner is not self.baseline
 
 
@@ -199,8 +215,43 @@ def direct_chunk(arg: tuple[str, float, np.ndarray]) -> Any:
                        "held_on_palm": ("start", result.held_on_palm.astype(np.int8))})
 
 
-def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, design: HandDesign) -> dict[float, float] | None:
-    """Region volume per radius from the whole-hand field at the evaluator's hand points (None if a task failed)."""
+def whole_hand_selection(evaluator: Evaluator, design: HandDesign, radius: float, scope: str,
+                         margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Where the whole-hand field of ``design`` is simulated at ``radius``, and the field elsewhere.
+
+    Returns ``(indices, force, valid, superposed_volume)``: the hand points (indices into
+    ``evaluator.hand_points``) to simulate whole; the force (n, 3) N and validity (n,) bool the other points
+    keep; the superposed region's volume (m^3, at 0 deg; NaN with ``scope = "all"``). ``scope = "all"``: every
+    point the sphere fits above the palm (the others invalid). ``"region"``: the vertices of the superposed
+    region's elements and every point within ``margin`` m of one, the superposition (this evaluator, 0 deg)
+    everywhere else; empty where the superposed region is.
+    """
+    points = evaluator.hand_points
+    above = points[:, 2] >= radius - 1e-9
+    if scope == "all":
+        return np.flatnonzero(above), np.zeros((len(points), 3)), np.zeros(len(points), dtype=bool), math.nan
+    from scipy.spatial import cKDTree
+
+    from handeval.study.runner import LayoutContext, LayoutJob, superpose_and_region
+
+    key = evaluator.load_fields([design])[0][radius]
+    context = LayoutContext.build(points, evaluator.triangulation, {key: evaluator.field(key)}, evaluator.grid.level,
+                                  evaluator.grid.goal)
+    sup, region = superpose_and_region(context, LayoutJob(0, design, key, radius))
+    vertices = np.unique(region.triangulation.simplices[region.reaches_goal])
+    near = np.zeros(len(points), dtype=bool)
+    if len(vertices):
+        for hits in cKDTree(points).query_ball_point(points[vertices], margin + 1e-9):
+            near[hits] = True
+    return (np.flatnonzero(near & above), np.array(sup.force, dtype=float), np.array(sup.valid, dtype=bool),
+            float(region.volume))
+
+
+def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, design: HandDesign,
+                       selections: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]]
+                       ) -> dict[float, float] | None:
+    """Region volume per radius (m^3) from the whole-hand field at ``selections``' points (:func:`whole_hand_selection`
+    per radius), the rest of the field as the selection says; None if a task failed."""
     from handeval.region import acquisition_region, goal_for
     from handeval.study.hashing import cache_key
     from handeval.study.stage import Task
@@ -210,23 +261,23 @@ def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, desig
     toml = dataclasses.replace(design, name="hand").to_toml()
     out = {}
     for radius in problem.objective.radii:
-        above = np.flatnonzero(points[:, 2] >= radius - 1e-9)
+        chosen, force, valid, _ = selections[radius]
+        force, valid = force.copy(), valid.copy()
         tasks = []
-        for start in range(0, len(above), WHOLE_HAND_CHUNK):
-            chunk = np.ascontiguousarray(points[above[start : start + WHOLE_HAND_CHUNK]])
+        for start in range(0, len(chosen), WHOLE_HAND_CHUNK):
+            chunk = np.ascontiguousarray(points[chosen[start : start + WHOLE_HAND_CHUNK]])
             key = cache_key("optimize-whole-hand", code=_SOURCE, design=toml, radius=radius, points=chunk, levels=levels)
             tasks.append(Task(key, whole_hand_chunk, (toml, radius, chunk, levels), points=len(chunk),
                               label=f"whole hand r={radius * 1e3:g} mm"))
-        results = evaluator.session.run(f"whole-hand field r={radius * 1e3:g} mm", tasks)
+        results = evaluator.session.run(f"whole-hand field r={radius * 1e3:g} mm", tasks) if tasks else []
         if any(r is None for r in results):
             return None
-        force = np.zeros((len(points), 3))
-        valid = np.zeros(len(points), dtype=bool)
-        force[above] = np.concatenate([r["force"].values for r in results])
-        valid[above] = np.concatenate([r["status"].values[:, -1] <= 2 for r in results])
+        if tasks:
+            force[chosen] = np.concatenate([r["force"].values for r in results])
+            valid[chosen] = np.concatenate([r["status"].values[:, -1] <= 2 for r in results])
         force[~valid] = 0.0
-        region = acquisition_region(None, force, goal_for(problem.objective.goal, radius), valid=valid,
-                                    triangulation=evaluator.triangulation)
+        region = acquisition_region(None, force, goal_for(problem.objective.goal, radius, design.contact.friction),
+                                    valid=valid, triangulation=evaluator.triangulation)
         out[radius] = float(region.volume)
     return out
 
@@ -459,13 +510,14 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
         f"resolution ({len(evaluator.hand_points)} hand points)")
     clock.lap("superposition at the confirmation resolution")
 
+    # the whole-hand field for every design where it is the confirmed value (every hand point at the confirmation
+    # resolution, within whole_hand_max_points); else, after the ranking, for the top candidate and the baseline
     whole_at: Evaluator | None = None
-    if settings.whole_hand:
-        whole_at = next((e for e in (evaluator, search_evaluator) if len(e.hand_points) <= settings.whole_hand_max_points),
-                        None)
-    if whole_at is evaluator:
+    if settings.whole_hand and settings.whole_hand_scope == "all" and \
+            len(evaluator.hand_points) <= settings.whole_hand_max_points:
+        whole_at = evaluator
         for candidate in [baseline, *candidates]:
-            _whole_hand(problem, evaluator, candidate, reference, None)
+            _whole_hand(problem, evaluator, candidate, reference, _selections(problem, evaluator, candidate, "all", 0.0))
         clock.lap("whole-hand field")
 
     demotions = []
@@ -475,79 +527,109 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
             demotions.append(f"{candidate.label} (search value {candidate.search_value:.4g}) is demoted: its confirmed "
                              f"value {candidate.confirmed_value:.4g} ({candidate.method}) ranks {ranked.index(candidate) + 1} "
                              f"of {len(ranked)}")
-    winner = ranked[0] if ranked else baseline
-    if winner is not baseline and not winner.confirmed_value > baseline.confirmed_value:
-        demotions.append(f"{winner.label} is demoted: its confirmed value {winner.confirmed_value:.4g} is not above the "
-                         f"baseline's {baseline.confirmed_value:.4g} ({winner.method}); the gain did not survive")
-        winner = baseline
+    top = ranked[0] if ranked else None
+    pair = [baseline] if top is None else [top, baseline]
 
-    if whole_at is search_evaluator and whole_at is not None:
-        # the confirmation grid is too large for it: the winner and the baseline at the search resolution, each
-        # beside its superposition there at the same alignment; the whole hand has the last word on the order
-        search_reference = reference_volumes(problem, search_evaluator)
-        shown = [baseline] if winner is baseline else [winner, baseline]
-        for candidate in shown:
-            _whole_hand(problem, search_evaluator, candidate, search_reference, search_evaluator)
+    if settings.whole_hand and whole_at is None:
+        whole_at = _whole_hand_pair(problem, evaluator, search_evaluator, pair)
         clock.lap("whole-hand field")
-        if winner is not baseline and winner.whole_hand is not None and baseline.whole_hand is not None \
-                and not winner.whole_hand_value > baseline.whole_hand_value:
-            demotions.append(f"{winner.label} is demoted: with the whole-hand field at {search_evaluator.res.name} "
-                             f"resolution it scores {winner.whole_hand_value:.4g} (superposition there "
-                             f"{winner.whole_hand_superposed_value:.4g}), the baseline {baseline.whole_hand_value:.4g} "
-                             f"({baseline.whole_hand_superposed_value:.4g}); the gain did not survive")
-            winner = baseline
 
     direct: dict[str, Any] | None = None
     if settings.direct_test:
-        # on the winner always (its region checked by method 1), and on the baseline where the winner is another design
+        # on the top candidate and the baseline, like for like, whatever the other checks say
         radius = settings.direct_radius
         if radius is None:
             weights = problem.objective.weights
             radius = problem.objective.radii[int(np.argmax(weights))]
         direct = {"radius_m": radius, "spacing_m": settings.direct_spacing, "starts": settings.direct_starts,
                   "samples": settings.direct_samples}
-        tested = [("winner", winner)] + ([("baseline", baseline)] if winner is not baseline else [])
-        for who, candidate in tested:
-            if settings.direct_starts == "region":
-                direct[who] = direct_on_region(evaluator, candidate.design, radius, settings.direct_samples,
-                                               settings.seed)
-            else:
-                direct[who] = direct_volume(evaluator, candidate.design, radius, settings.direct_spacing)
-                direct[who]["method3_volume_m3"] = candidate.confirmed_volumes[radius]  # the region at the confirmation
-        if winner is baseline:
-            direct["survived"] = None  # nothing to compare: the baseline is the result
-        elif direct["winner"]["volume_m3"] == direct["baseline"]["volume_m3"] == 0.0:
-            direct["survived"] = None  # inconclusive: neither acquires on these starts
-            demotions.append(f"the direct test (r = {radius * 1e3:g} mm) is inconclusive: neither {winner.label} nor "
-                             "the baseline acquires " + ("any of its starts" if settings.direct_starts == "region" else
-                             "a whole element of its starts (a finer direct_spacing would tell)"))
-        elif not direct["winner"]["volume_m3"] > direct["baseline"]["volume_m3"]:
-            demotions.append(f"{winner.label} is demoted: in the direct test (r = {radius * 1e3:g} mm) it acquires "
-                             f"{direct['winner']['volume_m3'] * 1e6:.4g} cm^3, the baseline "
-                             f"{direct['baseline']['volume_m3'] * 1e6:.4g} cm^3; the gain did not survive")
-            direct["survived"] = False
-            winner = baseline
-        else:
-            direct["survived"] = True
+        for who, tested in zip(("candidate", "baseline") if top is not None else ("baseline",), pair):
+            direct[who] = _direct(evaluator, tested, radius, settings)
+            direct[who]["design"] = tested.label
         clock.lap("direct test")
+
+    verdict = Verdict.of(None if top is None else top.label, "the baseline",
+                         [] if top is None else _checks(problem, evaluator, top, baseline, direct))
+    winner = top if top is not None and verdict.status == CONFIRMED else baseline
+    if top is not None and winner is baseline:
+        demotions.append(f"{top.label} is not the result: {verdict.text()}")
     return Confirmation(confirm_name, ranked, baseline, winner, demotions, reference, direct,
                         len(evaluator.hand_points), whole_at.res.name if whole_at is not None else None,
-                        len(whole_at.hand_points) if whole_at is not None else 0, clock.parts)
+                        len(whole_at.hand_points) if whole_at is not None else 0, clock.parts, verdict, top)
 
 
-def _whole_hand(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate,
-                reference: dict[float, float], superpose: Evaluator | None) -> None:
-    """``candidate``'s whole-hand volumes at ``evaluator``'s resolution (in place); with ``superpose``, also its
-    superposition there at the same alignment."""
-    candidate.whole_hand = whole_hand_volumes(problem, evaluator, candidate.design)
+def _direct(evaluator: Evaluator, candidate: Candidate, radius: float, settings: Any) -> dict[str, Any]:
+    """The direct test of one design (see :func:`direct_on_region`, :func:`direct_volume`)."""
+    if settings.direct_starts == "region":
+        return direct_on_region(evaluator, candidate.design, radius, settings.direct_samples, settings.seed)
+    out = direct_volume(evaluator, candidate.design, radius, settings.direct_spacing)
+    out["method3_volume_m3"] = candidate.confirmed_volumes[radius]  # the region at the confirmation
+    out["stderr_m3"] = math.nan  # a grid's count, no sampling error
+    return out
+
+
+def _checks(problem: OptimizationProblem, evaluator: Evaluator, top: Candidate, baseline: Candidate,
+            direct: dict[str, Any] | None) -> list[Check]:
+    """The verdict's checks of ``top`` against ``baseline`` (:mod:`handeval.optimize.verdict`)."""
+    settings = problem.search
+    checks = [value_check("superposition", f"at {evaluator.res.name}, mean of {settings.confirm_rotations} rotations",
+                          top.superposed_value, baseline.superposed_value)]
+    if settings.whole_hand:
+        where = {"region": "near the superposed regions", "all": "at every hand point"}[top.whole_hand_scope or
+                                                                                          settings.whole_hand_scope]
+        checks.append(value_check("whole-hand field", f"at {top.whole_hand_resolution or 'n/a'}, {where}, 0 deg",
+                                  top.whole_hand_value, baseline.whole_hand_value))
+    if direct is not None:
+        radius = direct["radius_m"]
+        c, b = direct.get("candidate", {}), direct.get("baseline", {})
+        how = (f"method 1, r = {radius * 1e3:g} mm, " + (f"{settings.direct_samples} starts drawn from each region"
+               if settings.direct_starts == "region" else f"starts every {settings.direct_spacing * 1e3:g} mm"))
+        checks.append(direct_check(how, c.get("volume_m3", math.nan), b.get("volume_m3", math.nan),
+                                   c.get("stderr_m3", math.nan), b.get("stderr_m3", math.nan)))
+    return checks
+
+
+def _selections(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate, scope: str,
+                margin: float) -> dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
+    return {r: whole_hand_selection(evaluator, candidate.design, r, scope, margin) for r in problem.objective.radii}
+
+
+def _whole_hand_pair(problem: OptimizationProblem, evaluator: Evaluator, search_evaluator: Evaluator,
+                     pair: list[Candidate]) -> Evaluator:
+    """The whole-hand field of the top candidate and the baseline (in place), at the confirmation resolution where
+    neither simulates more than ``whole_hand_max_points`` points, else at the search's; the evaluator used."""
+    settings = problem.search
+    chosen = search_evaluator
+    for at in (evaluator, search_evaluator):
+        margin = settings.whole_hand_margin if settings.whole_hand_margin is not None else 2 * at.res.hand_spacing
+        selections = [_selections(problem, at, c, settings.whole_hand_scope, margin) for c in pair]
+        if at is search_evaluator or max(sum(len(s[0]) for s in sel.values()) for sel in selections) \
+                <= settings.whole_hand_max_points:
+            chosen = at
+            break
+    reference = reference_volumes(problem, chosen)
+    for candidate, selection in zip(pair, selections):
+        _whole_hand(problem, chosen, candidate, reference, selection)
+        candidate.whole_hand_scope = settings.whole_hand_scope
+        if settings.whole_hand_scope == "region":
+            candidate.whole_hand_superposed = {r: sel[3] for r, sel in selection.items()}
+        else:
+            candidate.whole_hand_superposed = chosen.evaluate([candidate.design], stage="superposition beside the whole hand")[0]
+        if candidate.whole_hand_superposed is not None:
+            candidate.whole_hand_superposed_value = objective_value(problem, candidate.whole_hand_superposed, reference)
+    return chosen
+
+
+def _whole_hand(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate, reference: dict[float, float],
+                selections: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]]) -> None:
+    """``candidate``'s whole-hand volumes at ``evaluator``'s resolution on ``selections`` (in place)."""
+    candidate.whole_hand = whole_hand_volumes(problem, evaluator, candidate.design, selections)
     candidate.whole_hand_resolution = evaluator.res.name
+    candidate.whole_hand_points = int(sum(len(s[0]) for s in selections.values()))
+    if candidate.whole_hand_scope is None:
+        candidate.whole_hand_scope = "all"
     if candidate.whole_hand is not None:
         candidate.whole_hand_value = objective_value(problem, candidate.whole_hand, reference)
-    if superpose is not None:
-        volumes = superpose.evaluate([candidate.design], stage="superposition beside the whole hand")[0]
-        candidate.whole_hand_superposed = volumes
-        if volumes is not None:
-            candidate.whole_hand_superposed_value = objective_value(problem, volumes, reference)
 
 
 def figure_regions(problem: OptimizationProblem, confirmation: Confirmation, session: Any,

@@ -35,8 +35,11 @@ An optimisation file (TOML; docs/optimize.md, ``examples/optimize_paper_hand.tom
     layout_search = "inner"               # "inner" (a layout search per finger design) or "joint"
     inner_trials = 24
     random_baseline = true                # also run random search at the same budget (the convergence plot)
-    whole_hand = true                     # confirm with the whole-hand field: at the confirmation resolution where it
-    whole_hand_max_points = 20000         # has at most this many hand points, else at the search resolution (winner, baseline)
+    whole_hand = true                     # check with the whole-hand field (the top candidate and the baseline)
+    whole_hand_scope = "region"           # "region": at the superposed region's points and a margin, superposition
+    whole_hand_margin = "10 mm"           # elsewhere (default margin: two hand spacings); "all": every hand point
+    whole_hand_max_points = 20000         # at the confirmation resolution where it simulates at most this many points
+                                          # per design, else at the search resolution
     direct_test = true                    # the direct test on the winner and the baseline
     direct_spacing = "20 mm"              # its starts: a hand grid of this spacing
     direct_starts = "grid"                # or "region": direct_samples starts drawn from method 3's region
@@ -76,6 +79,7 @@ LAYOUT_SEARCHES = ("inner", "joint")
 BASELINE_PICKS = ("confirm", "search")
 # The direct test's starts: a hand grid, or samples of method 3's region.
 DIRECT_STARTS = ("grid", "region")
+WHOLE_HAND_SCOPES = ("region", "all")
 FINGER_CONTACT = ("rest", "closing", "allowed")
 SHAPE_PATH = "finger.shape"
 SHAPES = ("cylinder", "capsule", "box")
@@ -290,6 +294,10 @@ class SearchSettings:
     baseline_pick: str = "confirm"
     direct_starts: str = "grid"
     direct_samples: int = 48
+    # repr=False keeps them out of the journal's fingerprint (search.problem_fingerprint: confirmation only), so a
+    # folder searched before they existed resumes
+    whole_hand_scope: str = dataclasses.field(default="region", repr=False)
+    whole_hand_margin: float | None = dataclasses.field(default=None, repr=False)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -526,6 +534,11 @@ def search_from_toml(data: Any) -> SearchSettings:
     changes["baseline_pick"] = _choice(table, "baseline_pick", where, "confirm", BASELINE_PICKS)
     changes["direct_starts"] = _choice(table, "direct_starts", where, "grid", DIRECT_STARTS)
     changes["direct_samples"] = _int(table, "direct_samples", where, 48, 1)
+    changes["whole_hand_scope"] = _choice(table, "whole_hand_scope", where, "region", WHOLE_HAND_SCOPES)
+    if "whole_hand_margin" in table:
+        changes["whole_hand_margin"] = parse_scalar(table.pop("whole_hand_margin"), "length", "search.whole_hand_margin")
+        if not changes["whole_hand_margin"] >= 0:
+            raise DesignError("search.whole_hand_margin", changes["whole_hand_margin"], "a length >= 0")
     if "direct_spacing" in table:
         changes["direct_spacing"] = parse_scalar(table.pop("direct_spacing"), "length", "search.direct_spacing")
         if not changes["direct_spacing"] > 0:

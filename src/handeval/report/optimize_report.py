@@ -202,18 +202,26 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
             elif cand.whole_hand_confirms:
                 whole = _fmt(cand.whole_hand_value)
             else:
-                whole = (f"{_fmt(cand.whole_hand_value)} at `{cand.whole_hand_resolution}` (superposition there "
+                scope = ", near the superposed region" if cand.whole_hand_scope == "region" else ""
+                whole = (f"{_fmt(cand.whole_hand_value)} at `{cand.whole_hand_resolution}`{scope}, "
+                         f"{cand.whole_hand_points} points simulated (superposition there, 0 deg: "
                          f"{_fmt(cand.whole_hand_superposed_value)})")
             lines.append(f"| {cand.label} | {_fmt(cand.search_value)} | {_fmt(cand.superposed_value)} | "
                          f"{f'{spread:.0%}' if math.isfinite(spread) else '-'} | {whole} | "
                          f"{_fmt(cand.confirmed_value)} |")
-        if c.whole_hand_resolution is not None and c.whole_hand_resolution != c.resolution:
+        scope = problem.search.whole_hand_scope
+        if c.whole_hand_resolution is not None and c.top is not None and c.top.whole_hand_scope == "region":
+            lines += ["", f"The whole-hand field (one alignment) of the top candidate and the baseline is simulated at "
+                      f"`{c.whole_hand_resolution}` resolution on each one's superposed region and the points within "
+                      f"{_margin_text(problem, c)} of it, the superposition elsewhere (`whole_hand_scope = \"region\"`): "
+                      "how much of the superposed region the whole hand keeps. The confirmed value is the superposed one."]
+        elif c.whole_hand_resolution is not None and c.whole_hand_resolution != c.resolution:
             lines += ["", f"The confirmation grid has {c.hand_points} hand points, more than `whole_hand_max_points` = "
                       f"{problem.search.whole_hand_max_points}: the whole-hand field is computed at the search resolution "
-                      f"(`{c.whole_hand_resolution}`, {c.whole_hand_points} hand points, one alignment) for the winner and "
-                      "the baseline, beside their superposition there; the confirmed value is the superposed one."]
+                      f"(`{c.whole_hand_resolution}`, {c.whole_hand_points} hand points, one alignment) for the top "
+                      "candidate and the baseline, beside their superposition there; the confirmed value is the superposed one."]
         elif c.whole_hand_resolution is None and problem.search.whole_hand:
-            lines += ["", "The whole-hand field was not computed: both grids have more than `whole_hand_max_points` hand points."]
+            lines += ["", f"The whole-hand field was not computed (scope `{scope}`)."]
         lines += ["", "Region volumes at the confirmation resolution [cm^3] (confirmed method):", "",
                   "| design | " + " | ".join(f"r = {r * 1e3:g} mm" for r in o.radii) + " |",
                   "| --- |" + " --- |" * len(o.radii)]
@@ -228,10 +236,10 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
                           "acquired times the region's volume is the directly confirmed volume.", "",
                           "| design | starts | acquired | failed | acquired share | method 3's region [cm^3] | "
                           "confirmed by method 1 [cm^3] |", "| --- | --- | --- | --- | --- | --- | --- |"]
-                for who in [w for w in ("winner", "baseline") if w in d]:
+                for who in [w for w in ("candidate", "baseline") if w in d]:
                     x = d[who]
                     share = f"{x['fraction']:.0%}" if math.isfinite(x["fraction"]) else "-"
-                    lines.append(f"| {who} | {x['starts']} | {x['acquired']} | {x['failed']} | {share} | "
+                    lines.append(f"| {x['design']} | {x['starts']} | {x['acquired']} | {x['failed']} | {share} | "
                                  f"{_fmt(x['method3_volume_m3'] * 1e6)} | {_fmt(x['volume_m3'] * 1e6)} "
                                  f"± {_fmt(x['stderr_m3'] * 1e6)} |")
             else:
@@ -239,22 +247,13 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
                           f"{d['spacing_m'] * 1e3:g} mm; starts beyond every finger's reach are not simulated: missed):", "",
                           "| design | starts (simulated) | acquired | failed | acquired volume [cm^3] | method 3's region [cm^3] |",
                           "| --- | --- | --- | --- | --- | --- |"]
-                for who in [w for w in ("winner", "baseline") if w in d]:
+                for who in [w for w in ("candidate", "baseline") if w in d]:
                     x = d[who]
-                    lines.append(f"| {who} | {x['starts']} ({x['simulated']}) | {x['acquired']} | {x['failed']} | "
+                    lines.append(f"| {x['design']} | {x['starts']} ({x['simulated']}) | {x['acquired']} | {x['failed']} | "
                                  f"{_fmt(x['volume_m3'] * 1e6)} | {_fmt(x['method3_volume_m3'] * 1e6)} |")
         lines += [""]
         lines += [f"- {m}" for m in c.demotions] or ["- No candidate was demoted."]
-        w = c.winner
-        gain = w.confirmed_value / c.baseline.confirmed_value - 1 if c.baseline.confirmed_value > 0 else math.nan
-        if c.gain_survived:
-            lines += ["", f"**Winner: {w.label}** ({_layout_text(w.design)}): confirmed objective {_fmt(w.confirmed_value)} "
-                      f"against the baseline's {_fmt(c.baseline.confirmed_value)} "
-                      f"({f'{gain * 100:+.1f} %' if math.isfinite(gain) else 'whose region is empty'}). "
-                      f"`best_design.toml` is this design."]
-        else:
-            lines += ["", f"**No confirmed gain**: `best_design.toml` is the baseline, {c.baseline.label}, confirmed "
-                      f"objective {_fmt(c.baseline.confirmed_value)}."]
+        lines += verdict_markdown(c)
     lines += ["", "## Figures", ""] + [f"![{name}]({name})" for name in figures]
     lines += ["", "## Cost", "", "| stage | wall [s] | computed | from the store | flagged |", "| --- | --- | --- | --- | --- |"]
     merged: dict[str, list[float]] = {}
@@ -272,6 +271,67 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
               "`handeval compare` and `handeval paper --design` (the paper's Analysis II on it), and "
               "`best_study.toml` is that sweep as a study file (`handeval study`).", ""]
     return "\n".join(lines)
+
+
+def _margin_text(problem: Any, confirmation: Any) -> str:
+    from handeval.optimize.problem import resolution
+
+    margin = problem.search.whole_hand_margin
+    if margin is None:
+        margin = 2 * resolution(confirmation.whole_hand_resolution, "search.resolution").hand_spacing
+    return f"{margin * 1e3:g} mm"
+
+
+def verdict_markdown(confirmation: Any) -> list[str]:
+    """The verdict section: the verdict in bold, a table of its checks, and what ``best_design.toml`` is."""
+    from handeval.optimize.verdict import CONFIRMED, INCONCLUSIVE
+
+    c, v = confirmation, confirmation.verdict
+    lines = ["", "## Verdict", ""]
+    if v is None or c.top is None:
+        return lines + [f"**No confirmed gain**: no feasible candidate; `best_design.toml` is the baseline, {c.baseline.label}."]
+    lines += [f"Top candidate: {c.top.label} ({_layout_text(c.top.design)}); baseline: {c.baseline.label}.", "",
+              "| check | how | top candidate | baseline | says |", "| --- | --- | --- | --- | --- |"]
+    for check in v.checks:
+        scale = 1e6 if check.unit == "cm^3" else 1.0
+        def show(value: float, se: float) -> str:
+            text = _fmt(value * scale)
+            return text + (f" ± {_fmt(se * scale, 2)}" if math.isfinite(se) else "") + (f" {check.unit}" if check.unit else "")
+        says = {"candidate": c.top.label, "baseline": "the baseline", "undecided": "cannot tell"}[check.says]
+        if check.says == "undecided" and not (math.isfinite(check.candidate) and math.isfinite(check.baseline)):
+            says = "not computed"
+        lines.append(f"| {check.name} | {check.how} | {show(check.candidate, check.candidate_se)} | "
+                     f"{show(check.baseline, check.baseline_se)} | {says} |")
+    gain = c.top.confirmed_value / c.baseline.confirmed_value - 1 if c.baseline.confirmed_value > 0 else math.nan
+    gain_text = f"{gain * 100:+.1f} %" if math.isfinite(gain) else "the baseline's region is empty"
+    lines.append("")
+    if v.status == CONFIRMED:
+        lines.append(f"**Verdict: confirmed gain.** {c.top.label}: confirmed objective {_fmt(c.top.confirmed_value)} "
+                     f"against the baseline's {_fmt(c.baseline.confirmed_value)} ({gain_text}); every check that "
+                     "decides says so. `best_design.toml` is this design.")
+    elif v.status == INCONCLUSIVE:
+        lines.append("**Verdict: inconclusive.** The checks disagree (or none decides): "
+                     + "; ".join(v.check_lines()) + ". No gain is confirmed, so `best_design.toml` is the baseline, "
+                     f"{c.baseline.label}; the top candidate is `candidate_design.toml`.")
+    else:
+        lines.append("**Verdict: no confirmed gain.** " + "; ".join(v.check_lines()) + ". `best_design.toml` is the "
+                     f"baseline, {c.baseline.label}, confirmed objective {_fmt(c.baseline.confirmed_value)}; the top "
+                     "candidate is `candidate_design.toml`.")
+    return lines
+
+
+def verdict_json(confirmation: Any) -> dict[str, Any]:
+    """``verdict.json``: the verdict, its checks, and the files of the result and the candidate."""
+    from handeval.optimize.verdict import CONFIRMED
+
+    c = confirmation
+    out = c.verdict.to_dict() if c.verdict is not None else {"verdict": "no confirmed gain", "candidate": None, "checks": []}
+    out["candidate_trial"] = c.top.trial if c.top is not None else None
+    out["baseline_design"] = c.baseline.label
+    out["best_design"] = "best_design.toml"
+    out["best_design_is"] = "candidate" if out["verdict"] == CONFIRMED else "baseline"
+    out["candidate_design"] = "candidate_design.toml" if c.top is not None and out["verdict"] != CONFIRMED else None
+    return out
 
 
 def best_study_toml(design_file: str, radii: Sequence[float]) -> str:
@@ -307,6 +367,18 @@ def write_optimize_outputs(out_dir: str | Path, problem: Any, results: Sequence[
     (out / "best_design.toml").write_text(best_design.to_toml())
     (out / "best_study.toml").write_text(best_study_toml("best_design.toml", problem.objective.radii))
     files += [out / "best_design.toml", out / "best_study.toml"]
+    (out / "candidate_design.toml").unlink(missing_ok=True)
+    if confirmation is not None:
+        import json
+
+        verdict = verdict_json(confirmation)
+        if verdict["candidate_design"] is not None:
+            candidate = confirmation.top.design.replace(name=f"{problem.name}_candidate",
+                                                        object_radii=problem.objective.radii)
+            (out / "candidate_design.toml").write_text(candidate.to_toml())
+            files.append(out / "candidate_design.toml")
+        (out / "verdict.json").write_text(json.dumps(verdict, indent=2) + "\n")
+        files.append(out / "verdict.json")
     files.append(write_csv(trial_rows(problem, results), out / "trials.csv"))
     figures = [convergence_figure(out, results), slices_figure(out, problem, results[0])]
     panels = region_panels(region_panel_inputs) if region_panel_inputs else []
