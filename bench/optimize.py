@@ -16,12 +16,15 @@
 (c) the cost of one finger-design evaluation (four radii, quick; the session's first and a second one) against
     one layout evaluation, with the search's layout task and the study's.
 
-    python bench/optimize.py [--part a,b,c] [--resolution quick] [--workers N] [--trials-b N] [--inner-b N] [--joint]
+(w) the whole-hand field near the superposed region (the confirmation's default scope) against every hand point, at
+    --resolution, on (b)'s top TPE trial and the Table III finger at its best baseline layout (after (b), same --store).
+
+    python bench/optimize.py [--part a,b,c,w] [--resolution quick] [--workers N] [--trials-b N] [--inner-b N] [--joint]
                              [--confirm fine] [--field-engine auto] [--engine-b auto] [--confirm-engine-b auto]
                              [--whole-hand-b on] [--direct-b on] [--direct-starts-b region] [--direct-samples-b 32]
                              [--direct-spacing-b 20] [--baseline-pick-b search]
                              [--seeds 0] [--lattice-seeds 0,1,2] [--spaces lattice,continuous] [--samplers ...]
-                             [--rotations 8] [--confirm-top 2] [--grid-from FILE] [--store DIR]
+                             [--rotations 8] [--confirm-top 2] [--grid-from FILE] [--store DIR] [--radii-w "20, 30 mm"]
 
 Every part computes its fields with the tool's default engine (auto: the exact statics for these frictionless,
 gravity-free fingers) unless told otherwise; before the grazing-contact fix of 2026-12-19 (8ec6355) (a) and the
@@ -423,13 +426,52 @@ def part_b(base: Path, args) -> None:
           + f"; total {total:.0f} s = {total / 60:.1f} min", flush=True)
 
 
+def part_w(base: Path, args) -> None:
+    """The whole-hand field near the superposed region (whole_hand_scope = "region") against every hand point
+    ("all"), at --resolution, on (b)'s TPE top trial and the Table III finger at its best baseline layout (picked at
+    the search resolution), for --radii-w; each one's wall and CPU time and points simulated. Run after (b) with the
+    same --store (its journal gives the trial)."""
+    from handeval.optimize.confirm import pick_baseline, top_trials, whole_hand_selections, whole_hand_volumes
+    from handeval.optimize.evaluate import Evaluator
+    from handeval.optimize.problem import design_with as with_values
+    from handeval.optimize.search import run_search
+    from handeval.study.sweep import parse_values
+
+    radii = parse_values(args.radii_w, "length", "--radii-w")
+    with session(base / "store_b", args.workers) as s:
+        prob = whole_problem(args, "tpe")
+        top = top_trials(prob, run_search(prob, base / "b_tpe_inner", s))[0]
+        evaluator = Evaluator(prob, prob.search.resolution, s)
+        baseline, _, _ = pick_baseline(prob, evaluator, evaluator)
+        margin = 2 * prob.search.resolution.hand_spacing if args.margin_w is None else args.margin_w * 1e-3
+        for label, design in ((f"trial {top.number}", with_values(prob.design, dict(top.params))),
+                              (f"Table III at {_layout(baseline)}", baseline)):
+            for scope in args.scopes_w.split(","):
+                start, cpu = time.perf_counter(), time.process_time()
+                selections = whole_hand_selections(evaluator, design, radii, scope, margin)
+                got, simulated, converged = whole_hand_volumes(prob, evaluator, design, selections,
+                                                               margin if scope == "region" else None)
+                volumes = got or {}
+                wall, used = time.perf_counter() - start, time.process_time() - cpu
+                sup = {r: x[3] for r, x in whole_hand_selections(evaluator, design, radii, "region", 0.0).items()}
+                print(f"(w) {label}, whole hand at {prob.search.resolution.name}, scope {scope}"
+                      f"{f' (margin {margin * 1e3:g} mm)' if scope == 'region' else ''}: "
+                      f"{simulated} points simulated (first {sum(len(x[0]) for x in selections.values())}; "
+                      f"{'converged' if converged else 'NOT converged'}) of {len(evaluator.hand_points)} per radius; "
+                      f"{wall:.0f} s wall, {used:.0f} s CPU in this process; "
+                      "whole / superposed cm^3: " + ", ".join(f"r = {r * 1e3:g} mm {volumes.get(r, math.nan) * 1e6:.1f}"
+                                                            f"/{sup[r] * 1e6:.1f}" for r in radii)
+                      + f"; load average {os.getloadavg()[0]:.1f}", flush=True)
+
+
 def print_confirmation(c, resolution: str, wall: float) -> None:
     w, b = c.winner, c.baseline
     for cand in [*c.candidates, b]:
         whole = ""
         if cand.whole_hand is not None:
             whole = (f"; whole-hand field at {cand.whole_hand_resolution} ({cand.whole_hand_scope}, "
-                     f"{cand.whole_hand_points} points simulated) {cand.whole_hand_value:.4f} (superposition there "
+                     f"{cand.whole_hand_points} points simulated{'' if cand.whole_hand_converged else ', NOT converged'}) "
+                     f"{cand.whole_hand_value:.4f} (superposition there "
                      f"{cand.whole_hand_superposed_value:.4f}; per radius whole / superposed cm^3: "
                      + ", ".join(f"{r * 1e3:g} mm {cand.whole_hand[r] * 1e6:.1f}/"
                                  f"{(cand.whole_hand_superposed or {}).get(r, math.nan) * 1e6:.1f}" for r in cand.whole_hand)
@@ -511,6 +553,10 @@ def main() -> None:
     parser.add_argument("--rotations", type=int, default=8,
                         help="(a) rotations of the hand about the palm axis (0 to 45 deg) each pick is measured at")
     parser.add_argument("--confirm-top", type=int, default=3, help="(a) distinct best layouts of each method measured so")
+    parser.add_argument("--radii-w", default="20, 30 mm", help="(w) the radii of the whole-hand comparison")
+    parser.add_argument("--scopes-w", default="region,all", help="(w) the scopes compared")
+    parser.add_argument("--margin-w", type=float, default=None, help="(w) the region scope's margin, mm (default two "
+                        "hand spacings)")
     args = parser.parse_args()
     import optuna
 
@@ -519,7 +565,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="handeval-bench-optimize-") as tmp:
         base = args.store or Path(tmp)
         for part in args.part.split(","):
-            {"a": part_a, "b": part_b, "c": part_c}[part.strip()](base, args)
+            {"a": part_a, "b": part_b, "c": part_c, "w": part_w}[part.strip()](base, args)
     header()
 
 

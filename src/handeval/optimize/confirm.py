@@ -59,10 +59,8 @@ chunks) through the executor and the store, so a rerun costs nothing.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
-from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -73,14 +71,10 @@ from handeval.optimize.constraints import design_violations, layout_violations
 from handeval.optimize.evaluate import Evaluator, rotation_volumes
 from handeval.optimize.problem import OptimizationProblem
 from handeval.optimize.search import SearchResult, objective_value, reference_volumes
+from handeval.optimize.tasks import DIRECT_CHUNK, SOURCE, WHOLE_HAND_CHUNK, direct_chunk, whole_hand_chunk
 from handeval.optimize.verdict import CONFIRMED, Check, Verdict, direct_check, value_check
 from handeval.study.sweep import paper_layout_of
 
-_SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-
-# Points per whole-hand field task and per direct-test task.
-WHOLE_HAND_CHUNK = 256
-DIRECT_CHUNK = 32
 
 
 @dataclasses.dataclass
@@ -123,6 +117,7 @@ class Candidate:
     confirm_resolution: str | None = None
     whole_hand_scope: str | None = None
     whole_hand_points: int = 0
+    whole_hand_converged: bool = True
 
     @property
     def whole_hand_confirms(self) -> bool:
@@ -180,106 +175,121 @@ class Confirmation:
 # -- whole-hand field and direct test as study tasks -----------------------------
 
 
-def whole_hand_chunk(arg: tuple[str, float, np.ndarray, int]) -> Any:
-    """A task: the whole-hand field at some hand points, full actuation: ``force`` (point, axis), ``status`` (point, level)."""
-    import xarray as xr
+Selection = tuple[np.ndarray, np.ndarray, np.ndarray, float]
 
-    from handeval.design.toml_format import design_from_toml
-    from handeval.field import SettleSettings, force_field
-    from handeval.region.superpose import field_dataset
-    from handeval.study.worker import task_threads
-
-    design_toml, radius, points, levels = arg
-    field = force_field(design_from_toml(design_toml), object_radius=radius, points=points, finger=None,
-                        tendon_levels=levels, settle=SettleSettings(nthread=task_threads()))
-    ds = field_dataset(field)
-    return xr.Dataset({"points": ds["points"], "force": ds["force"].isel(level=-1), "status": ds["status"]})
+# Rounds in which the region scope's whole-hand set grows to keep the seam a margin away from the region found.
+GROW_ROUNDS = 6
 
 
-def direct_chunk(arg: tuple[str, float, np.ndarray]) -> Any:
-    """A task: method 1 (the direct test, frictionless, in water) at some starts: ``outcome`` (start,) and
-    ``held_on_palm`` (start,), the stable goal's counterpart (at rest anywhere on the palm, a finger pressing).
+def whole_hand_selections(evaluator: Evaluator, design: HandDesign, radii: Sequence[float], scope: str,
+                          margin: float) -> dict[float, Selection]:
+    """Where the whole-hand field of ``design`` is simulated, per radius of ``radii`` (m), and the field elsewhere.
 
-    Each start is released :data:`handeval.methods.compare.SYMMETRY_BREAK` off it, as in ``handeval compare``.
-    """
-    import xarray as xr
-
-    from handeval.design.toml_format import design_from_toml
-    from handeval.methods.compare import SYMMETRY_BREAK
-    from handeval.methods.direct import direct_test
-
-    design_toml, radius, starts = arg
-    result = direct_test(design_from_toml(design_toml), object_radius=radius, starts=starts,
-                         symmetry_break=SYMMETRY_BREAK)
-    return xr.Dataset({"outcome": ("start", result.outcome.astype(np.int8)),
-                       "held_on_palm": ("start", result.held_on_palm.astype(np.int8))})
-
-
-def whole_hand_selection(evaluator: Evaluator, design: HandDesign, radius: float, scope: str,
-                         margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Where the whole-hand field of ``design`` is simulated at ``radius``, and the field elsewhere.
-
-    Returns ``(indices, force, valid, superposed_volume)``: the hand points (indices into
+    Each value is ``(indices, force, valid, superposed_volume)``: the hand points (indices into
     ``evaluator.hand_points``) to simulate whole; the force (n, 3) N and validity (n,) bool the other points
     keep; the superposed region's volume (m^3, at 0 deg; NaN with ``scope = "all"``). ``scope = "all"``: every
     point the sphere fits above the palm (the others invalid). ``"region"``: the vertices of the superposed
     region's elements and every point within ``margin`` m of one, the superposition (this evaluator, 0 deg)
-    everywhere else; empty where the superposed region is.
+    everywhere else; nothing where the superposed region is empty.
     """
     points = evaluator.hand_points
-    above = points[:, 2] >= radius - 1e-9
     if scope == "all":
-        return np.flatnonzero(above), np.zeros((len(points), 3)), np.zeros(len(points), dtype=bool), math.nan
+        return {r: (np.flatnonzero(points[:, 2] >= r - 1e-9), np.zeros((len(points), 3)),
+                    np.zeros(len(points), dtype=bool), math.nan) for r in radii}
     from scipy.spatial import cKDTree
 
     from handeval.study.runner import LayoutContext, LayoutJob, superpose_and_region
 
-    key = evaluator.load_fields([design])[0][radius]
-    context = LayoutContext.build(points, evaluator.triangulation, {key: evaluator.field(key)}, evaluator.grid.level,
-                                  evaluator.grid.goal)
-    sup, region = superpose_and_region(context, LayoutJob(0, design, key, radius))
+    keys = evaluator.load_fields([design])[0]
+    context = LayoutContext.build(points, evaluator.triangulation, {keys[r]: evaluator.field(keys[r]) for r in radii},
+                                  evaluator.grid.level, evaluator.grid.goal)
+    tree = cKDTree(points)
+    out = {}
+    for radius in radii:
+        sup, region = superpose_and_region(context, LayoutJob(0, design, keys[radius], radius))
+        near = _near_region(tree, region, margin) & (points[:, 2] >= radius - 1e-9)
+        out[radius] = (np.flatnonzero(near), np.array(sup.force, dtype=float), np.array(sup.valid, dtype=bool),
+                       float(region.volume))
+    return out
+
+
+def _near_region(tree: Any, region: Any, margin: float) -> np.ndarray:
+    """(n,) bool: the hand points (``tree``'s) within ``margin`` m of a vertex of one of ``region``'s elements."""
     vertices = np.unique(region.triangulation.simplices[region.reaches_goal])
-    near = np.zeros(len(points), dtype=bool)
+    near = np.zeros(tree.n, dtype=bool)
     if len(vertices):
-        for hits in cKDTree(points).query_ball_point(points[vertices], margin + 1e-9):
+        for hits in tree.query_ball_point(tree.data[vertices], margin + 1e-9):
             near[hits] = True
-    return (np.flatnonzero(near & above), np.array(sup.force, dtype=float), np.array(sup.valid, dtype=bool),
-            float(region.volume))
+    return near
 
 
 def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, design: HandDesign,
-                       selections: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]]
-                       ) -> dict[float, float] | None:
-    """Region volume per radius (m^3) from the whole-hand field at ``selections``' points (:func:`whole_hand_selection`
-    per radius), the rest of the field as the selection says; None if a task failed."""
+                       selections: dict[float, Selection], margin: float | None = None,
+                       rounds: int = GROW_ROUNDS) -> tuple[dict[float, float] | None, int, bool]:
+    """Region volume (m^3) per radius of ``selections`` (:func:`whole_hand_selections`) from the whole-hand field at
+    its points, the rest of the field as the selection says.
+
+    With ``margin`` (the region scope) the simulated set grows: while the region found has a point within
+    ``margin`` of one of its vertices that is not simulated whole, those points are simulated too and the region
+    found again (at most ``rounds`` times). So no part of the final region lies within ``margin`` of the seam between
+    the whole-hand field and the superposition, where opposite forces could make a rest that neither field has.
+
+    Returns ``(volumes or None if a task failed, points simulated, converged)``.
+    """
+    from scipy.spatial import cKDTree
+
     from handeval.region import acquisition_region, goal_for
+
+    points = evaluator.hand_points
+    tree = cKDTree(points) if margin is not None else None
+    out, simulated, converged = {}, 0, True
+    for radius, (chosen, force, valid, _) in selections.items():
+        force, valid = force.copy(), valid.copy()
+        done = np.zeros(len(points), dtype=bool)
+        todo = chosen
+        goal = goal_for(problem.objective.goal, radius, design.contact.friction)
+        for step in range(rounds + 1):
+            if len(todo):
+                got = _whole_hand_at(evaluator, design, radius, todo)
+                if got is None:
+                    return None, simulated, converged
+                force[todo], valid[todo] = got
+                done[todo] = True
+                simulated += len(todo)
+            field = np.where(valid[:, None], force, 0.0)
+            region = acquisition_region(None, field, goal, valid=valid, triangulation=evaluator.triangulation)
+            if tree is None or margin is None:
+                break
+            todo = np.flatnonzero(_near_region(tree, region, margin) & ~done & (points[:, 2] >= radius - 1e-9))
+            if not len(todo):
+                break
+            if step == rounds:
+                converged = False
+        out[radius] = float(region.volume)
+    return out, simulated, converged
+
+
+def _whole_hand_at(evaluator: Evaluator, design: HandDesign, radius: float,
+                   indices: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The whole-hand field at ``evaluator.hand_points[indices]``: force (k, 3) N and validity (k,); None if a task
+    failed. Chunks of :data:`WHOLE_HAND_CHUNK` points, study tasks keyed by their content."""
     from handeval.study.hashing import cache_key
     from handeval.study.stage import Task
 
     points = evaluator.hand_points
     levels = evaluator.res.tendon_levels
     toml = dataclasses.replace(design, name="hand").to_toml()
-    out = {}
-    for radius in problem.objective.radii:
-        chosen, force, valid, _ = selections[radius]
-        force, valid = force.copy(), valid.copy()
-        tasks = []
-        for start in range(0, len(chosen), WHOLE_HAND_CHUNK):
-            chunk = np.ascontiguousarray(points[chosen[start : start + WHOLE_HAND_CHUNK]])
-            key = cache_key("optimize-whole-hand", code=_SOURCE, design=toml, radius=radius, points=chunk, levels=levels)
-            tasks.append(Task(key, whole_hand_chunk, (toml, radius, chunk, levels), points=len(chunk),
-                              label=f"whole hand r={radius * 1e3:g} mm"))
-        results = evaluator.session.run(f"whole-hand field r={radius * 1e3:g} mm", tasks) if tasks else []
-        if any(r is None for r in results):
-            return None
-        if tasks:
-            force[chosen] = np.concatenate([r["force"].values for r in results])
-            valid[chosen] = np.concatenate([r["status"].values[:, -1] <= 2 for r in results])
-        force[~valid] = 0.0
-        region = acquisition_region(None, force, goal_for(problem.objective.goal, radius, design.contact.friction),
-                                    valid=valid, triangulation=evaluator.triangulation)
-        out[radius] = float(region.volume)
-    return out
+    tasks = []
+    for start in range(0, len(indices), WHOLE_HAND_CHUNK):
+        chunk = np.ascontiguousarray(points[indices[start : start + WHOLE_HAND_CHUNK]])
+        key = cache_key("optimize-whole-hand", code=SOURCE, design=toml, radius=radius, points=chunk, levels=levels)
+        tasks.append(Task(key, whole_hand_chunk, (toml, radius, chunk, levels), points=len(chunk),
+                          label=f"whole hand r={radius * 1e3:g} mm"))
+    results = evaluator.session.run(f"whole-hand field r={radius * 1e3:g} mm", tasks)
+    if any(r is None for r in results):
+        return None
+    return (np.concatenate([r["force"].values for r in results]),
+            np.concatenate([r["status"].values[:, -1] <= 2 for r in results]))
 
 
 def out_of_reach(design: HandDesign, radius: float, starts: np.ndarray) -> np.ndarray:
@@ -312,7 +322,7 @@ def direct_outcomes(evaluator: Evaluator, design: HandDesign, radius: float, sta
     tasks = []
     for start in range(0, len(starts), DIRECT_CHUNK):
         chunk = np.ascontiguousarray(starts[start : start + DIRECT_CHUNK])
-        key = cache_key("optimize-direct", code=_SOURCE, design=toml, radius=radius, starts=chunk)
+        key = cache_key("optimize-direct", code=SOURCE, design=toml, radius=radius, starts=chunk)
         tasks.append(Task(key, direct_chunk, (toml, radius, chunk), points=len(chunk), label=f"direct r={radius * 1e3:g} mm"))
     if not tasks:
         return np.zeros(0, dtype=np.int8), np.zeros(0, dtype=bool)
@@ -517,7 +527,8 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
             len(evaluator.hand_points) <= settings.whole_hand_max_points:
         whole_at = evaluator
         for candidate in [baseline, *candidates]:
-            _whole_hand(problem, evaluator, candidate, reference, _selections(problem, evaluator, candidate, "all", 0.0))
+            _whole_hand(problem, evaluator, candidate, reference,
+                        whole_hand_selections(evaluator, candidate.design, problem.objective.radii, "all", 0.0))
         clock.lap("whole-hand field")
 
     demotions = []
@@ -589,11 +600,6 @@ def _checks(problem: OptimizationProblem, evaluator: Evaluator, top: Candidate, 
     return checks
 
 
-def _selections(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate, scope: str,
-                margin: float) -> dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
-    return {r: whole_hand_selection(evaluator, candidate.design, r, scope, margin) for r in problem.objective.radii}
-
-
 def _whole_hand_pair(problem: OptimizationProblem, evaluator: Evaluator, search_evaluator: Evaluator,
                      pair: list[Candidate]) -> Evaluator:
     """The whole-hand field of the top candidate and the baseline (in place), at the confirmation resolution where
@@ -602,15 +608,17 @@ def _whole_hand_pair(problem: OptimizationProblem, evaluator: Evaluator, search_
     chosen = search_evaluator
     for at in (evaluator, search_evaluator):
         margin = settings.whole_hand_margin if settings.whole_hand_margin is not None else 2 * at.res.hand_spacing
-        selections = [_selections(problem, at, c, settings.whole_hand_scope, margin) for c in pair]
+        selections = [whole_hand_selections(at, c.design, problem.objective.radii, settings.whole_hand_scope, margin)
+                      for c in pair]
         if at is search_evaluator or max(sum(len(s[0]) for s in sel.values()) for sel in selections) \
                 <= settings.whole_hand_max_points:
             chosen = at
             break
     reference = reference_volumes(problem, chosen)
     for candidate, selection in zip(pair, selections):
-        _whole_hand(problem, chosen, candidate, reference, selection)
         candidate.whole_hand_scope = settings.whole_hand_scope
+        _whole_hand(problem, chosen, candidate, reference, selection,
+                    margin if settings.whole_hand_scope == "region" else None)
         if settings.whole_hand_scope == "region":
             candidate.whole_hand_superposed = {r: sel[3] for r, sel in selection.items()}
         else:
@@ -621,11 +629,12 @@ def _whole_hand_pair(problem: OptimizationProblem, evaluator: Evaluator, search_
 
 
 def _whole_hand(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate, reference: dict[float, float],
-                selections: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]]) -> None:
-    """``candidate``'s whole-hand volumes at ``evaluator``'s resolution on ``selections`` (in place)."""
-    candidate.whole_hand = whole_hand_volumes(problem, evaluator, candidate.design, selections)
+                selections: dict[float, Selection], margin: float | None = None) -> None:
+    """``candidate``'s whole-hand volumes at ``evaluator``'s resolution on ``selections`` (in place; ``margin``: the
+    region scope's, see :func:`whole_hand_volumes`)."""
+    candidate.whole_hand, candidate.whole_hand_points, candidate.whole_hand_converged = whole_hand_volumes(
+        problem, evaluator, candidate.design, selections, margin)
     candidate.whole_hand_resolution = evaluator.res.name
-    candidate.whole_hand_points = int(sum(len(s[0]) for s in selections.values()))
     if candidate.whole_hand_scope is None:
         candidate.whole_hand_scope = "all"
     if candidate.whole_hand is not None:

@@ -204,7 +204,9 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
             else:
                 scope = ", near the superposed region" if cand.whole_hand_scope == "region" else ""
                 whole = (f"{_fmt(cand.whole_hand_value)} at `{cand.whole_hand_resolution}`{scope}, "
-                         f"{cand.whole_hand_points} points simulated (superposition there, 0 deg: "
+                         f"{cand.whole_hand_points} points simulated"
+                         f"{'' if cand.whole_hand_converged else ' (the region still reaches the seam: not converged)'}"
+                         " (superposition there, 0 deg: "
                          f"{_fmt(cand.whole_hand_superposed_value)})")
             lines.append(f"| {cand.label} | {_fmt(cand.search_value)} | {_fmt(cand.superposed_value)} | "
                          f"{f'{spread:.0%}' if math.isfinite(spread) else '-'} | {whole} | "
@@ -213,8 +215,9 @@ def report_markdown(problem: Any, results: Sequence[Any], confirmation: Any, sta
         if c.whole_hand_resolution is not None and c.top is not None and c.top.whole_hand_scope == "region":
             lines += ["", f"The whole-hand field (one alignment) of the top candidate and the baseline is simulated at "
                       f"`{c.whole_hand_resolution}` resolution on each one's superposed region and the points within "
-                      f"{_margin_text(problem, c)} of it, the superposition elsewhere (`whole_hand_scope = \"region\"`): "
-                      "how much of the superposed region the whole hand keeps. The confirmed value is the superposed one."]
+                      f"{_margin_text(problem, c)} of it, the superposition elsewhere (`whole_hand_scope = \"region\"`), "
+                      "the simulated set grown until the region found keeps that margin from the rest: how much of the "
+                      "superposed region the whole hand keeps. The confirmed value is the superposed one."]
         elif c.whole_hand_resolution is not None and c.whole_hand_resolution != c.resolution:
             lines += ["", f"The confirmation grid has {c.hand_points} hand points, more than `whole_hand_max_points` = "
                       f"{problem.search.whole_hand_max_points}: the whole-hand field is computed at the search resolution "
