@@ -197,3 +197,29 @@ def test_the_verdict_follows_its_checks_in_every_output(tiny_run):
     else:
         assert data["best_design_is"] == "baseline"
         assert load_design(out / "candidate_design.toml").fingers != best.fingers
+
+
+def test_the_whole_hand_near_the_region_gives_the_whole_hands_volume(tiny_run):
+    """The region scope (whole hand on the superposed region and a margin, grown off the seam) against the whole
+    hand at every hand point, on the tiny run's top candidate: the same volume, with fewer points simulated."""
+    from handeval.optimize.confirm import top_trials, whole_hand_selections, whole_hand_volumes
+    from handeval.optimize.evaluate import Evaluator
+    from handeval.optimize.problem import design_with, load_problem
+    from handeval.optimize.search import run_search
+    from handeval.study import open_study
+
+    problem_path, out = tiny_run
+    problem = load_problem(problem_path)
+    radii = problem.objective.radii
+    with open_study(out / "store", name="check", workers=1, quiet=True) as session:
+        evaluator = Evaluator(problem, problem.search.confirm_resolution, session)
+        top = top_trials(problem, run_search(problem, out, session))[0]
+        design = design_with(problem.design, dict(top.params))
+        margin = 2 * evaluator.res.hand_spacing  # the default, as in the run (its points come from the store)
+        near, near_points, converged = whole_hand_volumes(
+            problem, evaluator, design, whole_hand_selections(evaluator, design, radii, "region", margin), margin)
+        every, every_points, _ = whole_hand_volumes(
+            problem, evaluator, design, whole_hand_selections(evaluator, design, radii, "all", 0.0))
+    assert converged and near is not None and every is not None
+    assert near == every and every[radii[0]] > 0
+    assert near_points < every_points
