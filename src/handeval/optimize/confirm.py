@@ -12,15 +12,29 @@ again at ``confirm_resolution``:
    by tens of per cent at quick resolution (``bench/optimize.py``), and a
    search (or a grid) picks the luckiest alignment;
 2. with the whole-hand field (``handeval.force_field(design, finger=None)``,
-   every finger simulated together, so finger-finger contact counts) on the
-   same hand points, where there are at most ``whole_hand_max_points`` of
-   them; this value (at one alignment), where computed, is the confirmed
-   objective. Where the confirmation grid has more hand points (fine: 88,837
-   for the shipped example, about 30 min of whole-hand field per design on two
-   cores), the whole-hand field is computed at the *search* resolution instead,
-   for the winner and the baseline only, beside their superposition at that
-   resolution and alignment; the confirmed value stays the superposed one, and
-   a winner not above the baseline by the whole-hand field is demoted.
+   every finger simulated together, so fingers that meet count), at one
+   alignment, for the top candidate (after the ranking) and the baseline.
+   ``whole_hand_scope = "region"`` (the default): on the points that decide
+   the region, the vertices of each design's superposed region at the
+   confirmation resolution and every point within ``whole_hand_margin``
+   (default two hand spacings) of one, the superposition elsewhere; it tells
+   how much of the superposed region the whole hand keeps (and what it adds
+   within the margin), at a small share of the whole grid's cost.
+   ``"all"``: at every hand point; where the confirmation grid has at most
+   ``whole_hand_max_points`` of them, every candidate and the baseline get
+   it and it is their confirmed value. Either scope falls back to the search
+   resolution where the confirmation's would simulate more than
+   ``whole_hand_max_points`` points per design (fine, every point: 88,837
+   for the shipped example, about 30 min per design on two cores).
+3. with the direct test (method 1, ``handeval.direct_test``) on the top
+   candidate and the baseline at one radius: starts on a hand grid of
+   ``direct_spacing`` (``direct_starts = "grid"``; starts that no finger can
+   reach, farther than the finger's length plus its half-width and the
+   radius from every base joint and off the palm, are not simulated: a
+   neutrally buoyant sphere that nothing touches stays, ``missed``), or
+   ``direct_samples`` starts drawn from method 3's region (``"region"``: the
+   share acquired times the region's volume, with its binomial standard
+   error).
 
 The fields are computed with ``confirm_field_engine`` (default the search's
 ``field_engine``).
@@ -29,20 +43,14 @@ The *baseline* is the base design at its best layout on a grid
 (``baseline_thetas`` x ``baseline_spacings``, the paper's 4 x 8 by default),
 picked at the confirmation resolution (``baseline_pick = "confirm"``) or at the
 search resolution (``"search"``: as the search picks its trials, so both are
-selected on the same grid), then measured as the candidates. The candidates are ranked by their confirmed value; a
-candidate the search ranked higher that falls behind is *demoted*. If the
-first is not better than the baseline, its gain did not survive: it is
-demoted too and the baseline is the result. Finally the direct test (method 1,
-``handeval.direct_test``: free spheres released on a coarse hand grid) is run
-on the winner (also where it is the baseline) and on the baseline for one radius; a winner whose directly
-tested acquisition volume is not larger than the baseline's is demoted as
-well. The starts are a hand grid of ``direct_spacing`` (``direct_starts = "grid"``), or
-``direct_samples`` points drawn from method 3's region at the confirmation resolution (``"region"``: the
-share of the predicted region that method 1 acquires, times its volume, is then the directly confirmed
-volume; far cheaper, and it tests exactly what the search optimised). Grid starts that no finger can reach (farther than the finger's length plus
-its half-width and the radius from every base joint, the sphere off the palm)
-are not simulated: a neutrally buoyant sphere that nothing touches stays where
-it is, ``missed``. Every step's numbers are kept for the report.
+selected on the same grid), then measured as the candidates. The candidates are
+ranked by their confirmed value (superposition, or the whole hand where it
+confirms); a candidate the search ranked higher that falls behind is *demoted*.
+The top candidate is then judged against the baseline by the three checks
+(:mod:`handeval.optimize.verdict`): a confirmed gain where every check that
+decides says it is better, no confirmed gain where every one says it is not,
+*inconclusive* where they disagree. Only a confirmed gain makes it the winner.
+Every step's numbers are kept for the report.
 
 Every simulation here is a study task (whole-hand field chunks, direct-test
 chunks) through the executor and the store, so a rerun costs nothing.
@@ -51,10 +59,8 @@ chunks) through the executor and the store, so a rerun costs nothing.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
-from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -65,13 +71,10 @@ from handeval.optimize.constraints import design_violations, layout_violations
 from handeval.optimize.evaluate import Evaluator, rotation_volumes
 from handeval.optimize.problem import OptimizationProblem
 from handeval.optimize.search import SearchResult, objective_value, reference_volumes
+from handeval.optimize.tasks import DIRECT_CHUNK, SOURCE, WHOLE_HAND_CHUNK, direct_chunk, whole_hand_chunk
+from handeval.optimize.verdict import CONFIRMED, Check, Verdict, direct_check, value_check
 from handeval.study.sweep import paper_layout_of
 
-_SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-
-# Points per whole-hand field task and per direct-test task.
-WHOLE_HAND_CHUNK = 256
-DIRECT_CHUNK = 32
 
 
 @dataclasses.dataclass
@@ -112,11 +115,16 @@ class Candidate:
     whole_hand_superposed: dict[float, float] | None = None
     whole_hand_superposed_value: float = math.nan
     confirm_resolution: str | None = None
+    whole_hand_scope: str | None = None
+    whole_hand_points: int = 0
+    whole_hand_converged: bool = True
 
     @property
     def whole_hand_confirms(self) -> bool:
-        """Whether the whole-hand field was computed at the confirmation resolution (it is then the confirmed value)."""
-        return self.whole_hand is not None and self.whole_hand_resolution == self.confirm_resolution
+        """Whether the whole-hand field was computed at every hand point of the confirmation resolution (it is then
+        the confirmed value)."""
+        return (self.whole_hand is not None and self.whole_hand_resolution == self.confirm_resolution
+                and self.whole_hand_scope == "all")
 
     @property
     def rotation_spread(self) -> float:
@@ -155,80 +163,133 @@ class Confirmation:
     whole_hand_resolution: str | None = None
     whole_hand_points: int = 0
     timings: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
+    verdict: Verdict | None = None
+    top: Candidate | None = None
 
     @property
     def gain_survived(self) -> bool:
+        """Whether the verdict is a confirmed gain (the top candidate is then the winner)."""
         return self.winner is not self.baseline
 
 
 # -- whole-hand field and direct test as study tasks -----------------------------
 
 
-def whole_hand_chunk(arg: tuple[str, float, np.ndarray, int]) -> Any:
-    """A task: the whole-hand field at some hand points, full actuation: ``force`` (point, axis), ``status`` (point, level)."""
-    import xarray as xr
+Selection = tuple[np.ndarray, np.ndarray, np.ndarray, float]
 
-    from handeval.design.toml_format import design_from_toml
-    from handeval.field import SettleSettings, force_field
-    from handeval.region.superpose import field_dataset
-    from handeval.study.worker import task_threads
-
-    design_toml, radius, points, levels = arg
-    field = force_field(design_from_toml(design_toml), object_radius=radius, points=points, finger=None,
-                        tendon_levels=levels, settle=SettleSettings(nthread=task_threads()))
-    ds = field_dataset(field)
-    return xr.Dataset({"points": ds["points"], "force": ds["force"].isel(level=-1), "status": ds["status"]})
+# Rounds in which the region scope's whole-hand set grows to keep the seam a margin away from the region found.
+GROW_ROUNDS = 6
 
 
-def direct_chunk(arg: tuple[str, float, np.ndarray]) -> Any:
-    """A task: method 1 (the direct test, frictionless, in water) at some starts: ``outcome`` (start,) and
-    ``held_on_palm`` (start,), the stable goal's counterpart (at rest anywhere on the palm, a finger pressing).
+def whole_hand_selections(evaluator: Evaluator, design: HandDesign, radii: Sequence[float], scope: str,
+                          margin: float) -> dict[float, Selection]:
+    """Where the whole-hand field of ``design`` is simulated, per radius of ``radii`` (m), and the field elsewhere.
 
-    Each start is released :data:`handeval.methods.compare.SYMMETRY_BREAK` off it, as in ``handeval compare``.
+    Each value is ``(indices, force, valid, superposed_volume)``: the hand points (indices into
+    ``evaluator.hand_points``) to simulate whole; the force (n, 3) N and validity (n,) bool the other points
+    keep; the superposed region's volume (m^3, at 0 deg; NaN with ``scope = "all"``). ``scope = "all"``: every
+    point the sphere fits above the palm (the others invalid). ``"region"``: the vertices of the superposed
+    region's elements and every point within ``margin`` m of one, the superposition (this evaluator, 0 deg)
+    everywhere else; nothing where the superposed region is empty.
     """
-    import xarray as xr
+    points = evaluator.hand_points
+    if scope == "all":
+        return {r: (np.flatnonzero(points[:, 2] >= r - 1e-9), np.zeros((len(points), 3)),
+                    np.zeros(len(points), dtype=bool), math.nan) for r in radii}
+    from scipy.spatial import cKDTree
 
-    from handeval.design.toml_format import design_from_toml
-    from handeval.methods.compare import SYMMETRY_BREAK
-    from handeval.methods.direct import direct_test
+    from handeval.study.runner import LayoutContext, LayoutJob, superpose_and_region
 
-    design_toml, radius, starts = arg
-    result = direct_test(design_from_toml(design_toml), object_radius=radius, starts=starts,
-                         symmetry_break=SYMMETRY_BREAK)
-    return xr.Dataset({"outcome": ("start", result.outcome.astype(np.int8)),
-                       "held_on_palm": ("start", result.held_on_palm.astype(np.int8))})
+    keys = evaluator.load_fields([design])[0]
+    context = LayoutContext.build(points, evaluator.triangulation, {keys[r]: evaluator.field(keys[r]) for r in radii},
+                                  evaluator.grid.level, evaluator.grid.goal)
+    tree = cKDTree(points)
+    out = {}
+    for radius in radii:
+        sup, region = superpose_and_region(context, LayoutJob(0, design, keys[radius], radius))
+        near = _near_region(tree, region, margin) & (points[:, 2] >= radius - 1e-9)
+        out[radius] = (np.flatnonzero(near), np.array(sup.force, dtype=float), np.array(sup.valid, dtype=bool),
+                       float(region.volume))
+    return out
 
 
-def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, design: HandDesign) -> dict[float, float] | None:
-    """Region volume per radius from the whole-hand field at the evaluator's hand points (None if a task failed)."""
+def _near_region(tree: Any, region: Any, margin: float) -> np.ndarray:
+    """(n,) bool: the hand points (``tree``'s) within ``margin`` m of a vertex of one of ``region``'s elements."""
+    vertices = np.unique(region.triangulation.simplices[region.reaches_goal])
+    near = np.zeros(tree.n, dtype=bool)
+    if len(vertices):
+        for hits in tree.query_ball_point(tree.data[vertices], margin + 1e-9):
+            near[hits] = True
+    return near
+
+
+def whole_hand_volumes(problem: OptimizationProblem, evaluator: Evaluator, design: HandDesign,
+                       selections: dict[float, Selection], margin: float | None = None,
+                       rounds: int = GROW_ROUNDS) -> tuple[dict[float, float] | None, int, bool]:
+    """Region volume (m^3) per radius of ``selections`` (:func:`whole_hand_selections`) from the whole-hand field at
+    its points, the rest of the field as the selection says.
+
+    With ``margin`` (the region scope) the simulated set grows: while the region found has a point within
+    ``margin`` of one of its vertices that is not simulated whole, those points are simulated too and the region
+    found again (at most ``rounds`` times). So no part of the final region lies within ``margin`` of the seam between
+    the whole-hand field and the superposition, where opposite forces could make a rest that neither field has.
+
+    Returns ``(volumes or None if a task failed, points simulated, converged)``.
+    """
+    from scipy.spatial import cKDTree
+
     from handeval.region import acquisition_region, goal_for
+
+    points = evaluator.hand_points
+    tree = cKDTree(points) if margin is not None else None
+    out, simulated, converged = {}, 0, True
+    for radius, (chosen, force, valid, _) in selections.items():
+        force, valid = force.copy(), valid.copy()
+        done = np.zeros(len(points), dtype=bool)
+        todo = chosen
+        goal = goal_for(problem.objective.goal, radius, design.contact.friction)
+        for step in range(rounds + 1):
+            if len(todo):
+                got = _whole_hand_at(evaluator, design, radius, todo)
+                if got is None:
+                    return None, simulated, converged
+                force[todo], valid[todo] = got
+                done[todo] = True
+                simulated += len(todo)
+            field = np.where(valid[:, None], force, 0.0)
+            region = acquisition_region(None, field, goal, valid=valid, triangulation=evaluator.triangulation)
+            if tree is None or margin is None:
+                break
+            todo = np.flatnonzero(_near_region(tree, region, margin) & ~done & (points[:, 2] >= radius - 1e-9))
+            if not len(todo):
+                break
+            if step == rounds:
+                converged = False
+        out[radius] = float(region.volume)
+    return out, simulated, converged
+
+
+def _whole_hand_at(evaluator: Evaluator, design: HandDesign, radius: float,
+                   indices: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The whole-hand field at ``evaluator.hand_points[indices]``: force (k, 3) N and validity (k,); None if a task
+    failed. Chunks of :data:`WHOLE_HAND_CHUNK` points, study tasks keyed by their content."""
     from handeval.study.hashing import cache_key
     from handeval.study.stage import Task
 
     points = evaluator.hand_points
     levels = evaluator.res.tendon_levels
     toml = dataclasses.replace(design, name="hand").to_toml()
-    out = {}
-    for radius in problem.objective.radii:
-        above = np.flatnonzero(points[:, 2] >= radius - 1e-9)
-        tasks = []
-        for start in range(0, len(above), WHOLE_HAND_CHUNK):
-            chunk = np.ascontiguousarray(points[above[start : start + WHOLE_HAND_CHUNK]])
-            key = cache_key("optimize-whole-hand", code=_SOURCE, design=toml, radius=radius, points=chunk, levels=levels)
-            tasks.append(Task(key, whole_hand_chunk, (toml, radius, chunk, levels), points=len(chunk),
-                              label=f"whole hand r={radius * 1e3:g} mm"))
-        results = evaluator.session.run(f"whole-hand field r={radius * 1e3:g} mm", tasks)
-        if any(r is None for r in results):
-            return None
-        force = np.zeros((len(points), 3))
-        valid = np.zeros(len(points), dtype=bool)
-        force[above] = np.concatenate([r["force"].values for r in results])
-        valid[above] = np.concatenate([r["status"].values[:, -1] <= 2 for r in results])
-        force[~valid] = 0.0
-        region = acquisition_region(None, force, goal_for(problem.objective.goal, radius), valid=valid,
-                                    triangulation=evaluator.triangulation)
-        out[radius] = float(region.volume)
-    return out
+    tasks = []
+    for start in range(0, len(indices), WHOLE_HAND_CHUNK):
+        chunk = np.ascontiguousarray(points[indices[start : start + WHOLE_HAND_CHUNK]])
+        key = cache_key("optimize-whole-hand", code=SOURCE, design=toml, radius=radius, points=chunk, levels=levels)
+        tasks.append(Task(key, whole_hand_chunk, (toml, radius, chunk, levels), points=len(chunk),
+                          label=f"whole hand r={radius * 1e3:g} mm"))
+    results = evaluator.session.run(f"whole-hand field r={radius * 1e3:g} mm", tasks)
+    if any(r is None for r in results):
+        return None
+    return (np.concatenate([r["force"].values for r in results]),
+            np.concatenate([r["status"].values[:, -1] <= 2 for r in results]))
 
 
 def out_of_reach(design: HandDesign, radius: float, starts: np.ndarray) -> np.ndarray:
@@ -261,7 +322,7 @@ def direct_outcomes(evaluator: Evaluator, design: HandDesign, radius: float, sta
     tasks = []
     for start in range(0, len(starts), DIRECT_CHUNK):
         chunk = np.ascontiguousarray(starts[start : start + DIRECT_CHUNK])
-        key = cache_key("optimize-direct", code=_SOURCE, design=toml, radius=radius, starts=chunk)
+        key = cache_key("optimize-direct", code=SOURCE, design=toml, radius=radius, starts=chunk)
         tasks.append(Task(key, direct_chunk, (toml, radius, chunk), points=len(chunk), label=f"direct r={radius * 1e3:g} mm"))
     if not tasks:
         return np.zeros(0, dtype=np.int8), np.zeros(0, dtype=bool)
@@ -459,13 +520,15 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
         f"resolution ({len(evaluator.hand_points)} hand points)")
     clock.lap("superposition at the confirmation resolution")
 
+    # the whole-hand field for every design where it is the confirmed value (every hand point at the confirmation
+    # resolution, within whole_hand_max_points); else, after the ranking, for the top candidate and the baseline
     whole_at: Evaluator | None = None
-    if settings.whole_hand:
-        whole_at = next((e for e in (evaluator, search_evaluator) if len(e.hand_points) <= settings.whole_hand_max_points),
-                        None)
-    if whole_at is evaluator:
+    if settings.whole_hand and settings.whole_hand_scope == "all" and \
+            len(evaluator.hand_points) <= settings.whole_hand_max_points:
+        whole_at = evaluator
         for candidate in [baseline, *candidates]:
-            _whole_hand(problem, evaluator, candidate, reference, None)
+            _whole_hand(problem, evaluator, candidate, reference,
+                        whole_hand_selections(evaluator, candidate.design, problem.objective.radii, "all", 0.0))
         clock.lap("whole-hand field")
 
     demotions = []
@@ -475,79 +538,107 @@ def confirm(problem: OptimizationProblem, result: SearchResult, session: Any, *,
             demotions.append(f"{candidate.label} (search value {candidate.search_value:.4g}) is demoted: its confirmed "
                              f"value {candidate.confirmed_value:.4g} ({candidate.method}) ranks {ranked.index(candidate) + 1} "
                              f"of {len(ranked)}")
-    winner = ranked[0] if ranked else baseline
-    if winner is not baseline and not winner.confirmed_value > baseline.confirmed_value:
-        demotions.append(f"{winner.label} is demoted: its confirmed value {winner.confirmed_value:.4g} is not above the "
-                         f"baseline's {baseline.confirmed_value:.4g} ({winner.method}); the gain did not survive")
-        winner = baseline
+    top = ranked[0] if ranked else None
+    pair = [baseline] if top is None else [top, baseline]
 
-    if whole_at is search_evaluator and whole_at is not None:
-        # the confirmation grid is too large for it: the winner and the baseline at the search resolution, each
-        # beside its superposition there at the same alignment; the whole hand has the last word on the order
-        search_reference = reference_volumes(problem, search_evaluator)
-        shown = [baseline] if winner is baseline else [winner, baseline]
-        for candidate in shown:
-            _whole_hand(problem, search_evaluator, candidate, search_reference, search_evaluator)
+    if settings.whole_hand and whole_at is None:
+        whole_at = _whole_hand_pair(problem, evaluator, search_evaluator, pair)
         clock.lap("whole-hand field")
-        if winner is not baseline and winner.whole_hand is not None and baseline.whole_hand is not None \
-                and not winner.whole_hand_value > baseline.whole_hand_value:
-            demotions.append(f"{winner.label} is demoted: with the whole-hand field at {search_evaluator.res.name} "
-                             f"resolution it scores {winner.whole_hand_value:.4g} (superposition there "
-                             f"{winner.whole_hand_superposed_value:.4g}), the baseline {baseline.whole_hand_value:.4g} "
-                             f"({baseline.whole_hand_superposed_value:.4g}); the gain did not survive")
-            winner = baseline
 
     direct: dict[str, Any] | None = None
     if settings.direct_test:
-        # on the winner always (its region checked by method 1), and on the baseline where the winner is another design
+        # on the top candidate and the baseline, like for like, whatever the other checks say
         radius = settings.direct_radius
         if radius is None:
             weights = problem.objective.weights
             radius = problem.objective.radii[int(np.argmax(weights))]
         direct = {"radius_m": radius, "spacing_m": settings.direct_spacing, "starts": settings.direct_starts,
                   "samples": settings.direct_samples}
-        tested = [("winner", winner)] + ([("baseline", baseline)] if winner is not baseline else [])
-        for who, candidate in tested:
-            if settings.direct_starts == "region":
-                direct[who] = direct_on_region(evaluator, candidate.design, radius, settings.direct_samples,
-                                               settings.seed)
-            else:
-                direct[who] = direct_volume(evaluator, candidate.design, radius, settings.direct_spacing)
-                direct[who]["method3_volume_m3"] = candidate.confirmed_volumes[radius]  # the region at the confirmation
-        if winner is baseline:
-            direct["survived"] = None  # nothing to compare: the baseline is the result
-        elif direct["winner"]["volume_m3"] == direct["baseline"]["volume_m3"] == 0.0:
-            direct["survived"] = None  # inconclusive: neither acquires on these starts
-            demotions.append(f"the direct test (r = {radius * 1e3:g} mm) is inconclusive: neither {winner.label} nor "
-                             "the baseline acquires " + ("any of its starts" if settings.direct_starts == "region" else
-                             "a whole element of its starts (a finer direct_spacing would tell)"))
-        elif not direct["winner"]["volume_m3"] > direct["baseline"]["volume_m3"]:
-            demotions.append(f"{winner.label} is demoted: in the direct test (r = {radius * 1e3:g} mm) it acquires "
-                             f"{direct['winner']['volume_m3'] * 1e6:.4g} cm^3, the baseline "
-                             f"{direct['baseline']['volume_m3'] * 1e6:.4g} cm^3; the gain did not survive")
-            direct["survived"] = False
-            winner = baseline
-        else:
-            direct["survived"] = True
+        for who, tested in zip(("candidate", "baseline") if top is not None else ("baseline",), pair):
+            direct[who] = _direct(evaluator, tested, radius, settings)
+            direct[who]["design"] = tested.label
         clock.lap("direct test")
+
+    verdict = Verdict.of(None if top is None else top.label, "the baseline",
+                         [] if top is None else _checks(problem, evaluator, top, baseline, direct))
+    winner = top if top is not None and verdict.status == CONFIRMED else baseline
+    if top is not None and winner is baseline:
+        demotions.append(f"{top.label} is not the result: {verdict.text()}")
     return Confirmation(confirm_name, ranked, baseline, winner, demotions, reference, direct,
                         len(evaluator.hand_points), whole_at.res.name if whole_at is not None else None,
-                        len(whole_at.hand_points) if whole_at is not None else 0, clock.parts)
+                        len(whole_at.hand_points) if whole_at is not None else 0, clock.parts, verdict, top)
 
 
-def _whole_hand(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate,
-                reference: dict[float, float], superpose: Evaluator | None) -> None:
-    """``candidate``'s whole-hand volumes at ``evaluator``'s resolution (in place); with ``superpose``, also its
-    superposition there at the same alignment."""
-    candidate.whole_hand = whole_hand_volumes(problem, evaluator, candidate.design)
+def _direct(evaluator: Evaluator, candidate: Candidate, radius: float, settings: Any) -> dict[str, Any]:
+    """The direct test of one design (see :func:`direct_on_region`, :func:`direct_volume`)."""
+    if settings.direct_starts == "region":
+        return direct_on_region(evaluator, candidate.design, radius, settings.direct_samples, settings.seed)
+    out = direct_volume(evaluator, candidate.design, radius, settings.direct_spacing)
+    out["method3_volume_m3"] = candidate.confirmed_volumes[radius]  # the region at the confirmation
+    out["stderr_m3"] = math.nan  # a grid's count, no sampling error
+    return out
+
+
+def _checks(problem: OptimizationProblem, evaluator: Evaluator, top: Candidate, baseline: Candidate,
+            direct: dict[str, Any] | None) -> list[Check]:
+    """The verdict's checks of ``top`` against ``baseline`` (:mod:`handeval.optimize.verdict`)."""
+    settings = problem.search
+    checks = [value_check("superposition", f"at {evaluator.res.name}, mean of {settings.confirm_rotations} rotations",
+                          top.superposed_value, baseline.superposed_value)]
+    if settings.whole_hand:
+        where = {"region": "near the superposed regions", "all": "at every hand point"}[top.whole_hand_scope or
+                                                                                          settings.whole_hand_scope]
+        checks.append(value_check("whole-hand field", f"at {top.whole_hand_resolution or 'n/a'}, {where}, 0 deg",
+                                  top.whole_hand_value, baseline.whole_hand_value))
+    if direct is not None:
+        radius = direct["radius_m"]
+        c, b = direct.get("candidate", {}), direct.get("baseline", {})
+        how = (f"method 1, r = {radius * 1e3:g} mm, " + (f"{settings.direct_samples} starts drawn from each region"
+               if settings.direct_starts == "region" else f"starts every {settings.direct_spacing * 1e3:g} mm"))
+        checks.append(direct_check(how, c.get("volume_m3", math.nan), b.get("volume_m3", math.nan),
+                                   c.get("stderr_m3", math.nan), b.get("stderr_m3", math.nan)))
+    return checks
+
+
+def _whole_hand_pair(problem: OptimizationProblem, evaluator: Evaluator, search_evaluator: Evaluator,
+                     pair: list[Candidate]) -> Evaluator:
+    """The whole-hand field of the top candidate and the baseline (in place), at the confirmation resolution where
+    neither simulates more than ``whole_hand_max_points`` points, else at the search's; the evaluator used."""
+    settings = problem.search
+    chosen = search_evaluator
+    for at in (evaluator, search_evaluator):
+        margin = settings.whole_hand_margin if settings.whole_hand_margin is not None else 2 * at.res.hand_spacing
+        selections = [whole_hand_selections(at, c.design, problem.objective.radii, settings.whole_hand_scope, margin)
+                      for c in pair]
+        if at is search_evaluator or max(sum(len(s[0]) for s in sel.values()) for sel in selections) \
+                <= settings.whole_hand_max_points:
+            chosen = at
+            break
+    reference = reference_volumes(problem, chosen)
+    for candidate, selection in zip(pair, selections):
+        candidate.whole_hand_scope = settings.whole_hand_scope
+        _whole_hand(problem, chosen, candidate, reference, selection,
+                    margin if settings.whole_hand_scope == "region" else None)
+        if settings.whole_hand_scope == "region":
+            candidate.whole_hand_superposed = {r: sel[3] for r, sel in selection.items()}
+        else:
+            candidate.whole_hand_superposed = chosen.evaluate([candidate.design], stage="superposition beside the whole hand")[0]
+        if candidate.whole_hand_superposed is not None:
+            candidate.whole_hand_superposed_value = objective_value(problem, candidate.whole_hand_superposed, reference)
+    return chosen
+
+
+def _whole_hand(problem: OptimizationProblem, evaluator: Evaluator, candidate: Candidate, reference: dict[float, float],
+                selections: dict[float, Selection], margin: float | None = None) -> None:
+    """``candidate``'s whole-hand volumes at ``evaluator``'s resolution on ``selections`` (in place; ``margin``: the
+    region scope's, see :func:`whole_hand_volumes`)."""
+    candidate.whole_hand, candidate.whole_hand_points, candidate.whole_hand_converged = whole_hand_volumes(
+        problem, evaluator, candidate.design, selections, margin)
     candidate.whole_hand_resolution = evaluator.res.name
+    if candidate.whole_hand_scope is None:
+        candidate.whole_hand_scope = "all"
     if candidate.whole_hand is not None:
         candidate.whole_hand_value = objective_value(problem, candidate.whole_hand, reference)
-    if superpose is not None:
-        volumes = superpose.evaluate([candidate.design], stage="superposition beside the whole hand")[0]
-        candidate.whole_hand_superposed = volumes
-        if volumes is not None:
-            candidate.whole_hand_superposed_value = objective_value(problem, volumes, reference)
 
 
 def figure_regions(problem: OptimizationProblem, confirmation: Confirmation, session: Any,
