@@ -62,7 +62,7 @@ from handeval.design.layout import finger_transforms
 from handeval.design.types import HandDesign
 from handeval.field.engine import START_OVERLAP_DEPTH, SettleSettings, default_penetration_limit, settle_levels, start_overlaps
 from handeval.field.free_closing import FAR_AWAY, object_capsules
-from handeval.field.hand_mirror import hand_mirror_permutation, mirror_qpos_index, mirror_rows
+from handeval.field.hand_mirror import hand_mirror_permutation, mirror_qpos_index, mirror_rows, mirror_wrench
 from handeval.field.sensors import OBJECT_GEOM
 from handeval.field.settle_result import CONVERGED, INFEASIBLE_START, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
 from handeval.field.statics_engine import MUJOCO, STATICS
@@ -225,9 +225,7 @@ def settle_mirrored(
         simulated_steps=settled.simulated_steps,
     )
     out.distinct = len(order)
-    out.force[flip, :, 1] *= -1.0
-    out.moment[flip, :, 0] *= -1.0
-    out.moment[flip, :, 2] *= -1.0
+    out.force[flip], out.moment[flip] = mirror_wrench(out.force[flip], out.moment[flip])
     return out
 
 
@@ -488,7 +486,8 @@ def settle_hand(
     # a point whose mirror image (the hand's own, fingers renumbered) is simulated whole from the same start
     # takes that one's levels, mirrored (hand_mirror): the mirror-symmetric layout's grid simulates about half
     perm = hand_mirror_permutation(hand_model) if mirror_whole else None
-    targets, sources = _mirror_pairs(hand_model, positions, out, coupled, level, warm, perm)
+    qpos_image = mirror_qpos_index(hand_model, perm) if perm is not None else None
+    targets, sources = _mirror_pairs(positions, out, coupled, level, warm, qpos_image)
     report.mirrored[targets] = True
     simulate = coupled & ~report.mirrored
     together = np.flatnonzero(simulate & ~np.isin(level, separate) | simulate & ~warm)
@@ -516,36 +515,36 @@ def settle_hand(
         shifted.timestep[:] = part.timestep
         _merge_whole(out, shifted, rows, np.full(len(rows), first))
     if len(targets):
-        assert perm is not None
+        assert qpos_image is not None
         own = np.arange(n_levels)[None, :] < np.where(warm[targets], level[targets], 0)[:, None]  # its decomposed levels
-        mirror_rows(out, sources, out, targets, mirror_qpos_index(hand_model, perm), ~own)
+        mirror_rows(out, sources, out, targets, qpos_image, ~own)
         if progress is not None:
             progress(len(targets))
     out.simulated_steps = report.finger_steps + report.hand_steps
     return report
 
 
-def _mirror_pairs(hand_model, positions, out, coupled, level, warm, perm) -> tuple[np.ndarray, np.ndarray]:
+def _mirror_pairs(positions, out, coupled, level, warm, qpos_image) -> tuple[np.ndarray, np.ndarray]:
     """The points simulated whole (``targets``, y < 0) that take the mirror image of another's (``sources``, y > 0).
 
-    ``perm``: :func:`~handeval.field.hand_mirror.hand_mirror_permutation` of the
-    hand model (None: no pairs). A pair's points coincide with each other's mirror
+    ``qpos_image``: :func:`~handeval.field.hand_mirror.mirror_qpos_index` of the
+    hand model under its mirror permutation (None: the hand is not its own mirror
+    image, no pairs). A pair's points coincide with each other's mirror
     image (within :data:`MERGE_DISTANCE` in every coordinate), meet at the same
     level and start the same way: both from rest, or both from the level before
     they meet at decomposed poses that are each other's mirror image exactly.
     Returns two (k,) int arrays.
     """
     none = np.zeros(0, dtype=np.intp)
-    if perm is None:
+    if qpos_image is None:
         return none, none
-    index = mirror_qpos_index(hand_model, perm)
     key = {tuple(k): i for i, k in zip(np.flatnonzero(coupled), np.round(positions[coupled] / MERGE_DISTANCE).astype(np.int64).tolist())}
     targets, sources = [], []
     for j in np.flatnonzero(coupled & (positions[:, 1] < 0)).tolist():
         c = key.get(tuple(np.round(positions[j] * [1.0, -1.0, 1.0] / MERGE_DISTANCE).astype(np.int64).tolist()))
         if c is None or positions[c, 1] <= 0 or level[c] != level[j] or warm[c] != warm[j]:
             continue
-        if warm[j] and not np.array_equal(out.qpos[j, level[j] - 1], out.qpos[c, level[c] - 1][index]):
+        if warm[j] and not np.array_equal(out.qpos[j, level[j] - 1], out.qpos[c, level[c] - 1][qpos_image]):
             continue
         targets.append(j)
         sources.append(c)

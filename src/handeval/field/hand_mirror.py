@@ -206,18 +206,22 @@ def mirror_qpos_index(model: mujoco.MjModel, perm: tuple[int, ...]) -> np.ndarra
     return index
 
 
+def mirror_wrench(force: np.ndarray, moment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mirror image (y -> -y) of forces and moments (..., 3): the force's y negated, the moment's x and z (a
+    pseudovector). Exact: only signs change."""
+    return force * _M, moment * -_M
+
+
 def mirror_rows(result: SettleResult, rows: np.ndarray, into: SettleResult, targets: np.ndarray, qpos_index: np.ndarray, levels: np.ndarray) -> None:
     """Write the mirror images of ``result``'s ``rows`` into ``into``'s ``targets``, at the levels ``levels`` (k, n_levels) bool.
 
     Forces y-negated, moments x and z negated, poses permuted (``mirror_qpos_index``);
     statuses, contacts, steps, depths and time steps unchanged.
     """
-    force = result.force[rows] * _M
-    moment = result.moment[rows] * -_M
-    qpos = result.qpos[rows][..., qpos_index]
-    values = {"force": force, "moment": moment, "qpos": qpos}
+    force, moment = mirror_wrench(result.force[rows], result.moment[rows])
+    values = {"force": force, "moment": moment, "qpos": result.qpos[rows][..., qpos_index]}
     for name in ("force", "moment", "contact_count", "status", "qpos", "steps", "max_depth"):
-        value = values.get(name, getattr(result, name)[rows])
+        value = values[name] if name in values else getattr(result, name)[rows]
         target = getattr(into, name)
         mask = levels.reshape(levels.shape + (1,) * (value.ndim - 2))
         target[targets] = np.where(mask, value, target[targets])
