@@ -315,14 +315,16 @@ def direct_outcomes(evaluator: Evaluator, design: HandDesign, radius: float, sta
     acquired under the evaluator's goal (``"stable"``: at rest anywhere on the palm, held there; ``"paper"``:
     ``acquired``, the paper's disc), both (n,)."""
     from handeval.methods.direct import ACQUIRED, FAILED
-    from handeval.study.hashing import cache_key
+    from handeval.study.hashing import cache_key, package_fingerprint
     from handeval.study.stage import Task
 
     toml = dataclasses.replace(design, name="hand").to_toml()
     tasks = []
     for start in range(0, len(starts), DIRECT_CHUNK):
         chunk = np.ascontiguousarray(starts[start : start + DIRECT_CHUNK])
-        key = cache_key("optimize-direct", code=SOURCE, design=toml, radius=radius, starts=chunk)
+        # method 1's code (handeval.methods) is not in the keys' code fingerprint: it is named here
+        key = cache_key("optimize-direct", code=SOURCE, methods=package_fingerprint(("methods",)), design=toml,
+                        radius=radius, starts=chunk)
         tasks.append(Task(key, direct_chunk, (toml, radius, chunk), points=len(chunk), label=f"direct r={radius * 1e3:g} mm"))
     if not tasks:
         return np.zeros(0, dtype=np.int8), np.zeros(0, dtype=bool)

@@ -68,12 +68,18 @@ def canonical(value: Any) -> Any:
     raise DesignError("cache key", type(value).__name__, "dataclasses, arrays, numbers, strings and containers")
 
 
-@functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """SHA-256 over the source files of :data:`COMPUTING_PACKAGES` (paths and contents)."""
+    return package_fingerprint(COMPUTING_PACKAGES)
+
+
+@functools.lru_cache(maxsize=4)
+def package_fingerprint(packages: tuple[str, ...]) -> str:
+    """SHA-256 over the source files of the handeval subpackages ``packages`` (paths and contents), e.g.
+    ``("methods",)`` for a stored result that runs method 1, whose code is not in :data:`COMPUTING_PACKAGES`."""
     root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    for package in COMPUTING_PACKAGES:
+    for package in packages:
         for path in sorted((root / package).rglob("*.py")):
             digest.update(str(path.relative_to(root)).encode())
             digest.update(b"\0")
