@@ -66,6 +66,14 @@ class Check:
     baseline_se: float = math.nan
     unit: str = ""
 
+    @property
+    def outcome(self) -> str:
+        """What the check found, in words: ``"candidate"``, ``"baseline"``, ``"cannot tell"`` (both values
+        computed, undecided) or ``"not computed"``."""
+        if self.says != "undecided":
+            return self.says
+        return "cannot tell" if math.isfinite(self.candidate) and math.isfinite(self.baseline) else "not computed"
+
     def values_text(self, candidate_label: str, baseline_label: str) -> str:
         """The two values in words, e.g. ``"trial 16 1.409 against the baseline's 2.131"``."""
         scale = 1e6 if self.unit == "cm^3" else 1.0
@@ -136,10 +144,7 @@ class Verdict:
         """One phrase per check: its name, how, what it says and the two values."""
         out = []
         for c in self.checks:
-            if c.says == "undecided":
-                said = "cannot tell" if math.isfinite(c.candidate) and math.isfinite(c.baseline) else "not computed"
-            else:
-                said = f"says {self.candidate if c.says == 'candidate' else self.baseline}"
+            said = {"candidate": f"says {self.candidate}", "baseline": f"says {self.baseline}"}.get(c.outcome, c.outcome)
             out.append(f"{c.name} ({c.how}) {said}: {c.values_text(self.candidate or 'no candidate', self.baseline)}")
         return out
 

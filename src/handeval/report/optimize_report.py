@@ -300,9 +300,7 @@ def verdict_markdown(confirmation: Any) -> list[str]:
         def show(value: float, se: float) -> str:
             text = _fmt(value * scale)
             return text + (f" ± {_fmt(se * scale, 2)}" if math.isfinite(se) else "") + (f" {check.unit}" if check.unit else "")
-        says = {"candidate": c.top.label, "baseline": "the baseline", "undecided": "cannot tell"}[check.says]
-        if check.says == "undecided" and not (math.isfinite(check.candidate) and math.isfinite(check.baseline)):
-            says = "not computed"
+        says = {"candidate": c.top.label, "baseline": "the baseline"}.get(check.outcome, check.outcome)
         lines.append(f"| {check.name} | {check.how} | {show(check.candidate, check.candidate_se)} | "
                      f"{show(check.baseline, check.baseline_se)} | {says} |")
     gain = c.top.confirmed_value / c.baseline.confirmed_value - 1 if c.baseline.confirmed_value > 0 else math.nan
@@ -325,10 +323,10 @@ def verdict_markdown(confirmation: Any) -> list[str]:
 
 def verdict_json(confirmation: Any) -> dict[str, Any]:
     """``verdict.json``: the verdict, its checks, and the files of the result and the candidate."""
-    from handeval.optimize.verdict import CONFIRMED
+    from handeval.optimize.verdict import CONFIRMED, NO_GAIN
 
     c = confirmation
-    out = c.verdict.to_dict() if c.verdict is not None else {"verdict": "no confirmed gain", "candidate": None, "checks": []}
+    out = c.verdict.to_dict() if c.verdict is not None else {"verdict": NO_GAIN, "candidate": None, "checks": []}
     out["candidate_trial"] = c.top.trial if c.top is not None else None
     out["baseline_design"] = c.baseline.label
     out["best_design"] = "best_design.toml"
