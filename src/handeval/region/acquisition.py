@@ -12,6 +12,7 @@ from handeval.design.errors import DesignError
 from handeval.region.goal import PalmGoal, StableGoal, goal_elements_from_points
 from handeval.region.reach import reaches_goal
 from handeval.region.rests import PALM_HEIGHT_TOLERANCE_M, Rests, find_rests
+from handeval.region.seats import palm_seats
 from handeval.region.successor import LOOKAHEAD, element_forces, successors, successors_sharing
 from handeval.region.triangulation import Triangulation, _validated_points
 
@@ -328,18 +329,27 @@ def acquisition_regions(
             walls[height] = (
                 wall_faces(tri, excluded, center, normal, height) if slide else np.zeros(tri.neighbors.shape, dtype=bool)
             )
-    # One pass of streamlines per (walls, friction): goals with a goal set stop on entering it.
+    # Seats inside palm elements (handeval.region.seats), per seat height: the stable goal's streamlines
+    # end on entering one. Only with sliding: without it no path moves along the palm.
+    seats: dict[float | None, np.ndarray] = {}
+    for i, goal in enumerate(goals):
+        height = heights[i]
+        if isinstance(goal, StableGoal) and slide and height is not None and height not in seats:
+            faces = palm_faces(tri, excluded, center, normal, height)
+            seats[height] = palm_seats(tri, f, faces, center, normal, threshold) & moving
+    stops = [goal_elements[i] if goal_elements[i] is not None else seats.get(heights[i]) for i in range(len(goals))]
+    # One pass of streamlines per (walls, friction): goals with a goal set (or seats) stop on entering it.
     paths: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     for height, friction in dict.fromkeys(zip(heights, frictions)):
         members = [i for i in range(len(goals)) if heights[i] == height and frictions[i] == friction]
         wall = walls[height]
         if len(members) == 1:
             i = members[0]
-            stop = ~moving if goal_elements[i] is None else ~moving | goal_elements[i]
+            stop = ~moving if stops[i] is None else ~moving | stops[i]
             paths[i] = successors(tri, ef, moving, wall, threshold, stop=stop, lookahead=lookahead, friction=friction)
             continue
-        masks = tuple(mask for mask in (goal_elements[i] for i in members) if mask is not None)
-        cut = [i for i in members if goal_elements[i] is not None]
+        cut = [i for i in members if stops[i] is not None]
+        masks = tuple(mask for mask in (stops[i] for i in cut) if mask is not None)
         base, extra = successors_sharing(
             tri, ef, moving, wall, threshold, stop=~moving, lookahead=lookahead, friction=friction, also_stop=masks
         )
@@ -347,6 +357,13 @@ def acquisition_regions(
             paths[i] = base
         for i, result in zip(cut, extra):
             paths[i] = result
+    for i, goal in enumerate(goals):
+        seat = seats.get(heights[i]) if isinstance(goal, StableGoal) else None
+        if seat is not None and seat.any():
+            # A seat element is where its paths end: no successor, held there.
+            succ, exits, held, path_end = paths[i]
+            paths[i] = (np.where(seat, -1, succ), exits & ~seat, held | seat,
+                        np.where(seat, np.arange(len(seat)), path_end))
 
     regions = []
     for i, goal in enumerate(goals):
@@ -356,7 +373,7 @@ def acquisition_regions(
             rests = find_rests(
                 tri, succ, exits, path_end, excluded, ef, threshold, center, normal, seat_height=goal.object_radius,
                 clearance=goal.goal_clearance, stable_fraction=goal.stable_fraction, point_force=f,
-                friction=frictions[i],
+                friction=frictions[i], seats=seats.get(heights[i]),
             )
             goal_el = rests.goal_elements()
             reach = rests.in_stable_rest()
@@ -415,13 +432,25 @@ def wall_faces(
     nb = tri.neighbors
     out = (nb >= 0) & excluded[np.maximum(nb, 0)]
     if palm_height is not None:
-        if not (math.isfinite(palm_height)):
-            raise DesignError("palm_height", palm_height, "a finite height above the palm, m")
-        low = (tri.points - palm_center) @ palm_normal <= palm_height + PALM_HEIGHT_TOLERANCE_M
-        low_el = low[tri.simplices]  # (m, d+1)
-        # The face opposite vertex k is low when every vertex but k is low.
-        n_low = low_el.sum(axis=1, keepdims=True)
-        face_low = (n_low - low_el) == tri.ndim
-        out |= (nb < 0) & face_low
+        out |= palm_faces(tri, excluded, palm_center, palm_normal, palm_height)
     out &= ~excluded[:, None]
     return out
+
+
+def palm_faces(
+    tri: Triangulation, excluded: np.ndarray, palm_center: np.ndarray, palm_normal: np.ndarray, palm_height: float,
+) -> np.ndarray:
+    """Hull faces where the object touches the palm, (m, d+1) bool.
+
+    ``out[e, k]``: the face opposite vertex k of the non-excluded element e is
+    a hull face whose vertices all lie at most ``palm_height`` (m, plus
+    :data:`PALM_HEIGHT_TOLERANCE_M`) above the palm.
+    """
+    if not (math.isfinite(palm_height)):
+        raise DesignError("palm_height", palm_height, "a finite height above the palm, m")
+    low = (tri.points - palm_center) @ palm_normal <= palm_height + PALM_HEIGHT_TOLERANCE_M
+    low_el = low[tri.simplices]  # (m, d+1)
+    # The face opposite vertex k is low when every vertex but k is low.
+    n_low = low_el.sum(axis=1, keepdims=True)
+    face_low = (n_low - low_el) == tri.ndim
+    return (tri.neighbors < 0) & face_low & ~excluded[:, None]

@@ -24,7 +24,12 @@ place. Basins whose paths leave the sampled space form rests of their own kind
   the non-excluded elements that share a vertex with its end elements (its
   *ring*), at least ``stable_fraction`` lies in its basin. At a saddle (inward
   along one direction, outward along another) about half the ring flows away;
-  at a stable seat all of it flows in.
+  at a stable seat all of it flows in. A rest is stable also when its paths
+  end in an element whose palm face holds a *seat*: a stable zero of the
+  force along the palm, interpolated linearly between the face's vertices
+  (:mod:`handeval.region.seats`). A seat narrower than an element (a notch a
+  few millimetres wide on a 10 mm grid) has too few elements around it for
+  the ring test, and the element-wise streamlines slide through it.
 
 The stable goal (:class:`handeval.region.goal.StableGoal`) takes the basins of
 the stable rests at the palm as the region, and their end elements as its goal
@@ -96,10 +101,14 @@ class Rests:
         the palm inside the friction cone: the object placed there does not
         move, and the paths that end at the rest ended by sticking. Always
         False frictionless.
+    seated : (k,) bool
+        Paths of the rest end in an element whose palm face holds a seat: a
+        stable zero of the force along the palm, interpolated linearly between
+        the face's vertices (:mod:`handeval.region.seats`).
     stable : (k,) bool
         At the palm, not leaving, and either converging (``stable_fraction >=
-        threshold`` and a majority of inward vertices) or held by friction
-        (``sticks``).
+        threshold`` and a majority of inward vertices), held by friction
+        (``sticks``) or seated (``seated``).
     basin_volume : (k,) float, m^3 (m^2 in 2-D)
         Volume of the elements whose paths end at the rest.
     height : (k,) float, m
@@ -116,6 +125,7 @@ class Rests:
     stable_fraction: np.ndarray
     inward_share: np.ndarray
     sticks: np.ndarray
+    seated: np.ndarray
     stable: np.ndarray
     basin_volume: np.ndarray
     height: np.ndarray
@@ -220,6 +230,7 @@ def find_rests(
     stable_fraction: float,
     point_force: np.ndarray | None = None,
     friction: float = 0.0,
+    seats: np.ndarray | None = None,
 ) -> Rests:
     """Group the ends of all paths into rests and test each for stability (module docstring).
 
@@ -255,6 +266,10 @@ def find_rests(
         Coulomb coefficient at the palm: a vertex whose force along the palm
         lies inside the friction cone does not move the object, and does not
         count in the inward test.
+    seats : (m,) bool, optional
+        Elements holding a stable zero of the force along the palm on a palm
+        face (:func:`handeval.region.seats.palm_seats`; their paths end in
+        them): a rest at the palm whose paths end in one is stable.
     """
     m = tri.n_elements
     dp1 = tri.simplices.shape[1]
@@ -346,7 +361,10 @@ def find_rests(
     if friction > 0 and at_palm.any() and point_force is not None:
         sticks = _sticks(tri, place, rest, at_palm, point_force, palm_center, palm_normal, seat_height, threshold,
                          friction)
-    stable = at_palm & (((np.nan_to_num(fraction, nan=0.0) >= stable_fraction) & converging) | sticks)
+    seated = np.zeros(k, dtype=bool)
+    if seats is not None:
+        seated = np.bincount(rest[seats[place]], minlength=k) > 0
+    stable = at_palm & (((np.nan_to_num(fraction, nan=0.0) >= stable_fraction) & converging) | sticks | seated)
     end_element = np.full(m, -1, dtype=np.int64)
     end_element[valid] = place[comp[valid]]
     return Rests(
@@ -360,6 +378,7 @@ def find_rests(
         stable_fraction=fraction,
         inward_share=inward,
         sticks=sticks,
+        seated=seated,
         stable=stable,
         basin_volume=basin_volume,
         height=height,
