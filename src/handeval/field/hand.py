@@ -249,20 +249,34 @@ def _segment_distance(p0, d1, q0, d2):
 
 
 class _FingerGeometry:
-    """The bounding capsules of a finger model's geoms, posed in the hand frame for each finger placement."""
+    """The bounding capsules of a finger model's geoms, posed in the hand frame for each finger placement.
 
-    def __init__(self, finger_model: mujoco.MjModel, design: HandDesign):
+    One batch of :data:`_FORWARD_SLOTS` simulations on ``nthread`` threads computes the geoms' poses for
+    every call (0: every CPU; ``mujoco.batch`` is bit-identical at any thread count).
+    """
+
+    def __init__(self, finger_model: mujoco.MjModel, design: HandDesign, nthread: int = 0):
         self.model = finger_model
         self.capsules = object_capsules(finger_model, finger_model.geom(OBJECT_GEOM).id)
         self.transforms = finger_transforms(design)
         self.mirror_symmetric = mirror_symmetric(finger_model)
+        self.nthread = nthread
+        self._batch: tuple | None = None
+
+    def _forward_batch(self) -> tuple:
+        """The batch and its bound ``qpos``, ``geom_xpos``, ``geom_xmat`` (made on first use, bound before any call)."""
+        if self._batch is None:
+            batch = mjbatch.Batch(self.model, nsim=_FORWARD_SLOTS, nthread=self.nthread)
+            self._batch = (batch, batch.bind("qpos"), batch.bind("geom_xpos"), batch.bind("geom_xmat"))
+        return self._batch
 
     def segments(self, poses: np.ndarray, finger: int) -> tuple[np.ndarray, np.ndarray]:
         """Capsule segments (start, direction), two (P, G, 3) arrays in the hand frame, m, for finger poses (P, nq) rad."""
         caps, n = self.capsules, len(poses)
         start, direction = np.empty((n, len(caps.geoms), 3)), np.empty((n, len(caps.geoms), 3))
-        batch = mjbatch.Batch(self.model, nsim=min(n, _FORWARD_SLOTS), nthread=1)
-        qpos, xpos, xmat = batch.bind("qpos"), batch.bind("geom_xpos"), batch.bind("geom_xmat")
+        if not n:
+            return start, direction
+        batch, qpos, xpos, xmat = self._forward_batch()
         transform = self.transforms[finger]
         for lo in range(0, n, _FORWARD_SLOTS):
             m = min(_FORWARD_SLOTS, n - lo)
@@ -277,16 +291,37 @@ class _FingerGeometry:
         return start, direction
 
 
-def _distinct_segments(geometry: _FingerGeometry, poses: np.ndarray, finger: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Finger ``finger``'s capsule segments at its distinct poses (the free closing's are shared by most points).
+class _SegmentTable:
+    """Finger ``finger``'s capsule segments at every distinct pose looked up so far (one chunk's: memory stays flat).
 
-    ``poses`` (P, nq) rad. Returns start and direction (D, G, 3) m in the hand
-    frame (:meth:`_FingerGeometry.segments` of the D distinct poses) and (P,) the
-    distinct pose of each row.
+    ``poses`` (D, nq) rad, ``start`` and ``direction`` (D, G, 3) m in the hand
+    frame; a pose is computed (:meth:`_FingerGeometry.segments`) the first time
+    it is looked up, so the check on the poses after the jammed groups'
+    closings computes only the groups' poses, not again every finger's own.
     """
-    distinct, inverse = _unique_rows(poses)
-    start, direction = geometry.segments(distinct, finger)
-    return start, direction, inverse
+
+    def __init__(self, geometry: _FingerGeometry, finger: int):
+        self.geometry, self.finger = geometry, finger
+        width = len(geometry.capsules.geoms)
+        self.poses = np.empty((0, geometry.model.nq))
+        self.start, self.direction = np.empty((0, width, 3)), np.empty((0, width, 3))
+
+    def lookup(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``poses`` (P, nq) rad: the table's start and direction (D, G, 3) m and (P,) each row's entry."""
+        distinct, inverse = _unique_rows(poses)
+        entry = np.full(len(distinct), -1, dtype=np.intp)
+        for lo in range(0, len(self.poses), _FORWARD_SLOTS):  # (k, block) comparisons
+            same = (distinct[:, None, :] == self.poses[None, lo : lo + _FORWARD_SLOTS]).all(axis=2)
+            found = same.any(axis=1) & (entry < 0)
+            entry[found] = lo + same[found].argmax(axis=1)
+        new = np.flatnonzero(entry < 0)
+        if len(new):
+            start, direction = self.geometry.segments(distinct[new], self.finger)
+            entry[new] = len(self.poses) + np.arange(len(new))
+            self.poses = np.concatenate([self.poses, distinct[new]])
+            self.start = np.concatenate([self.start, start])
+            self.direction = np.concatenate([self.direction, direction])
+        return self.start, self.direction, entry[inverse]
 
 
 def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -303,7 +338,7 @@ def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np.ndarray:
-    """(P,) bool: two fingers' capsule segments (:func:`_distinct_segments`, P poses each) come within FINGER_CLEARANCE.
+    """(P,) bool: two fingers' capsule segments (:meth:`_SegmentTable.lookup`, P poses each) come within FINGER_CLEARANCE.
 
     Each distinct pair of distinct poses is measured once.
     """
@@ -320,15 +355,14 @@ def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np
     return meet[back.reshape(-1)]
 
 
-def _near_object(geometry: _FingerGeometry, poses: np.ndarray, finger: int, centres: np.ndarray, radius: float) -> np.ndarray:
-    """(P,) bool: finger ``finger`` posed at ``poses`` (P, nq) comes within FINGER_CLEARANCE of the sphere at ``centres`` (P, 3)."""
-    start, direction, inverse = _distinct_segments(geometry, poses, finger)
-    start, direction = start[inverse], direction[inverse]
+def _near_object(table: _SegmentTable, entries: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
+    """(P,) bool: the table's finger posed at its poses ``entries`` (P,) comes within FINGER_CLEARANCE of the sphere at ``centres`` (P, 3)."""
+    start, direction = table.start[entries], table.direction[entries]
     rel = centres[:, None, :] - start
     t = np.clip((rel * direction).sum(-1) / np.maximum((direction * direction).sum(-1), 1e-300), 0.0, 1.0)
     gap = rel - t[..., None] * direction
     dist = np.sqrt((gap * gap).sum(-1))
-    return (dist < geometry.capsules.radius[None] + radius + FINGER_CLEARANCE).any(axis=1)
+    return (dist < table.geometry.capsules.radius[None] + radius + FINGER_CLEARANCE).any(axis=1)
 
 
 class _ExactGap:
@@ -457,7 +491,7 @@ def settle_hand(
         out, coupled, np.full(n, -1, dtype=np.int16), np.zeros(n, dtype=np.int8), finger_engine=finger_engine,
         mirrored=np.zeros(n, dtype=bool),
     )
-    geometry = _FingerGeometry(finger_model, design)
+    geometry = _FingerGeometry(finger_model, design, settings.nthread)
     adr = [
         np.array([hand_model.jnt_qposadr[hand_model.joint(f"f{i}_j{j}").id] for j in range(finger_model.njnt)])
         for i in range(nf)
@@ -616,7 +650,9 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
     holding = np.stack([(part("contact_count", i) > 0).any(axis=1) for i in range(nf)])  # (nf, m)
     poses = {i: part("qpos", i).copy() for i in range(nf)}  # (m, n_levels, nq) each, replaced for jammed free groups
     flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
-    segments = {i: _distinct_segments(geometry, flat[i], i) for i in range(nf)}  # each finger's capsules at its own poses
+    tables = {i: _SegmentTable(geometry, i) for i in range(nf)}
+    segments = {i: tables[i].lookup(flat[i]) for i in range(nf)}  # each finger's capsules at its own poses
+    entries = {i: segments[i][2].reshape(m, n_levels).copy() for i in range(nf)}  # each row's pose in the table, as poses
     meet_single = {}  # (i, k) -> (m, n_levels) bool: the fingers' own settled poses meet
     for i in range(nf):
         for k in range(i + 1, nf):
@@ -643,11 +679,11 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
         members = np.flatnonzero(mask == value)
         for x, i in enumerate(group):
             poses[i][members] = closing.qpos[0, :, x * nq : (x + 1) * nq]
+            entries[i][members] = tables[i].lookup(closing.qpos[0, :, x * nq : (x + 1) * nq])[2]
             status[i] = status[i].copy()
             status[i][members] = closing.status[0]
     # the check on the poses each finger takes: no two fingers meet, no free finger near the object
-    flat = {i: p.reshape(-1, p.shape[-1]) for i, p in poses.items()}
-    segments.update({i: _distinct_segments(geometry, flat[i], i) for i in range(nf) if jammed[i].any()})
+    segments.update({i: (tables[i].start, tables[i].direction, entries[i].reshape(-1)) for i in range(nf) if jammed[i].any()})
     meet = np.zeros((m, n_levels), dtype=bool)
     for (i, k), own in meet_single.items():
         if jammed[i].any() or jammed[k].any():
@@ -661,8 +697,7 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
         if jammed[i].any():
             rows_i = np.flatnonzero(jammed[i])
             near = _near_object(
-                geometry, flat[i].reshape(m, n_levels, -1)[rows_i].reshape(-1, flat[i].shape[-1]),
-                i, np.repeat(positions[rows_i], n_levels, axis=0), radius,
+                tables[i], entries[i][rows_i].reshape(-1), np.repeat(positions[rows_i], n_levels, axis=0), radius
             ).reshape(len(rows_i), n_levels)
             meet[rows_i] |= near
     meet &= ~infeasible[:, None]
