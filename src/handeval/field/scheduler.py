@@ -207,8 +207,9 @@ class Scheduler:
             skipped[s] += before - steps[s]
             steps[s], quiet_calls[s] = before, quiet
             watch.reset(np.array([s]))
-        again = np.isin(watched, watched[rows]) & (watch.recorded[watched] == 0)
-        key[again] = np.concatenate([qpos[watched[again]], qvel[watched[again]]], axis=1)
+        if len(rows):  # a skipped slot starts its call from the restored state: record that one
+            again = np.isin(watched, watched[rows]) & (watch.recorded[watched] == 0)
+            key[again] = np.concatenate([qpos[watched[again]], qvel[watched[again]]], axis=1)
         watch.record(watched, key, batch.state[watched])
 
     # -- the batch loop ----------------------------------------------------------------------
@@ -300,8 +301,9 @@ class Scheduler:
             if trace is not None:
                 call.poses = poses[0].copy()
             steps[ids] += k
+            untouched_call = (sens[:, :, sensors.count] == 0).all(axis=1)  # nothing touched the object during the call
             if watch is not None:
-                watch.mark(ids, (sens[:, :, sensors.count] == 0).all(axis=1))
+                watch.mark(ids, untouched_call)
             deepest = deepest_contact(sens, sensors)  # (m, k), m
             depth[ids] = np.maximum(depth[ids], deepest.max(axis=1))
             speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
@@ -323,7 +325,6 @@ class Scheduler:
             at_cap = steps[ids] >= cap[ids]
             if settings.contactless_cap_calls is not None:
                 # a level still moving after that many calls with nothing touching the object: capped now
-                untouched_call = (sens[:, :, sensors.count] == 0).all(axis=1)
                 quiet_calls[ids] = np.where(untouched_call, quiet_calls[ids] + 1, 0)
                 at_cap |= quiet_calls[ids] >= settings.contactless_cap_calls
             at_cap &= ~settled
@@ -333,8 +334,7 @@ class Scheduler:
             checking = kind[ids] == _CHECK
             if settings.release_check_calls is not None and checking.any():
                 # a release check needs only to know that the finger lets go
-                untouched = (sens[:, :, sensors.count] == 0).all(axis=1)
-                free_calls[ids] = np.where(untouched & checking, free_calls[ids] + 1, 0)
+                free_calls[ids] = np.where(untouched_call & checking, free_calls[ids] + 1, 0)
                 let_go = (free_calls[ids] >= settings.release_check_calls) & ~done
                 settled |= let_go
                 done |= let_go
@@ -407,7 +407,7 @@ class Scheduler:
                     self._finished(tasks[s])
                     tasks[s] = None
                 point[slots[finished]] = -1
-            if settings.extrapolate:
+            if settings.extrapolate and not done.all():
                 rest = ~done
                 tried = call.jumps if trace is not None else None
                 extrapolate(
