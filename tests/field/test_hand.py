@@ -245,3 +245,37 @@ def test_a_level_that_repeats_its_state_skips_to_its_last_call(paper_design):
     scale = float(np.linalg.norm(every.force, axis=-1).max())
     np.testing.assert_allclose(skipped.force, every.force, rtol=0, atol=FIELD_CYCLE_FORCE_RTOL * scale)
     np.testing.assert_allclose(skipped.qpos, every.qpos, rtol=0, atol=FIELD_CYCLE_QPOS_ATOL_RAD)
+
+
+def test_the_segment_table_computes_each_pose_once_and_as_computed_alone(paper_design):
+    """hand._SegmentTable: a pose looked up again (the check after the jammed groups' closings) takes its first entry.
+
+    Its segments are those :meth:`_FingerGeometry.segments` computes for the
+    poses of the first lookup (the same call), a later lookup computes only the
+    poses it has not seen, and each row gets its own pose's entry.
+    """
+    from handeval.field import FIELD_ENGINE, build_field_model
+    from handeval.field.hand import _FingerGeometry, _SegmentTable
+
+    design = with_layout(paper_design, math.radians(120), 0.07)
+    model = build_field_model(design, object_radius=0.04, finger=0, engine=FIELD_ENGINE)
+    geometry = _FingerGeometry(model, design, nthread=2)
+    rng = np.random.default_rng(3)
+    poses = rng.uniform(0.0, 1.2, (40, model.nq))
+    first = np.concatenate([poses[:30], poses[:10]])  # repeated rows
+    table = _SegmentTable(geometry, 1)
+    start, direction, entry = table.lookup(first)
+    alone = geometry.segments(np.unique(first, axis=0), 1)
+    assert len(start) == 30
+    order = np.lexsort(first[:30].T[::-1])
+    np.testing.assert_array_equal(start[entry[:30]][order], alone[0])  # bit for bit
+    np.testing.assert_array_equal(direction[entry[:30]][order], alone[1])
+    np.testing.assert_array_equal(entry[30:], entry[:10])
+    computed = []
+    segments = geometry.segments
+    geometry.segments = lambda p, f: computed.append(len(p)) or segments(p, f)
+    start, direction, again = table.lookup(poses[20:])  # 10 seen, 10 new
+    assert computed == [10] and len(start) == 40
+    np.testing.assert_array_equal(again[:10], entry[20:30])
+    sorted_new = np.lexsort(poses[30:].T[::-1])  # the order the table computed them in (its call of segments)
+    np.testing.assert_array_equal(start[again[10:]][sorted_new], segments(poses[30:][sorted_new], 1)[0])
