@@ -95,6 +95,15 @@ MERGE_DISTANCE = 1e-12
 # Frictionless designs only: a frictional hand keeps the caller's settings.
 HAND_SETTINGS = {"rerun_contactless_caps": False, "contactless_cap_calls": 20, "retry_timestep_factor": 0.5, "cycle_calls": 32}
 
+# Of HAND_SETTINGS, what the free groups' closings take (the rest are the caller's). The three free fingers'
+# jam at the palm centre (group (0, 1, 2) of bench/hand_field.py) caps level 0 at 10 ms and again at the
+# quarter step in a limit cycle of finger-finger contacts; the cycle skip ends each cap in fewer calls
+# (3,330 -> 2,190 steps, 333 -> 219 batch calls of one simulation; 2026-12-20). The poses it restores repeat
+# the cycle's to 1e-10 rad (the jammed points' poses move by that much), every other value of the bench's
+# field is bit-identical. The other settings would move the jam itself (its level 0 kept at 10 ms: levels 1-4
+# settle 0.1-0.2 rad elsewhere, level 5 capped), where the jammed points take that closing's statuses.
+GROUP_SETTINGS = ("cycle_calls",)
+
 # Hand points per chunk: bounds the memory of the finger simulations and distance tests.
 CHUNK_POINTS = 4096
 
@@ -672,8 +681,10 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
         group = [i for i in range(nf) if value >> i & 1]
         key = tuple(group)
         if key not in report.groups:
-            # the caller's settings: one simulation per group, whose levels every jammed point takes
-            report.groups[key] = _free_group_closing(design, group, radius, engine, tensions, settings)
+            # one simulation per group, whose levels every jammed point takes: the caller's settings and the
+            # hand's limit-cycle skip (GROUP_SETTINGS)
+            group_settings = settings.replace(**{name: getattr(hand_settings, name) for name in GROUP_SETTINGS})
+            report.groups[key] = _free_group_closing(design, group, radius, engine, tensions, group_settings)
             report.hand_steps += report.groups[key].simulated_steps
         closing = report.groups[key]
         members = np.flatnonzero(mask == value)
