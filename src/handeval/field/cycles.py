@@ -68,6 +68,11 @@ class CycleWatch:
         long = np.flatnonzero(self.recorded[ids] >= MIN_CALLS)
         if not len(long):
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64)
+        # the first joint angle alone rules out almost every earlier call: a (l, calls) test before the full one
+        first = np.abs(self.key[ids[long], :, 0] - key[long, :1]) <= CYCLE_QPOS_TOL
+        long = long[first.any(axis=1)]
+        if not len(long):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64)
         slots = ids[long]
         diff = np.abs(self.key[slots] - key[long, None, :])  # (l, calls, nkey)
         close = (diff[:, :, :nq] <= CYCLE_QPOS_TOL).all(axis=2) & (diff[:, :, nq:] <= CYCLE_QVEL_TOL).all(axis=2)

@@ -46,6 +46,7 @@ CLEARANCE = 1e-3
 REJOIN_TOLERANCE = 1e-3
 
 _BLOCK = 1024  # object centres per block of the distance test (bounds its temporaries)
+_CALLS = 8  # traced calls measured together by the distance test (a centre decided early skips the later ones)
 
 # Where the free trajectory's object is held: far from any finger, m.
 FAR_AWAY = np.array([1e3, 1e3, 1e3])
@@ -138,40 +139,51 @@ def _segments(model: mujoco.MjModel, capsules: Capsules, poses: np.ndarray) -> t
     return centre - axis, centre + axis
 
 
-def _near(centres: np.ndarray, start: np.ndarray, end: np.ndarray, reach: np.ndarray) -> np.ndarray:
-    """(n,) bool: a centre lies within ``reach`` (G,) of a segment (P, G) of some pose."""
-    out = np.zeros(len(centres), dtype=bool)
-    for g in range(start.shape[1]):
-        # only centres in the box of this geom's segments, grown by its reach, can be near them
-        ends = np.concatenate([start[:, g], end[:, g]])
-        low, high = ends.min(axis=0) - reach[g], ends.max(axis=0) + reach[g]
-        rows = np.flatnonzero(((centres >= low) & (centres <= high)).all(axis=1) & ~out)
-        if not len(rows):
-            continue
-        cx, cy, cz = (centres[rows, i : i + 1] for i in range(3))  # (m, 1) each: by component, no size-3 reductions
-        ax, ay, az = start[:, g, 0], start[:, g, 1], start[:, g, 2]  # (P,)
-        bx, by, bz = end[:, g, 0] - ax, end[:, g, 1] - ay, end[:, g, 2] - az
-        length2 = np.maximum(bx * bx + by * by + bz * bz, 1e-300)
-        rx, ry, rz = cx - ax, cy - ay, cz - az  # (m, P)
-        t = np.clip((rx * bx + ry * by + rz * bz) / length2, 0.0, 1.0)
-        gx, gy, gz = rx - t * bx, ry - t * by, rz - t * bz
-        out[rows] = (gx * gx + gy * gy + gz * gz < reach[g] ** 2).any(axis=1)
+def _near_calls(centres: np.ndarray, segments: list, reach: np.ndarray) -> np.ndarray:
+    """(n, calls) bool: some pose of each call (its segments, two (P, G, 3) arrays, m) brings a finger geom near each centre (n, 3).
+
+    A centre is near a geom's segment when it lies within ``reach`` (G,) of
+    it; only the centres in the box of the call's segments (grown by the
+    largest reach) and in the box of that geom's segments (grown by its reach)
+    are measured, every (centre, call) pair of them in one pass per geom.
+    """
+    n, calls = len(centres), len(segments)
+    out = np.zeros((n, calls), dtype=bool)
+    if not n or not calls:
+        return out
+    width, longest = segments[0][0].shape[1], max(len(s) for s, _ in segments)
+    start, end = np.empty((calls, longest, width, 3)), np.empty((calls, longest, width, 3))
+    for i, (a, b) in enumerate(segments):  # a call's last pose repeated up to the longest call's length
+        start[i, : len(a)], start[i, len(a) :] = a, a[-1]
+        end[i, : len(b)], end[i, len(b) :] = b, b[-1]
+    low = np.minimum(start.min(axis=1), end.min(axis=1))  # (calls, G, 3)
+    high = np.maximum(start.max(axis=1), end.max(axis=1))
+    box = (low.min(axis=1) - reach.max(), high.max(axis=1) + reach.max())  # (calls, 3) each
+    for lo in range(0, n, _BLOCK):  # memory stays flat in the number of points
+        c = centres[lo : lo + _BLOCK, None, :]  # (m, 1, 3)
+        block = out[lo : lo + _BLOCK]
+        inside = ((c >= box[0]) & (c <= box[1])).all(axis=2)  # (m, calls)
+        for g in range(width):
+            pairs = np.nonzero(inside & ~block & ((c >= low[:, g] - reach[g]) & (c <= high[:, g] + reach[g])).all(axis=2))
+            for first in range(0, len(pairs[0]), _BLOCK):  # (centre, call) pairs, (k, P) temporaries
+                rows, at = pairs[0][first : first + _BLOCK], pairs[1][first : first + _BLOCK]
+                cx, cy, cz = (c[rows, :, i] for i in range(3))  # (k, 1) each: by component, no size-3 reductions
+                ax, ay, az = start[at, :, g, 0], start[at, :, g, 1], start[at, :, g, 2]  # (k, P)
+                bx, by, bz = end[at, :, g, 0] - ax, end[at, :, g, 1] - ay, end[at, :, g, 2] - az
+                length2 = np.maximum(bx * bx + by * by + bz * bz, 1e-300)
+                rx, ry, rz = cx - ax, cy - ay, cz - az
+                t = np.clip((rx * bx + ry * by + rz * bz) / length2, 0.0, 1.0)
+                gx, gy, gz = rx - t * bx, ry - t * by, rz - t * bz
+                block[rows, at] = (gx * gx + gy * gy + gz * gz < reach[g] ** 2).any(axis=1)
     return out
 
 
-def _comes_near(segments, reach, centres, call: TracedCall, chains) -> np.ndarray:
+def _comes_near(near: np.ndarray, centres: np.ndarray, call: TracedCall, chains) -> np.ndarray:
     """(n,) bool: the call brings a finger geom near each centre (n, 3), or a link could sweep across it.
 
-    ``segments``: the call's capsule segment ends (two (P, G, 3) arrays, m).
+    ``near`` (n,) bool: the centres the call's poses bring a geom near (:func:`_near_calls`).
     """
-    start, end = segments
-    ends = np.concatenate([start, end]).reshape(-1, 3)
-    box = (ends.min(axis=0) - reach.max(), ends.max(axis=0) + reach.max())
-    inside = np.flatnonzero(((centres >= box[0]) & (centres <= box[1])).all(axis=1))  # the rest are far
-    near = np.zeros(len(centres), dtype=bool)
-    for lo in range(0, len(inside), _BLOCK):  # memory stays flat in the number of points
-        block = inside[lo : lo + _BLOCK]
-        near[block] = _near(centres[block], start, end, reach)
+    near = near.copy()
     sweeps = []  # (pose before, poses after): the call's steps, and each jump it tried
     if chains.may_sweep(call.before[None], call.poses[None])[0]:
         sweeps.append((call.before, call.poses))
@@ -218,10 +230,16 @@ def divergent_calls(
     for out, order in ((first, range(len(trace))), (last, range(len(trace) - 1, -1, -1))):
         # the last near call exists only where a first one does (at or after it)
         undecided = np.arange(n) if out is first else np.flatnonzero(first < len(trace))
-        for i in order:  # a centre is decided by the first call in this order that comes near it
-            near = _comes_near(segments[i], reach, centres[undecided], trace[i], chains)
-            out[undecided[near]] = i
-            undecided = undecided[~near]
+        for lo in range(0, len(order), _CALLS):  # a centre is decided by the first call in this order that comes near it
+            calls = order[lo : lo + _CALLS]
+            near = _near_calls(centres[undecided], [segments[i] for i in calls], reach)  # (u, len(calls))
+            row = np.arange(len(undecided))  # each undecided centre's row of near
+            for j, i in enumerate(calls):
+                near_i = _comes_near(near[row, j], centres[undecided], trace[i], chains)
+                out[undecided[near_i]] = i
+                undecided, row = undecided[~near_i], row[~near_i]
+                if not len(undecided):
+                    break
             if not len(undecided):
                 break
     return first, last
