@@ -75,7 +75,6 @@ class LinkChains:
         ``poses`` (n, k, nq) the poses after each step.
         """
         out = np.zeros(len(centres), dtype=bool)
-        q_all = np.concatenate([before[:, None, :], poses], axis=1)
         for rotation, origin, adr, lengths, near in self.fingers:
             local = (centres - origin) @ rotation  # finger frame
             # a link sweeps across a centre only through it: within the chain's length of the base
@@ -83,16 +82,16 @@ class LinkChains:
             close = (np.abs(local[:, 1]) < near) & (local[:, 0] ** 2 + local[:, 2] ** 2 <= reach * reach)
             if not close.any():
                 continue
-            q = q_all[close][:, :, adr]
+            rows = np.flatnonzero(close)
+            q = np.concatenate([before[rows][:, None, adr], poses[rows][:, :, adr]], axis=1)  # (m, k+1, nj)
             theta = np.cumsum(q, axis=2)
-            direction = np.stack([np.sin(theta), np.cos(theta)], axis=-1)  # (m, k+1, nj, 2) in (x, z)
-            steps = direction * lengths[None, None, :, None]
-            joints = np.cumsum(steps, axis=2) - steps  # each link's start
-            c = local[close][:, None, None, :][..., [0, 2]]
-            rel = c - joints
-            side = direction[..., 0] * rel[..., 1] - direction[..., 1] * rel[..., 0]
-            along = (direction * rel).sum(axis=-1) / lengths[None, None, :]
+            dx, dz = np.sin(theta), np.cos(theta)  # each link's direction in (x, z), by component
+            sx, sz = dx * lengths, dz * lengths
+            rx = local[rows, 0, None, None] - (np.cumsum(sx, axis=2) - sx)  # centre relative to each link's start
+            rz = local[rows, 2, None, None] - (np.cumsum(sz, axis=2) - sz)
+            side = dx * rz - dz * rx
+            along = (dx * rx + dz * rz) / lengths
             inside = (along >= 0.0) & (along <= 1.0)
             flip = (np.sign(side[:, 1:]) * np.sign(side[:, :-1]) < 0) & inside[:, 1:] & inside[:, :-1]
-            out[np.flatnonzero(close)] |= flip.any(axis=(1, 2))
+            out[rows] |= flip.any(axis=(1, 2))
         return out
