@@ -108,6 +108,7 @@ GROUP_SETTINGS = ("cycle_calls",)
 CHUNK_POINTS = 4096
 
 _FORWARD_SLOTS = 1024  # simulations of the batch that computes the finger geoms' poses
+_DISTANCE_PAIRS = 4096  # pose pairs per block of the capsule distance test (bounds its temporaries, ~1 MB each)
 
 # Worst status first: a level's status is the worst of its fingers'.
 _STATUS_ORDER = (PENETRATED, STEP_CAPPED, CONVERGED, NO_CONTACT)
@@ -357,8 +358,8 @@ def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np
     pair, back = np.unique(inv_i.astype(np.int64) * len(sk) + inv_k, return_inverse=True)
     si, di, sk, dk = si[pair // len(sk)], di[pair // len(sk)], sk[pair % len(sk)], dk[pair % len(sk)]
     meet = np.zeros(len(si), dtype=bool)
-    for lo in range(0, len(si), _FORWARD_SLOTS):  # (block, G, G) temporaries
-        part = slice(lo, lo + _FORWARD_SLOTS)
+    for lo in range(0, len(si), _DISTANCE_PAIRS):  # (block, G, G) temporaries
+        part = slice(lo, lo + _DISTANCE_PAIRS)
         dist = _segment_distance(si[part, :, None], di[part, :, None], sk[part, None, :], dk[part, None, :])
         meet[part] = (dist < reach[None]).any(axis=(1, 2))
     return meet[back.reshape(-1)]
