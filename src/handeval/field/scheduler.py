@@ -12,7 +12,7 @@ from handeval.field.cycles import CycleWatch
 from handeval.field.extrapolation import extrapolate
 from handeval.field.free_closing import FAR_AWAY, REJOIN_TOLERANCE, TracedCall, divergent_calls
 from handeval.field.link_chains import LinkChains
-from handeval.field.sensors import OBJECT_GEOM, FieldSensors, deepest_contact
+from handeval.field.sensors import OBJECT_GEOM, FieldSensors, deepest_any_contact, deepest_contact
 from handeval.field.settle_result import CONVERGED, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
 from handeval.field.settle_settings import SettleSettings
 
@@ -42,6 +42,23 @@ class Entry:
     near_level: np.ndarray
     free: SettleResult
     clean_after: np.ndarray
+
+
+# A level is not settled while a joint stands farther than this beyond its range, rad (docs/field-format.md,
+# "Penetration"). A joint limit holds its joint within ~1e-3 rad under the tendons' torques (measured: at most
+# 7e-4 rad at the converged levels of bench/hand_field.py); a finger that an impact threw through the object and
+# that the object now presses into its limits with kilonewtons settles 2e-2 rad beyond them.
+LIMIT_EXCESS_TOLERANCE = 5e-3
+
+
+def joint_ranges(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """(nq,) lower and upper bounds of each qpos entry, rad (or m): the range of a limited hinge or slide joint, unbounded otherwise."""
+    low, high = np.full(model.nq, -np.inf), np.full(model.nq, np.inf)
+    kinds = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+    limited = model.jnt_limited.astype(bool) & np.isin(model.jnt_type, kinds)
+    adr = model.jnt_qposadr[limited]
+    low[adr], high[adr] = model.jnt_range[limited, 0], model.jnt_range[limited, 1]
+    return low, high
 
 
 _MAIN, _CHECK, _RERUN = 0, 1, 2  # what a slot's simulation is for (its results go to a different place)
@@ -217,6 +234,7 @@ class Scheduler:
         model, settings = self.model, self.settings
         sensors, chains = FieldSensors(model), LinkChains(model)
         mocap = int(model.body_mocapid[model.body("object").id])
+        low, high = joint_ranges(model)
         k, w = settings.steps_per_call, settings.window
         nslot = max(1, min(settings.batch_size, len(main_points) + len(self.follow_ups)))
         # one simulation (a free closing, a free group's) gains nothing from threads but their hand-offs
@@ -305,7 +323,12 @@ class Scheduler:
             deepest = deepest_contact(sens, sensors)  # (m, k), m
             depth[ids] = np.maximum(depth[ids], deepest.max(axis=1))
             speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
-            settled_depth = deepest[:, -w:].max(axis=1)
+            # the window's deepest contact of any two geoms (finger-finger ones too: two fingers locked inside
+            # each other can press the object with kilonewtons) and farthest joint beyond its range
+            settled_depth = np.maximum(deepest[:, -w:], deepest_any_contact(sens[:, -w:], sensors)).max(axis=1)
+            window_poses = poses[:, -w:]
+            beyond = np.maximum(low - window_poses, window_poses - high).max(axis=(1, 2))
+            held = (settled_depth <= self.limit) & (beyond <= LIMIT_EXCESS_TOLERANCE)
             # a MuJoCo warning (bad qacc, a full contact buffer, ...): the simulation went unstable and
             # stopped stepping (MuJoCo resets it); it is a failed simulation, like a penetration
             unstable = batch.warning[ids, :, 1].sum(axis=1) > warnings[ids]
@@ -319,7 +342,7 @@ class Scheduler:
             drift = np.sqrt(change[:, 0] ** 2 + change[:, 1] ** 2 + change[:, 2] ** 2)  # norms, summed as np.linalg.norm does
             size = np.sqrt(last[:, 0] ** 2 + last[:, 1] ** 2 + last[:, 2] ** 2)
             steady = drift <= settings.force_tolerance * size + 1e-9
-            settled = (speed < settings.velocity_tolerance) & steady & (settled_depth <= self.limit) & ~crossed
+            settled = (speed < settings.velocity_tolerance) & steady & held & ~crossed
             at_cap = steps[ids] >= cap[ids]
             if settings.contactless_cap_calls is not None:
                 # a level still moving after that many calls with nothing touching the object: capped now
@@ -327,7 +350,7 @@ class Scheduler:
                 quiet_calls[ids] = np.where(untouched_call, quiet_calls[ids] + 1, 0)
                 at_cap |= quiet_calls[ids] >= settings.contactless_cap_calls
             at_cap &= ~settled
-            penetrated = crossed | (at_cap & (settled_depth > self.limit))
+            penetrated = crossed | (at_cap & ~held)
             capped = at_cap & ~penetrated
             done = settled | capped | penetrated
             checking = kind[ids] == _CHECK

@@ -10,6 +10,7 @@ from handeval.design.errors import DesignError
 NET_SENSOR = "field_net"
 OBJECT_DEPTH_SENSOR = "field_object_depth"
 PALM_DEPTH_SENSOR = "field_palm_depth"
+CONTACT_DEPTH_SENSOR = "field_contact_depth"
 OBJECT_GEOM = "object_geom"
 PALM_GEOM = "palm"
 
@@ -38,6 +39,8 @@ def add_field_sensors(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     spec.add_sensor(
         name=PALM_DEPTH_SENSOR, type=contact, objtype=geom, objname=PALM_GEOM, intprm=[depth, _REDUCE_MINDIST, 1]
     )
+    # no geom named: every contact matches (finger-finger ones included, which the two above do not see)
+    spec.add_sensor(name=CONTACT_DEPTH_SENSOR, type=contact, intprm=[depth, _REDUCE_MINDIST, 1])
     return spec
 
 
@@ -66,6 +69,8 @@ class FieldSensors:
         palm = sensor_slice(model, PALM_DEPTH_SENSOR)
         self.obj_found, self.obj_dist = obj.start, obj.start + 1
         self.palm_found, self.palm_dist = palm.start, palm.start + 1
+        every = sensor_slice(model, CONTACT_DEPTH_SENSOR)
+        self.any_found, self.any_dist = every.start, every.start + 1
 
 
 def deepest_contact(sens: np.ndarray, sensors: "FieldSensors") -> np.ndarray:
@@ -73,3 +78,8 @@ def deepest_contact(sens: np.ndarray, sensors: "FieldSensors") -> np.ndarray:
     obj = np.where(sens[..., sensors.obj_found] > 0, -sens[..., sensors.obj_dist], 0.0)
     palm = np.where(sens[..., sensors.palm_found] > 0, -sens[..., sensors.palm_dist], 0.0)
     return np.maximum(obj, palm)
+
+
+def deepest_any_contact(sens: np.ndarray, sensors: "FieldSensors") -> np.ndarray:
+    """(...,) deepest contact of any two geoms, finger-finger included (positive = penetration), m, from sensor rows (..., nsensordata)."""
+    return np.where(sens[..., sensors.any_found] > 0, -sens[..., sensors.any_dist], 0.0)
