@@ -97,6 +97,10 @@ FIELD_REJOIN_DEPTH_ATOL_M = 2e-4
 # the largest; bounds 1e-7 rad and 1e-8.
 FIELD_CYCLE_QPOS_ATOL_RAD = 1e-7
 FIELD_CYCLE_FORCE_RTOL = 1e-8
+# A converged level's force on the object against the tendons' total pull (n_fingers x actuator force): a
+# finger's lever arms can multiply its pull a few times, never a hundredfold; the fingers locked inside each
+# other or thrown through the object (tests/field/test_locked_fingers.py) pressed with 90 and 500 times it.
+FIELD_TENDON_PULL_FACTOR = 5.0
 
 # --- region (superposition, acquisition) -------------------------------------
 # Acquisition region (owner: region). The region of a synthetic sink of radius
