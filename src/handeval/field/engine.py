@@ -19,7 +19,7 @@ closing, simulated once and shared until the finger nears each object),
 :mod:`~handeval.field.sensors`, :mod:`~handeval.field.settle_settings` and
 :mod:`~handeval.field.settle_result`.
 
-A model for this engine carries three sensors, added by
+A model for this engine carries four sensors, added by
 :func:`add_field_sensors` before it is compiled:
 
 - ``field_net``: contact sensor on ``object_geom``, ``reduce="netforce"``, data
@@ -27,6 +27,8 @@ A model for this engine carries three sensors, added by
 - ``field_object_depth``: contact sensor on ``object_geom``,
   ``reduce="mindist"``, data ``found dist`` (the deepest object contact).
 - ``field_palm_depth``: the same on the ``palm`` geom (finger in the palm).
+- ``field_contact_depth``: the same on every contact (no geom named: finger-finger
+  contacts too, which the two above do not see).
 
 Statuses (:data:`STATUS_NAMES`): 0 converged, 1 step-capped, 2 no-contact,
 3 infeasible-start, 4 penetrated. A simulation whose level hits the step cap
@@ -43,9 +45,14 @@ one are flagged, with zero force. Forces are never NaN.
 
 Penetration ("tunnelling") is detected in two ways. (1) Depth: the deepest
 contact between the object (or the palm) and the finger is recorded at every
-step; a level is not settled while its window holds a contact deeper than
-:attr:`SettleSettings.penetration_limit`, and one still that deep at the step
-cap is flagged: the stiff contact did not hold. (2) Pass-through: at every step,
+step (``max_depth``); a level is not settled while its window holds a contact
+of any two geoms (finger-finger ones too) deeper than
+:attr:`SettleSettings.penetration_limit`, or a joint beyond its range by more
+than :data:`~handeval.field.scheduler.LIMIT_EXCESS_TOLERANCE`, and one still
+like that at the step cap is flagged: the stiff contact (or limit) did not
+hold. Two fingers locked inside each other press the object with kilonewtons
+through a shallow object contact, and so does the object pressing a finger
+that an impact threw through it into its joint limits (docs/field-format.md). (2) Pass-through: at every step,
 each finger link (the segment between its joint and the next, in the finger's
 plane) is checked for having swept across the object's centre, which a link
 outside the sphere never does; that catches a finger that jumped through the

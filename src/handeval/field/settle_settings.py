@@ -80,8 +80,8 @@ class SettleSettings:
         0.25 on the benchmark and accuracy grids, at half the steps; 1.0 (no
         smaller step) misjudged 9 of 1,271 point-levels of the accuracy grid.
     penetration_limit : float or None
-        Deepest allowed contact between the finger and the object or palm, m;
-        deeper is "penetrated". None: half the thinnest phalanx half-thickness
+        Deepest allowed contact between the finger and the object or palm (and, at
+        a settled level, between any two geoms: fingers too), m; deeper is "penetrated". None: half the thinnest phalanx half-thickness
         found in the model (see :func:`default_penetration_limit`).
     joint_damping : float or None
         Viscous damping of every finger joint during settling, N*m*s/rad,
