@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 import html.parser
+import re
 
 import pytest
 
@@ -135,3 +136,20 @@ def test_a_relative_output_folder_takes_its_figures_as_the_commands_name_them(tm
     (out / "fig9.png").write_bytes(b"\x89PNG\r\n\x1a\n")
     page = write_html_report(out, title="t", markdown="# t\n", figures=[out / "fig9.png", Path("fig9.png")])
     assert page.read_text().count('src="fig9.png"') == 2
+
+
+def test_a_text_with_its_own_figures_section_keeps_one_of_each_heading(tmp_path):
+    """The optimiser's report has a "## Figures" section of images; its interactive figures get their own heading,
+    and every anchor on the page is unique."""
+    import plotly.graph_objects as go
+
+    (tmp_path / "fig.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    markdown = "# Run\n\n## Results\n\ntext\n\n## Figures\n\n![fig.png](fig.png)\n\n## Cost\n\ntext\n"
+    figure = go.Figure(go.Scatter3d(x=[0, 1], y=[0, 1], z=[0, 1]))
+    text = write_html_report(tmp_path, title="Run", markdown=markdown, figures=[figure],
+                             figures_title="Interactive figures").read_text()
+    headings = re.findall(r"<h2 id=\"([^\"]+)\">(.*?)</h2>", text)
+    assert [t for _, t in headings] == ["Results", "Figures", "Cost", "Interactive figures"]
+    ids = re.findall(r' id="([^"]+)"', text)
+    assert len(ids) == len(set(ids))
+    assert '<a href="#interactive-figures">Interactive figures</a>' in text

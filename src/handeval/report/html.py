@@ -105,6 +105,7 @@ def write_html_report(
     markdown: str | None = None,
     figures: Sequence[ReportFigure | Any] = (),
     filename: str = "report.html",
+    figures_title: str = "Figures",
 ) -> Path:
     """Write one offline HTML page: the Markdown report, then its figures; returns the page's path.
 
@@ -125,6 +126,10 @@ def write_html_report(
         ``out_dir`` (the caption is then the file name).
     filename : str
         The page's file name in ``out_dir``.
+    figures_title : str
+        The heading of the figures' section (its anchor is made unique among
+        the text's headings, e.g. when the Markdown has a "Figures" section of
+        its own images).
 
     Returns
     -------
@@ -148,14 +153,16 @@ def write_html_report(
     parts = []
     if not re.match(r"\s*#\s", markdown or ""):
         parts.append(f"<h1>{html.escape(title)}</h1>")
-    toc = _contents(body, bool(items))
+    used = set(re.findall(r'<h[1-6] id="([^"]+)">', body))
+    figures_anchor = _anchor(figures_title, used)
+    toc = _contents(body, (figures_anchor, figures_title) if items else None)
     if toc and body.startswith("<h1"):  # the contents under the page's heading
         end = body.index("</h1>") + len("</h1>")
         parts += [body[:end], toc, body[end:]]
     else:
         parts += [toc, body] if toc else [body]
     if items:
-        parts.append('<h2 id="figures">Figures</h2>')
+        parts.append(f'<h2 id="{figures_anchor}">{html.escape(figures_title)}</h2>')
         for k, item in enumerate(items):
             parts.append(_figure_html(out_dir, item, k))
     page = (
@@ -216,11 +223,12 @@ def _local_name(out_dir: Path, path: Path) -> str:
     return rel.as_posix()
 
 
-def _contents(body: str, has_figures: bool) -> str:
-    """A list of links to the level-2 headings (when there are at least three)."""
+def _contents(body: str, figures: tuple[str, str] | None) -> str:
+    """A list of links to the level-2 headings (when there are at least three); ``figures``: (anchor, title) of the
+    figures' section after the text, None for none."""
     entries = re.findall(r'<h2 id="([^"]+)">(.*?)</h2>', body)
-    if has_figures:
-        entries.append(("figures", "Figures"))
+    if figures is not None:
+        entries.append((figures[0], html.escape(figures[1])))
     if len(entries) < 3:
         return ""
     links = "".join(f'<li><a href="#{anchor}">{text}</a></li>' for anchor, text in entries)

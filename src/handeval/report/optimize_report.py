@@ -399,4 +399,4 @@ def write_html(out: Path, title: str, markdown: str, panels: Sequence[tuple[str,
     from handeval.report.html import ReportFigure, write_html_report
 
     figures = [ReportFigure(fig8_figure(panels), "The winner's region beside the baseline's (interactive).")] if panels else []
-    return write_html_report(out, title=title, markdown=markdown, figures=figures)
+    return write_html_report(out, title=title, markdown=markdown, figures=figures, figures_title="Interactive figures")
