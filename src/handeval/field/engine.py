@@ -45,9 +45,10 @@ one are flagged, with zero force. Forces are never NaN.
 
 Penetration ("tunnelling") is detected in two ways. (1) Depth: the deepest
 contact between the object (or the palm) and the finger is recorded at every
-step (``max_depth``); a level is not settled while its window holds a contact
-of any two geoms (finger-finger ones too) deeper than
-:attr:`SettleSettings.penetration_limit`, or a joint beyond its range by more
+step (``max_depth``); a level is not settled while its window holds an object or
+palm contact deeper than :attr:`SettleSettings.penetration_limit`, a
+finger-finger contact deeper than
+:data:`~handeval.field.scheduler.INTERLOCK_LIMITS` times it, or a joint beyond its range by more
 than :data:`~handeval.field.scheduler.LIMIT_EXCESS_TOLERANCE`, and one still
 like that at the step cap is flagged: the stiff contact (or limit) did not
 hold. Two fingers locked inside each other press the object with kilonewtons

@@ -49,6 +49,12 @@ class Entry:
 # 7e-4 rad at the converged levels of bench/hand_field.py); a finger that an impact threw through the object and
 # that the object now presses into its limits with kilonewtons settles 2e-2 rad beyond them.
 LIMIT_EXCESS_TOLERANCE = 5e-3
+# Two geoms that are not the object or the palm (two fingers) count as locked inside each other when their contact is
+# deeper than this many penetration limits: a full half-thickness of the thinnest finger geom (the limit is half of
+# it). The locked boxes of the box hand at 100 deg / 70 mm, r 20 mm went 11.3-11.8 mm deep (a box is 10 mm thick);
+# a frictional hand chattering at the step cap reaches 2.6 mm between fingers whose object forces are sound (the
+# compare test's paper hand at s 60 mm, r 30 mm), so the object's own limit would discard those.
+INTERLOCK_LIMITS = 2.0
 
 
 def joint_ranges(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
@@ -327,10 +333,12 @@ class Scheduler:
             speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
             # the window's deepest contact of any two geoms (finger-finger ones too: two fingers locked inside
             # each other can press the object with kilonewtons) and farthest joint beyond its range
-            settled_depth = np.maximum(deepest[:, -w:], deepest_any_contact(sens[:, -w:], sensors)).max(axis=1)
+            settled_depth = deepest[:, -w:].max(axis=1)
+            interlock = deepest_any_contact(sens[:, -w:], sensors).max(axis=1)
             window_poses = poses[:, -w:]
             beyond = np.maximum(low - window_poses, window_poses - high).max(axis=(1, 2))
-            held = (settled_depth <= self.limit) & (beyond <= LIMIT_EXCESS_TOLERANCE)
+            held = ((settled_depth <= self.limit) & (interlock <= INTERLOCK_LIMITS * self.limit)
+                    & (beyond <= LIMIT_EXCESS_TOLERANCE))
             # a MuJoCo warning (bad qacc, a full contact buffer, ...): the simulation went unstable and
             # stopped stepping (MuJoCo resets it); it is a failed simulation, like a penetration
             unstable = batch.warning[ids, :, 1].sum(axis=1) > warnings[ids]

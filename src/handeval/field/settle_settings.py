@@ -81,7 +81,7 @@ class SettleSettings:
         smaller step) misjudged 9 of 1,271 point-levels of the accuracy grid.
     penetration_limit : float or None
         Deepest allowed contact between the finger and the object or palm (and, at
-        a settled level, between any two geoms: fingers too), m; deeper is "penetrated". None: half the thinnest phalanx half-thickness
+        a settled level, ``INTERLOCK_LIMITS`` times it between fingers), m; deeper is "penetrated". None: half the thinnest phalanx half-thickness
         found in the model (see :func:`default_penetration_limit`).
     joint_damping : float or None
         Viscous damping of every finger joint during settling, N*m*s/rad,
