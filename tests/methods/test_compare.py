@@ -168,3 +168,29 @@ def test_the_report_page_loads_offline_in_a_browser(report_dir, summary, browser
     for name in ("regions.png", "pullout.png", "superposition.png"):
         assert f'src="{name}"' in text
     assert f"<td>{fmt(summary['cases'][0]['friction'])}</td><td>{fmt(summary['cases'][0]['regions']['method1_volume_cm3'])}</td>" in text
+
+
+@pytest.mark.parametrize("index, tag", [(0, "mu0"), (1, "mu0.5")])
+def test_rest_checks_come_from_method1s_data(report_dir, summary, index, tag):
+    """The rests checked are method 1's most common end points on the palm (its data file), and the report names
+    every check and how many of method 3's seats hold."""
+    from handeval.methods.rest_checks import method1_rests
+
+    checks = summary["cases"][index]["rest_checks"]
+    direct, _, _ = _case_files(report_dir, tag)
+    expected = method1_rests(direct["final_position"].values, direct["held_on_palm"].values.astype(bool), RADIUS, 6)
+    assert [r["weight"] for r in checks["method1_rests"]] == [n for _, n in expected]
+    for r, (p, _) in zip(checks["method1_rests"], expected):
+        np.testing.assert_allclose(r["position_mm"], p * 1e3)
+        if r["status"] <= 2:
+            assert r["into_palm_N"] is not None and r["along_palm_N"] >= 0
+    assert len(checks["method3_seats"]) <= 5
+    assert checks["seats_held"] == sum(r["held_on_palm"] for r in checks["method3_seats"])
+    text = (report_dir / "report.md").read_text()
+    assert "### Rests checked by the other method" in text
+    mu = fmt(summary["cases"][index]["friction"])
+    if checks["method3_seats"]:
+        assert f"mu = {mu}: method 1 released at rest at method 3's {len(checks['method3_seats'])} largest stable seats " \
+               f"holds the sphere at {checks['seats_held']} of them." in text
+    else:
+        assert f"mu = {mu}: method 3's region has no stable seat at the palm to check." in text

@@ -9,7 +9,10 @@
    restoring force met along each pull direction from the grasp
    (:func:`restoring_forces`);
 3. the superposition error: the frictionless whole-hand field against one
-   finger's field superposed (:func:`handeval.methods.superposition.compare_fields`).
+   finger's field superposed (:func:`handeval.methods.superposition.compare_fields`);
+4. per friction, the rests checked by the other method
+   (:mod:`handeval.methods.rest_checks`): method 3's force at method 1's
+   rests, and method 1 released at method 3's stable seats.
 
 Everything here works on arrays that the comparison saves (see
 :meth:`Comparison.save`), so its numbers can be recomputed from its data files.
@@ -21,7 +24,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -32,6 +35,7 @@ from handeval.methods.pullout import PullOutResult, PullSettings
 
 if TYPE_CHECKING:
     from handeval.field.dataset import ForceField
+    from handeval.methods.rest_checks import RestChecks
     from handeval.methods.superposition import SuperpositionError
 
 #: Height bands for "where": the lower half of the grid (near the palm) and the upper half.
@@ -147,6 +151,8 @@ class RegionComparison:
         cm^3, and the volume-weighted mean centroid, mm.
     outcomes : dict
         Method 1 outcomes (counts) of the non-acquired vertices of ``method3_only`` elements.
+    region : Region or None
+        Method 3's region (its rests under the stable goal).
     """
 
     method1: np.ndarray
@@ -167,6 +173,7 @@ class RegionComparison:
     excluded_method3: int
     where: dict
     outcomes: dict
+    region: Any = None
 
     def summary(self) -> dict:
         return {
@@ -318,6 +325,7 @@ def region_comparison(
             "method1_only": _where(only1, centroids, vol, design, z_mid, region.goal),
         },
         outcomes=outcomes,
+        region=region,
     )
 
 
@@ -401,6 +409,7 @@ class FrictionCase:
     regions_by_goal: dict[str, RegionComparison]  # goal name -> RegionComparison, every goal of handeval.region.GOAL_NAMES
     pullout: PullOutResult
     restoring: RestoringForces
+    rests: RestChecks | None = None  # method 3 at method 1's rests, method 1 at method 3's seats (stable goal)
 
 
 @dataclass
@@ -455,6 +464,7 @@ class Comparison:
                         for i, d in enumerate(case.pullout.directions)
                     ],
                     "grasp_position_mm": [float(v) for v in case.pullout.grasp_position * 1e3],
+                    "rest_checks": case.rests.summary() if case.rests is not None else None,
                 }
             )
         out["superposition"] = _json_ready(self.superposition.summary())
@@ -542,6 +552,7 @@ def compare_methods(
     from handeval.methods.direct import direct_test
     from handeval.methods.freebody import with_friction
     from handeval.methods.pullout import pullout_test
+    from handeval.methods.rest_checks import rest_checks
     from handeval.methods.superposition import compare_fields, finger_points_covering
     from handeval.model.build import build_model, fingers_touch_at_rest
     from handeval.region import GOAL_NAMES, Triangulation
@@ -581,7 +592,11 @@ def compare_methods(
         say(f"method 2, mu = {mu:g}: {res.n_directions} directions")
         pull = timed(f"method2_{tag}", lambda: pullout_test(hand, object_radius=object_radius, directions=res.n_directions, friction=mu, medium=medium, pull=res.pull))
         restoring = restoring_forces(points, force, valid, pull.grasp_position, pull.directions, res.spacing / 4)
-        cases.append(FrictionCase(mu, direct, field3, by_goal[goal], by_goal, pull, restoring))
+        say(f"rests checked by the other method, mu = {mu:g}")
+        rests = timed(f"rest_checks_{tag}", lambda: rest_checks(
+            hand, object_radius, direct.final_position, direct.held_on_palm, by_goal["stable"].region, friction=mu,
+            medium=medium, tendon_levels=res.tendon_levels, symmetry_break=SYMMETRY_BREAK))
+        cases.append(FrictionCase(mu, direct, field3, by_goal[goal], by_goal, pull, restoring, rests))
 
     finger_points = finger_points_covering(design, points, object_radius, res.spacing)
     say(f"method 3 (finger 0), mu = 0: {len(finger_points)} points, for superposition")

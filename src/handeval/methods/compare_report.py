@@ -83,6 +83,41 @@ def region_findings(case: dict) -> list[str]:
     return out
 
 
+def rest_findings(case: dict) -> list[str]:
+    """Findings of the rest checks of one friction case (:mod:`handeval.methods.rest_checks`), from the summary."""
+    checks = case.get("rest_checks")
+    mu = fmt(case["friction"])
+    if not checks:
+        return [f"mu = {mu}: the rests were not checked."]
+    out = []
+    rests = [r for r in checks["method1_rests"] if r["along_palm_N"] is not None and r["status"] <= 2]
+    if not checks["method1_rests"]:
+        out.append(f"mu = {mu}: method 1 holds the sphere on the palm nowhere: no rest of method 1 to check.")
+    elif not rests:
+        out.append(f"mu = {mu}: method 3 has no usable point at method 1's {len(checks['method1_rests'])} rests "
+                   "(infeasible starts or failed simulations).")
+    else:
+        share = np.array([r["along_palm_N"] / max(r["into_palm_N"], 1e-12) for r in rests])
+        along = [r["along_palm_N"] for r in rests]
+        out.append(
+            f"mu = {mu}: at method 1's {len(rests)} most common rests (the free sphere lies still on the palm) method 3's "
+            f"force along the palm is {fmt(min(along), 2)}–{fmt(max(along), 2)} N, median {share_text(float(np.median(share)))} "
+            "of the force into the palm; a field with an equilibrium where the sphere rests has none (where it is large "
+            "the force depends on how the fingers got there, e.g. fingers that meet while closing).")
+    seats = checks["method3_seats"]
+    if not seats:
+        out.append(f"mu = {mu}: method 3's region has no stable seat at the palm to check.")
+    else:
+        out.append(f"mu = {mu}: method 1 released at rest at method 3's {len(seats)} largest stable seats holds the sphere "
+                   f"at {checks['seats_held']} of them.")
+    return out
+
+
+def share_text(value: float) -> str:
+    """A share as a percentage with two significant digits, e.g. '0.05 %', '73 %'."""
+    return f"{fmt(100 * value, 2)} %"
+
+
 def pullout_findings(case: dict) -> list[str]:
     """Sentences on method 2 against method 3 for one friction case."""
     mu = fmt(case["friction"])
@@ -272,6 +307,28 @@ def report_markdown(summary: dict) -> str:
     lines += ["", "![regions](regions.png)", "", "Findings:", ""]
     for case in s["cases"]:
         lines += [f"- {text}" for text in region_findings(case)]
+    lines += ["", "### Rests checked by the other method", "",
+              "Where method 1's free sphere comes to rest on the palm (its most common end points, 5 mm bins, raised to "
+              "touch the palm), method 3's whole-hand force at full tension; and method 1 released at rest at method 3's "
+              "largest stable seats (stable goal).", ""]
+    rows = []
+    for case in s["cases"]:
+        checks = case.get("rest_checks") or {"method1_rests": [], "method3_seats": []}
+        for r in checks["method1_rests"]:
+            rows.append([fmt(case["friction"]), "method 1 rest", ", ".join(fmt(v, 3) for v in r["position_mm"]),
+                         f"{fmt(r['weight'])} starts", fmt(r["along_palm_N"]) if r["along_palm_N"] is not None else "-",
+                         fmt(r["into_palm_N"]) if r["into_palm_N"] is not None else "-", STATUS_NAMES[r["status"]], "-"])
+        for r in checks["method3_seats"]:
+            rows.append([fmt(case["friction"]), "method 3 seat", ", ".join(fmt(v, 3) for v in r["position_mm"]),
+                         f"basin {fmt(r['weight'] * 1e6)} cm^3", "-", "-", "-",
+                         r["outcome"] + (", at rest on the palm" if r["held_on_palm"] else "")])
+    if rows:
+        lines += _table(["mu", "rest", "position (mm)", "weight", "method 3 along the palm (N)", "method 3 into the palm (N)",
+                         "method 3 status", "method 1 released there"], rows)
+        lines += [""]
+    lines += ["Findings:", ""]
+    for case in s["cases"]:
+        lines += [f"- {text}" for text in rest_findings(case)]
     lines += ["", "## 2. Method 2 pull-out force beside method 3 restoring force", "",
               "Method 3's restoring force along a direction d is the largest -F3 . d met on the ray from method 2's "
               "grasp position along d (the method 3 field interpolated on its grid).", ""]  # fmt: skip

@@ -67,6 +67,36 @@ class RestCheck:
         """Method 3's force pressing onto the palm, N."""
         return float(-self.force[2])
 
+    def summary(self) -> dict:
+        """JSON-ready: position mm, weight, force N (None where not computed), status, outcome, held_on_palm."""
+        computed = bool(np.isfinite(self.force).all())
+        return {
+            "position_mm": [float(v) * 1e3 for v in self.position],
+            "weight": float(self.weight),
+            "force_N": [float(v) for v in self.force] if computed else None,
+            "along_palm_N": self.along_palm if computed else None,
+            "into_palm_N": self.into_palm if computed else None,
+            "status": int(self.status),
+            "outcome": self.outcome,
+            "held_on_palm": bool(self.held_on_palm),
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class RestChecks:
+    """Both checks of one case: method 3 at method 1's rests, method 1 at method 3's seats."""
+
+    method1_rests: list[RestCheck]
+    method3_seats: list[RestCheck]
+
+    def summary(self) -> dict:
+        """JSON-ready; ``seats_held``: how many of method 3's seats method 1 holds."""
+        return {
+            "method1_rests": [c.summary() for c in self.method1_rests],
+            "method3_seats": [c.summary() for c in self.method3_seats],
+            "seats_held": int(sum(c.held_on_palm for c in self.method3_seats)),
+        }
+
 
 def method1_rests(final_position: np.ndarray, held_on_palm: np.ndarray, radius: float, count: int) -> list[tuple[np.ndarray, int]]:
     """The ``count`` most common places where method 1's sphere rests on the palm: (position (3,) m, starts) each.
@@ -130,3 +160,15 @@ def method1_at_method3_seats(design, radius: float, region, *, count: int = 5, f
     nan = np.full(3, np.nan)
     return [RestCheck(starts[i], float(rests.basin_volume[k]), nan, -1, OUTCOME_NAMES[int(m1.outcome[i])],
                       bool(m1.held_on_palm[i])) for i, k in enumerate(stable)]
+
+
+def rest_checks(design, radius: float, final_position: np.ndarray, held_on_palm: np.ndarray, region, *,
+                friction: float = 0.0, medium: str = "water", tendon_levels: int = 8, nthread: int = 1,
+                symmetry_break: float = 0.0, rests: int = 6, seats: int = 5) -> RestChecks:
+    """Both checks of one case (module docstring): ``rests`` of method 1's, ``seats`` of ``region``'s (stable goal)."""
+    return RestChecks(
+        method3_at_method1_rests(design, radius, final_position, held_on_palm, count=rests, tendon_levels=tendon_levels,
+                                 nthread=nthread),
+        method1_at_method3_seats(design, radius, region, count=seats, friction=friction, medium=medium, nthread=nthread,
+                                 symmetry_break=symmetry_break),
+    )
