@@ -178,7 +178,10 @@ def test_rest_checks_come_from_method1s_data(report_dir, summary, index, tag):
 
     checks = summary["cases"][index]["rest_checks"]
     direct, _, _ = _case_files(report_dir, tag)
-    expected = method1_rests(direct["final_position"].values, direct["held_on_palm"].values.astype(bool), RADIUS, 6)
+    design = design_from_toml(direct.attrs["design_toml"])
+    on_palm = held_on_palm(direct["outcome"].values, direct["final_position"].values, direct["finger_contact"].values,
+                           RADIUS, design.palm.radius)
+    expected = method1_rests(direct["final_position"].values, on_palm, RADIUS, 6)
     assert [r["weight"] for r in checks["method1_rests"]] == [n for _, n in expected]
     for r, (p, _) in zip(checks["method1_rests"], expected):
         np.testing.assert_allclose(r["position_mm"], p * 1e3)
@@ -189,8 +192,9 @@ def test_rest_checks_come_from_method1s_data(report_dir, summary, index, tag):
     text = (report_dir / "report.md").read_text()
     assert "### Rests checked by the other method" in text
     mu = fmt(summary["cases"][index]["friction"])
-    if checks["method3_seats"]:
-        assert f"mu = {mu}: method 1 released at rest at method 3's {len(checks['method3_seats'])} largest stable seats " \
-               f"holds the sphere at {checks['seats_held']} of them." in text
+    n = len(checks["method3_seats"])
+    if n:
+        what = "largest stable seat" if n == 1 else f"{n} largest stable seats"
+        assert f"mu = {mu}: method 1 released at rest at method 3's {what} holds the sphere at {checks['seats_held']} of {n}." in text
     else:
         assert f"mu = {mu}: method 3's region has no stable seat at the palm to check." in text

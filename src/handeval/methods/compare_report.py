@@ -86,7 +86,8 @@ def region_findings(case: dict) -> list[str]:
 def rest_findings(case: dict) -> list[str]:
     """Findings of the rest checks of one friction case (:mod:`handeval.methods.rest_checks`), from the summary."""
     checks = case.get("rest_checks")
-    mu = fmt(case["friction"])
+    friction = float(case["friction"])
+    mu = fmt(friction)
     if not checks:
         return [f"mu = {mu}: the rests were not checked."]
     out = []
@@ -99,17 +100,24 @@ def rest_findings(case: dict) -> list[str]:
     else:
         share = np.array([r["along_palm_N"] / max(r["into_palm_N"], 1e-12) for r in rests])
         along = [r["along_palm_N"] for r in rests]
-        out.append(
-            f"mu = {mu}: at method 1's {len(rests)} most common rests (the free sphere lies still on the palm) method 3's "
-            f"force along the palm is {fmt(min(along), 2)}–{fmt(max(along), 2)} N, median {share_text(float(np.median(share)))} "
-            "of the force into the palm; a field with an equilibrium where the sphere rests has none (where it is large "
-            "the force depends on how the fingers got there, e.g. fingers that meet while closing).")
+        text = (f"mu = {mu}: at method 1's {len(rests)} most common rests (where the free sphere lies still on the palm) "
+                f"method 3's force along the palm is {fmt(min(along), 2)}–{fmt(max(along), 2)} N, median "
+                f"{share_text(float(np.median(share)))} of the force into the palm")
+        if friction > 0:
+            inside = int(np.sum(share <= friction))
+            text += (f"; it lies inside the friction cone (at most {share_text(friction)}), as a rest with friction needs, "
+                     f"at {inside} of {len(rests)}.")
+        else:
+            text += ("; a frictionless rest has none (where it is large, the force depends on how the fingers got there, "
+                     "e.g. fingers that meet while closing).")
+        out.append(text)
     seats = checks["method3_seats"]
     if not seats:
         out.append(f"mu = {mu}: method 3's region has no stable seat at the palm to check.")
     else:
-        out.append(f"mu = {mu}: method 1 released at rest at method 3's {len(seats)} largest stable seats holds the sphere "
-                   f"at {checks['seats_held']} of them.")
+        what = "largest stable seat" if len(seats) == 1 else f"{len(seats)} largest stable seats"
+        out.append(f"mu = {mu}: method 1 released at rest at method 3's {what} holds the sphere at "
+                   f"{checks['seats_held']} of {len(seats)}.")
     return out
 
 
@@ -315,9 +323,10 @@ def report_markdown(summary: dict) -> str:
     for case in s["cases"]:
         checks = case.get("rest_checks") or {"method1_rests": [], "method3_seats": []}
         for r in checks["method1_rests"]:
+            usable = r["along_palm_N"] is not None and r["status"] <= 2  # a failed point's force is no data
             rows.append([fmt(case["friction"]), "method 1 rest", ", ".join(fmt(v, 3) for v in r["position_mm"]),
-                         f"{fmt(r['weight'])} starts", fmt(r["along_palm_N"]) if r["along_palm_N"] is not None else "-",
-                         fmt(r["into_palm_N"]) if r["into_palm_N"] is not None else "-", STATUS_NAMES[r["status"]], "-"])
+                         f"{fmt(r['weight'])} starts", fmt(r["along_palm_N"]) if usable else "-",
+                         fmt(r["into_palm_N"]) if usable else "-", STATUS_NAMES[r["status"]], "-"])
         for r in checks["method3_seats"]:
             rows.append([fmt(case["friction"]), "method 3 seat", ", ".join(fmt(v, 3) for v in r["position_mm"]),
                          f"basin {fmt(r['weight'] * 1e6)} cm^3", "-", "-", "-",
