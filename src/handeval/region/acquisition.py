@@ -186,7 +186,9 @@ def acquisition_region(
     goal : StableGoal, PalmGoal or (n,) bool array
         :class:`StableGoal` (the default of studies): the goal elements are
         where paths come to a stable rest against the palm, found from the
-        field itself (see :mod:`handeval.region.rests`). :class:`PalmGoal`:
+        field itself (see :mod:`handeval.region.rests`; with ``slide``, a seat
+        narrower than an element ends the paths that enter it, see
+        :mod:`handeval.region.seats`). :class:`PalmGoal`:
         the paper's geometric disc at the palm, acquired by definition. A
         point mask: an element is a goal element when all its vertices are
         goal points.
