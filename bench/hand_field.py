@@ -16,7 +16,10 @@ settling logic), and the ratio
 
 (1 = no overhead beyond stepping; for one model it is points/s x steps/point /
 raw steps/s), over the wall time beside the statics fingers' (they take no
-steps). The same points with the fingers on the MuJoCo finger model
+steps). The engine run and the raw measurements alternate ``--repeats`` times
+(default 3) and the best of each is used, as in bench/force_field.py: on a
+shared host the raw rate measured once beside one run moved by 29k-49k steps/s
+within an hour and decided the printed ratio more than the engine did. The same points with the fingers on the MuJoCo finger model
 (``field_engine="mujoco"``) run in the same run, for the ratio of the two and
 their agreement. The previous engine (``hand_engine="coupled"``: every point
 simulated whole) runs on a random subset in the same run, for the ratio of the
@@ -108,6 +111,8 @@ def main() -> None:
     parser.add_argument("--baseline-points", type=int, default=300, help="points of the previous engine's run")
     parser.add_argument("--reference-points", type=int, default=60, help="points simulated whole rerun at the reference setting")
     parser.add_argument("--memory", action="store_true", help="also trace the memory at 1x and 2x the points")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="engine runs and raw measurements, alternating (the best of each is used; fields are bit-identical)")
     args = parser.parse_args()
     design = handeval.with_layout(handeval.load_design(ROOT / "examples" / "paper_hand.toml"), math.radians(120), 0.07)
     points = hand_points()
@@ -127,25 +132,34 @@ def main() -> None:
         return reports[-1]
 
     hand_module.settle_hand = recorded
-    start, cpu0 = time.perf_counter(), time.process_time()
-    field = handeval.force_field(design, object_radius=RADIUS, points=points, tendon_levels=8, settle=settle)
-    wall, main_cpu = time.perf_counter() - start, time.process_time() - cpu0
-    load = os.getloadavg()[0]
-    hand_module.settle_hand = settle_hand
-    report = reports[-1]
-    ds = field.dataset
-    n = len(points)
-    coupled = ds["coupled"].values.astype(bool)
     hand_model = build_field_model(design, object_radius=RADIUS, engine=FIELD_ENGINE)
     finger_model = build_field_model(design, object_radius=RADIUS, finger=0, engine=FIELD_ENGINE)
-    feasible = (ds["status"].values != 3).all(axis=1)
     tension = design.actuator.force
-    local = handeval.design.layout.finger_transforms(design)[0].inverse().apply(points[feasible])
-    raw_finger = raw_rate(finger_model, local, tension, settle, args.threads)
-    raw_hand = raw_rate(hand_model, points[coupled | feasible], tension, settle, args.threads)
+    n = len(points)
+    # Engine runs and raw measurements alternate, and the best of each is used (as bench/force_field.py does): on a
+    # shared host one raw measurement beside one run decides the ratio more than the engine does.
+    runs, raw_fingers, raw_hands, loads = [], [], [], []
+    for _ in range(max(1, args.repeats)):
+        start, cpu0 = time.perf_counter(), time.process_time()
+        field = handeval.force_field(design, object_radius=RADIUS, points=points, tendon_levels=8, settle=settle)
+        wall, main_cpu = time.perf_counter() - start, time.process_time() - cpu0
+        report = reports[-1]
+        # the exact-statics fingers take no steps: the ratio is that of the MuJoCo part (the wall time beside them)
+        runs.append((wall - (report.finger_seconds if report.finger_engine == "statics" else 0.0), wall, main_cpu, report))
+        loads.append(os.getloadavg()[0])
+        ds = field.dataset
+        coupled = ds["coupled"].values.astype(bool)
+        feasible = (ds["status"].values != 3).all(axis=1)
+        local = handeval.design.layout.finger_transforms(design)[0].inverse().apply(points[feasible])
+        raw_fingers.append(raw_rate(finger_model, local, tension, settle, args.threads))
+        raw_hands.append(raw_rate(hand_model, points[coupled | feasible], tension, settle, args.threads))
+    hand_module.settle_hand = settle_hand
+    mujoco_wall, wall, main_cpu, report = min(runs, key=lambda run: run[0])
+    raw_finger, raw_hand = max(raw_fingers), max(raw_hands)
+    load = max(loads)
     ideal = report.finger_steps / raw_finger + report.hand_steps / raw_hand
-    # the exact-statics fingers take no steps: the ratio is that of the MuJoCo part (the wall time beside them)
-    mujoco_wall = wall - (report.finger_seconds if report.finger_engine == "statics" else 0.0)
+    print(f"{len(runs)} runs: MuJoCo part {', '.join(f'{r[0]:.2f}' for r in runs)} s; raw hand steps/s "
+          f"{', '.join(f'{r:.0f}' for r in raw_hands)}; load averages {', '.join(f'{v:.2f}' for v in loads)} (best of each used)")
     print(f"points: {n} ({feasible.sum()} feasible), 8 levels, in {wall:.2f} s wall, {main_cpu:.2f} s CPU (load average {load:.2f})")
     print(f"points/s: {n / wall:.0f} wall, {n / main_cpu:.0f} per CPU second")
     print(f"fingers settled alone by the {report.finger_engine} engine: {report.finger_seconds:.2f} s wall")
