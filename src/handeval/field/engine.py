@@ -48,7 +48,8 @@ contact between the object (or the palm) and the finger is recorded at every
 step (``max_depth``); a level is not settled while its window holds an object or
 palm contact deeper than :attr:`SettleSettings.penetration_limit`, a
 finger-finger contact deeper than
-:data:`~handeval.field.scheduler.INTERLOCK_LIMITS` times it, or a joint beyond its range by more
+:data:`~handeval.field.scheduler.INTERLOCK_LIMITS` times it at the window's
+last step, or a joint beyond its range by more
 than :data:`~handeval.field.scheduler.LIMIT_EXCESS_TOLERANCE`, and one still
 like that at the step cap is flagged: the stiff contact (or limit) did not
 hold. Two fingers locked inside each other press the object with kilonewtons

@@ -53,7 +53,9 @@ LIMIT_EXCESS_TOLERANCE = 5e-3
 # deeper than this many penetration limits: a full half-thickness of the thinnest finger geom (the limit is half of
 # it). The locked boxes of the box hand at 100 deg / 70 mm, r 20 mm went 11.3-11.8 mm deep (a box is 10 mm thick);
 # a frictional hand chattering at the step cap reaches 2.6 mm between fingers whose object forces are sound (the
-# compare test's paper hand at s 60 mm, r 30 mm), so the object's own limit would discard those.
+# compare test's paper hand at s 60 mm, r 30 mm), so the object's own limit would discard those. It is read at the
+# window's last step: a jam chattering at the step cap passes through deeper finger contacts (more than 5 mm on the
+# study test's cylinder hand at 140 deg / 60 mm, r 40 mm, whose forces are sound), a lock stays there.
 INTERLOCK_LIMITS = 2.0
 
 
@@ -334,7 +336,7 @@ class Scheduler:
             # the window's deepest contact of any two geoms (finger-finger ones too: two fingers locked inside
             # each other can press the object with kilonewtons) and farthest joint beyond its range
             settled_depth = deepest[:, -w:].max(axis=1)
-            interlock = deepest_any_contact(sens[:, -w:], sensors).max(axis=1)
+            interlock = deepest_any_contact(sens[:, -1], sensors)
             window_poses = poses[:, -w:]
             beyond = np.maximum(low - window_poses, window_poses - high).max(axis=(1, 2))
             held = ((settled_depth <= self.limit) & (interlock <= INTERLOCK_LIMITS * self.limit)
