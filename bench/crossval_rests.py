@@ -29,9 +29,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> None:
-    from handeval.methods.crossval import _symmetry_break, load_suite, simulate_case
+    from handeval.methods.compare import SYMMETRY_BREAK
+    from handeval.methods.crossval import load_suite, simulate_case
     from handeval.methods.freebody import with_friction
-    from handeval.methods.rest_checks import method1_at_method3_seats, method3_at_method1_rests
+    from handeval.methods.rest_checks import rest_checks
     from handeval.region import StableGoal, Triangulation, acquisition_region
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -64,17 +65,16 @@ def main() -> None:
             print(f"\n{case.name}: nothing to check (method 1 holds nothing, method 3's region is empty)")
             continue
         print(f"\n{case.name}: method 1 holds {int(held.sum())} starts; method 3 region {region.volume * 1e6:.1f} cm3 (every element, failed starts too)")
-        for check in method3_at_method1_rests(design, case.radius, arrays["final_position"], held, count=args.rests,
-                                              nthread=args.threads):
+        checks = rest_checks(design, case.radius, arrays["final_position"], held, region, friction=case.friction,
+                             nthread=args.threads, symmetry_break=SYMMETRY_BREAK, rests=args.rests, seats=args.seats)
+        for check in checks.method1_rests:
             print(f"  method 1 rest {np.round(check.position * 1e3, 1)} mm ({check.weight:.0f} starts): method 3 "
                   f"{check.along_palm:6.2f} N along the palm, {check.into_palm:6.2f} N into it (status {check.status})")
-        seats = method1_at_method3_seats(design, case.radius, region, count=args.seats, friction=case.friction,
-                                         nthread=args.threads, symmetry_break=_symmetry_break())
-        for check in seats:
+        for check in checks.method3_seats:
             print(f"  method 3 seat {np.round(check.position * 1e3, 1)} mm (basin {check.weight * 1e6:.1f} cm3): "
                   f"method 1 {check.outcome}{', at rest on the palm' if check.held_on_palm else ''}")
-        held_total += sum(c.held_on_palm for c in seats)
-        seats_total += len(seats)
+        held_total += checks.seats_held
+        seats_total += len(checks.method3_seats)
         print(f"  ({time.perf_counter() - t0:.1f} s)")
     print(f"\nmethod 1 holds the sphere released at {held_total} of {seats_total} of method 3's seats")
 

@@ -333,8 +333,9 @@ class Scheduler:
             deepest = deepest_contact(sens, sensors)  # (m, k), m
             depth[ids] = np.maximum(depth[ids], deepest.max(axis=1))
             speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
-            # the window's deepest contact of any two geoms (finger-finger ones too: two fingers locked inside
-            # each other can press the object with kilonewtons) and farthest joint beyond its range
+            # the window's deepest object or palm contact, the last step's deepest contact of any two geoms
+            # (finger-finger ones too: two fingers locked inside each other can press the object with kilonewtons;
+            # INTERLOCK_LIMITS) and the window's farthest joint beyond its range
             settled_depth = deepest[:, -w:].max(axis=1)
             interlock = deepest_any_contact(sens[:, -1], sensors)
             window_poses = poses[:, -w:]

@@ -89,12 +89,17 @@ class RestChecks:
     method1_rests: list[RestCheck]
     method3_seats: list[RestCheck]
 
+    @property
+    def seats_held(self) -> int:
+        """How many of method 3's seats method 1 holds."""
+        return int(sum(c.held_on_palm for c in self.method3_seats))
+
     def summary(self) -> dict:
-        """JSON-ready; ``seats_held``: how many of method 3's seats method 1 holds."""
+        """JSON-ready, with :attr:`seats_held`."""
         return {
             "method1_rests": [c.summary() for c in self.method1_rests],
             "method3_seats": [c.summary() for c in self.method3_seats],
-            "seats_held": int(sum(c.held_on_palm for c in self.method3_seats)),
+            "seats_held": self.seats_held,
         }
 
 
@@ -108,7 +113,7 @@ def method1_rests(final_position: np.ndarray, held_on_palm: np.ndarray, radius: 
     if len(ends) == 0:
         return []
     key = np.round(ends / REST_BIN_M).astype(np.int64)
-    _, first, inverse, counts = np.unique(key, axis=0, return_index=True, return_inverse=True, return_counts=True)
+    _, first, counts = np.unique(key, axis=0, return_index=True, return_counts=True)
     order = np.lexsort((first, -counts))[:count]
     out = []
     for b in order:
@@ -151,7 +156,7 @@ def method1_at_method3_seats(design, radius: float, region, *, count: int = 5, f
     from handeval.methods.direct import OUTCOME_NAMES, direct_test
 
     rests = region.rests
-    stable = [k for k in np.argsort(-rests.basin_volume, kind="stable") if rests.stable[k] and rests.at_palm[k]][:count]
+    stable = [k for k in np.argsort(-rests.basin_volume, kind="stable") if rests.stable[k]][:count]  # stable: at the palm
     if not stable:
         return []
     starts = np.array([[rests.position[k][0], rests.position[k][1], radius + SEAT_LIFT_M] for k in stable])
