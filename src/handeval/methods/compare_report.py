@@ -325,7 +325,7 @@ def report_markdown(summary: dict) -> str:
         for r in checks["method1_rests"]:
             usable = r["along_palm_N"] is not None and r["status"] <= 2  # a failed point's force is no data
             rows.append([fmt(case["friction"]), "method 1 rest", ", ".join(fmt(v, 3) for v in r["position_mm"]),
-                         f"{fmt(r['weight'])} starts", fmt(r["along_palm_N"]) if usable else "-",
+                         f"{fmt(r['weight'])} start{'' if r['weight'] == 1 else 's'}", fmt(r["along_palm_N"]) if usable else "-",
                          fmt(r["into_palm_N"]) if usable else "-", STATUS_NAMES[r["status"]], "-"])
         for r in checks["method3_seats"]:
             rows.append([fmt(case["friction"]), "method 3 seat", ", ".join(fmt(v, 3) for v in r["position_mm"]),
