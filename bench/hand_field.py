@@ -17,9 +17,12 @@ settling logic), and the ratio
 (1 = no overhead beyond stepping; for one model it is points/s x steps/point /
 raw steps/s), over the wall time beside the statics fingers' (they take no
 steps). The engine run and the raw measurements alternate ``--repeats`` times
-(default 3) and the best of each is used, as in bench/force_field.py: on a
+(default 9) and the best of each is used, as in bench/force_field.py: on a
 shared host the raw rate measured once beside one run moved by 29k-49k steps/s
-within an hour and decided the printed ratio more than the engine did. The same points with the fingers on the MuJoCo finger model
+within an hour and decided the printed ratio more than the engine did, and on
+another host 86k-150k steps/s within minutes (with 3 repeats the printed ratio
+of one engine ranged 0.62-0.68 and of the next 0.66-0.74; with 9, 0.66-0.67 and
+0.75-0.77). The same points with the fingers on the MuJoCo finger model
 (``field_engine="mujoco"``) run in the same run, for the ratio of the two and
 their agreement. The previous engine (``hand_engine="coupled"``: every point
 simulated whole) runs on a random subset in the same run, for the ratio of the
@@ -108,10 +111,10 @@ def mirror_index(points: np.ndarray) -> np.ndarray:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=0, help="batch threads (0: every CPU)")
-    parser.add_argument("--baseline-points", type=int, default=300, help="points of the previous engine's run")
-    parser.add_argument("--reference-points", type=int, default=60, help="points simulated whole rerun at the reference setting")
+    parser.add_argument("--baseline-points", type=int, default=300, help="points of the previous engine's run (0: none)")
+    parser.add_argument("--reference-points", type=int, default=60, help="points simulated whole rerun at the reference setting (0: none)")
     parser.add_argument("--memory", action="store_true", help="also trace the memory at 1x and 2x the points")
-    parser.add_argument("--repeats", type=int, default=3,
+    parser.add_argument("--repeats", type=int, default=9,
                         help="engine runs and raw measurements, alternating (the best of each is used; fields are bit-identical)")
     args = parser.parse_args()
     design = handeval.with_layout(handeval.load_design(ROOT / "examples" / "paper_hand.toml"), math.radians(120), 0.07)
@@ -200,31 +203,33 @@ def main() -> None:
     # ... and against the reference setting (half the time step, twice the cap) on a subset
     rng = np.random.default_rng(0)
     whole = np.flatnonzero(coupled)
-    subset = np.sort(rng.choice(whole, min(args.reference_points, len(whole)), replace=False))
-    reference_engine = dataclasses.replace(FIELD_ENGINE, timestep=FIELD_ENGINE.timestep / 2)
-    start = time.perf_counter()
-    ref = handeval.force_field(
-        design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle.replace(max_steps=2 * settle.max_steps),
-        engine=reference_engine,
-    ).dataset
-    a = ds.isel(point=subset)
-    print(f"{len(subset)} points simulated whole against the reference setting (time step / 2, cap x 2; {time.perf_counter() - start:.0f} s),"
-          f" converged in both: {summary(force_difference(a, ref, both(a, ref, 0)))}; contact / no contact disagreements {contact_disagreements(a, ref)}")
+    if args.reference_points > 0 and len(whole):
+        subset = np.sort(rng.choice(whole, min(args.reference_points, len(whole)), replace=False))
+        reference_engine = dataclasses.replace(FIELD_ENGINE, timestep=FIELD_ENGINE.timestep / 2)
+        start = time.perf_counter()
+        ref = handeval.force_field(
+            design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle.replace(max_steps=2 * settle.max_steps),
+            engine=reference_engine,
+        ).dataset
+        a = ds.isel(point=subset)
+        print(f"{len(subset)} points simulated whole against the reference setting (time step / 2, cap x 2; {time.perf_counter() - start:.0f} s),"
+              f" converged in both: {summary(force_difference(a, ref, both(a, ref, 0)))}; contact / no contact disagreements {contact_disagreements(a, ref)}")
     # the previous engine, every point simulated whole, on a random subset of the same points
-    subset = np.sort(rng.choice(n, min(args.baseline_points, n), replace=False))
-    start, cpu = time.perf_counter(), time.process_time()
-    old = handeval.force_field(design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle, hand_engine="coupled").dataset
-    base, base_cpu = time.perf_counter() - start, time.process_time() - cpu
-    start, cpu = time.perf_counter(), time.process_time()
-    handeval.force_field(design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle)
-    new, new_cpu = time.perf_counter() - start, time.process_time() - cpu
-    print(
-        f"same {len(subset)} points: coupled engine {len(subset) / base:.0f} points/s, decomposed {len(subset) / new:.0f} points/s,"
-        f" ratio {base / new:.1f} (CPU time ratio {base_cpu / new_cpu:.1f}; load average {os.getloadavg()[0]:.2f})"
-    )
-    a = ds.isel(point=subset)
-    apart = ~coupled[subset][:, None] & both(a, old, 0)
-    print(f"decomposed points against the coupled engine, converged in both: {summary(force_difference(a, old, apart))}")
+    if args.baseline_points > 0:
+        subset = np.sort(rng.choice(n, min(args.baseline_points, n), replace=False))
+        start, cpu = time.perf_counter(), time.process_time()
+        old = handeval.force_field(design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle, hand_engine="coupled").dataset
+        base, base_cpu = time.perf_counter() - start, time.process_time() - cpu
+        start, cpu = time.perf_counter(), time.process_time()
+        handeval.force_field(design, object_radius=RADIUS, points=points[subset], tendon_levels=8, settle=settle)
+        new, new_cpu = time.perf_counter() - start, time.process_time() - cpu
+        print(
+            f"same {len(subset)} points: coupled engine {len(subset) / base:.0f} points/s, decomposed {len(subset) / new:.0f} points/s,"
+            f" ratio {base / new:.1f} (CPU time ratio {base_cpu / new_cpu:.1f}; load average {os.getloadavg()[0]:.2f})"
+        )
+        a = ds.isel(point=subset)
+        apart = ~coupled[subset][:, None] & both(a, old, 0)
+        print(f"decomposed points against the coupled engine, converged in both: {summary(force_difference(a, old, apart))}")
     if report.finger_engine == "statics":
         # the fingers on the MuJoCo finger model instead (the engine before the statics fingers), same points
         start, cpu = time.perf_counter(), time.process_time()

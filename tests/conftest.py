@@ -18,18 +18,20 @@ import pytest  # noqa: E402
 
 
 def pytest_configure(config):
-    """Under pytest-xdist, compile the exact-statics kernel once, in the controller, before the workers start.
+    """Under pytest-xdist, compile the numba kernels once, in the controller, before the workers start.
 
-    Numba caches the compiled kernel (~40 s CPU) on disk. Without this, on a fresh
+    Numba caches the compiled kernels (the exact statics ~40 s CPU, the MuJoCo engine's ~10 s) on disk. Without this, on a fresh
     checkout every worker, and every subprocess a test starts before the cache
     exists, compiles it again. A run without xdist compiles it at its first use.
     """
     if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
         return
     from handeval import load_design
+    from handeval.field.kernels import prepare_engine_kernels
     from handeval.field.statics_engine import prepare_statics_kernel
 
     prepare_statics_kernel(load_design(EXAMPLES / "paper_hand.toml"))
+    prepare_engine_kernels()
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

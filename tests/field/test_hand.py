@@ -69,7 +69,7 @@ def _touching(model, data, qpos) -> set:
 def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
     """Paper layout at s = 70 mm: free fingers jam at the palm centre, some points are simulated whole.
 
-    Never NaN, bit-identical serial and parallel; at every decomposed point no
+    Never NaN, bit-identical serial and parallel (the free groups' closings included); at every decomposed point no
     two fingers touch at any level's settled pose (MuJoCo's collision on the
     hand) unless both close freely in one jammed group (whose own free closing
     holds that contact).
@@ -81,6 +81,8 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
     # and three points whose fingers meet (on the geoms, not only the bounding capsules): at the first
     # level near the palm, at the second level high above it
     hand = np.vstack([hand, [[0.0, 0.0, 0.06], [0.02, 0.0, 0.12], [0.012, -0.012, 0.045], [0.024, 0.012, 0.069], [-0.024, 0.0, 0.141]]])
+    # and two where one finger holds the object and the other two close freely into each other (two-finger groups)
+    hand = np.vstack([hand, [[-0.048, -0.012, 0.141], [-0.072, 0.0, 0.057]]])
     fields = [
         force_field(design, object_radius=radius, points=hand, tendon_levels=levels, settle=SettleSettings(nthread=t)).dataset
         for t in (1, 2)
@@ -98,6 +100,8 @@ def test_where_fingers_meet_the_hand_is_simulated_whole(paper_design):
     data = mujoco.MjData(model)
     feasible = (ds["status"].values != 3).all(axis=1)
     group = ds["free_group"].values
+    # two or more free groups jam: with two threads their closings ran side by side, bit-identical to one thread
+    assert len(np.unique(group[group > 0])) >= 2
     checked = 0
     for k in np.flatnonzero(~coupled & feasible):
         for level in range(levels):

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from handeval.field.kernels import compiled_entry
+
 # Two states at the start of a call repeat when every joint angle agrees within CYCLE_QPOS_TOL (rad)
 # and every joint speed within CYCLE_QVEL_TOL (rad/s). The orbits measured on the bench hand converge
 # geometrically to their cycle (1e-9 rad at the first repeat, 1e-12 to 1e-15 a few cycles later);
@@ -65,25 +67,7 @@ class CycleWatch:
         of ``ids`` that repeat and, for each, the period in calls (the most
         recent earlier call whose state this is).
         """
-        long = np.flatnonzero(self.recorded[ids] >= MIN_CALLS)
-        if not len(long):
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64)
-        # the first joint angle alone rules out almost every earlier call: a (l, calls) test before the full one
-        first = np.abs(self.key[ids[long], :, 0] - key[long, :1]) <= CYCLE_QPOS_TOL
-        long = long[first.any(axis=1)]
-        if not len(long):
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64)
-        slots = ids[long]
-        diff = np.abs(self.key[slots] - key[long, None, :])  # (l, calls, nkey)
-        close = (diff[:, :, :nq] <= CYCLE_QPOS_TOL).all(axis=2) & (diff[:, :, nq:] <= CYCLE_QVEL_TOL).all(axis=2)
-        # ring position of call c is c % calls; valid entries are the last n calls before the current one
-        now = self.recorded[slots]
-        lag = (now[:, None] - np.arange(self.calls)[None, :]) % self.calls  # lag of each ring position, 0 means `calls`
-        lag = np.where(lag == 0, self.calls, lag)
-        close &= lag <= np.minimum(now, self.calls)[:, None]
-        found = np.flatnonzero(close.any(axis=1))
-        period = np.where(close[found], lag[found], self.calls + 1).min(axis=1)
-        return long[found], period
+        return _repeats(self.key, self.recorded, np.ascontiguousarray(ids, dtype=np.int64), np.ascontiguousarray(key, dtype=float), nq)
 
     def record(self, ids: np.ndarray, key: np.ndarray, state: np.ndarray) -> None:
         """The slots ``ids`` start a call in ``key`` (m, nkey) / ``state`` (m, nstate)."""
@@ -122,3 +106,35 @@ class CycleWatch:
     def state_ahead(self, slot: int, period: int, r: int) -> np.ndarray:
         """The state row the call ``r`` calls from now starts from (periodic)."""
         return self.state[slot, self._ahead(slot, period, r)].copy()
+
+
+@compiled_entry
+def _repeats(ring, recorded, ids, key, nq):
+    """CycleWatch.repeats on the watch's ring ``ring`` (nslot, calls, nkey) and counts ``recorded`` (nslot,)."""
+    calls, nkey = ring.shape[1], ring.shape[2]
+    rows = np.empty(len(ids), dtype=np.intp)
+    period = np.empty(len(ids), dtype=np.int64)
+    found = 0
+    for i in range(len(ids)):
+        slot = ids[i]
+        now = recorded[slot]
+        if now < MIN_CALLS:
+            continue
+        best = calls + 1
+        for c in range(calls):
+            lag = (now - c) % calls  # the lag of ring position c; 0 means `calls`
+            if lag == 0:
+                lag = calls
+            if lag > min(now, calls) or lag >= best:
+                continue
+            same = True
+            for j in range(nkey):
+                if not (abs(ring[slot, c, j] - key[i, j]) <= (CYCLE_QPOS_TOL if j < nq else CYCLE_QVEL_TOL)):
+                    same = False
+                    break
+            if same:
+                best = lag
+        if best <= calls:
+            rows[found], period[found] = i, best
+            found += 1
+    return rows[:found], period[:found]

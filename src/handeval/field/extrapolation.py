@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from handeval.field.kernels import compiled_entry, compiled_helper
 from handeval.field.link_chains import LinkChains
 from handeval.field.sensors import FieldSensors, deepest_contact
 
@@ -57,28 +58,12 @@ def extrapolate(
     """
     if len(ids) == 0 or poses.shape[1] < 4:
         return
-    tail = poses[:, -4:]
-    d = tail[:, 1:] - tail[:, :-1]  # the last three increments, (m, 3, nq)
-    low, high = _RHO_RANGE
-    tiny = 1e-30
-    norms = (d * d).sum(axis=2)  # (m, 3)
-    dots = (d[:, 1:] * d[:, :-1]).sum(axis=2)  # (m, 2): increment 1 with 0, 2 with 1
-    n0, n1, n2 = norms[:, 0], norms[:, 1], norms[:, 2]
-    rho1 = dots[:, 0] / np.maximum(n0, tiny)
-    rho2 = dots[:, 1] / np.maximum(n1, tiny)
-    cos = dots[:, 1] / np.sqrt(np.maximum(n1 * n2, tiny))
-    ok = (
-        (n1 > tiny) & (rho1 > low) & (rho1 < high) & (rho2 > low) & (rho2 < high)
-        & (np.abs(rho1 - rho2) < _RHO_SPREAD) & (cos > _DIRECTION_COS)
-    )
+    ok, jump = _prescreen(np.ascontiguousarray(poses[:, -4:]))
     if not ok.any():
         return
-    rho = rho2[ok]
-    jump = d[ok, 2] * (rho / (1.0 - rho))[:, None]
     final = sens[ok, -1]
     count = final[:, sensors.obj_found]  # the object contacts (the position-stage sensor's count)
     palm = final[:, sensors.palm_found] > 0
-    jump *= np.minimum(1.0, _MAX_JUMP / np.maximum(np.abs(jump).max(axis=1), tiny))[:, None]
     rows, last, centres = ids[ok], poses[ok, -1], centres[ok]
     depth = deepest_contact(final, sensors)
     allowed = _DEPTH_RTOL * np.abs(depth) + _DEPTH_ATOL  # the deepest contact's largest change, m
@@ -102,3 +87,95 @@ def extrapolate(
         qpos[rows[bad]] = last[bad]
         rows, last, jump, centres = rows[bad], last[bad], jump[bad], centres[bad]
         count, palm, depth, allowed = count[bad], palm[bad], depth[bad], allowed[bad]
+
+
+@compiled_helper
+def _numpy_sum(values, n):
+    """The sum of values[:n] as ``np.sum`` adds a contiguous row: pairwise, in blocks of eight (NumPy's pairwise_sum)."""
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += values[i]
+        return total
+    if n <= 128:
+        r0, r1, r2, r3 = values[0], values[1], values[2], values[3]
+        r4, r5, r6, r7 = values[4], values[5], values[6], values[7]
+        i = 8
+        while i < n - n % 8:
+            r0 += values[i]
+            r1 += values[i + 1]
+            r2 += values[i + 2]
+            r3 += values[i + 3]
+            r4 += values[i + 4]
+            r5 += values[i + 5]
+            r6 += values[i + 6]
+            r7 += values[i + 7]
+            i += 8
+        total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            total += values[i]
+            i += 1
+        return total
+    half = n // 2
+    half -= half % 8
+    return _numpy_sum(values, half) + _numpy_sum(values[half:], n - half)
+
+
+@compiled_helper
+def _row_dot(d, a, b, product):
+    """(d[a] * d[b]).sum() as NumPy takes it: the products, then their pairwise sum; ``product`` is scratch (nq,)."""
+    for q in range(d.shape[1]):
+        product[q] = d[a, q] * d[b, q]
+    return _numpy_sum(product, d.shape[1])
+
+
+@compiled_entry
+def _prescreen(tail):
+    """Which simulations creep geometrically, and their capped jumps: ``tail`` (m, 4, nq) the last four poses.
+
+    Returns (m,) bool and (k, nq) the jumps of the k accepted rows, in order
+    (each row's last increment times rho / (1 - rho), scaled down to
+    :data:`_MAX_JUMP` on its largest joint), the values NumPy's array expressions
+    give bit for bit.
+    """
+    m, nq = tail.shape[0], tail.shape[2]
+    low, high = _RHO_RANGE
+    tiny = 1e-30
+    ok = np.zeros(m, dtype=np.bool_)
+    ratio = np.zeros(m)
+    d = np.empty((3, nq))
+    product = np.empty(nq)
+    for i in range(m):
+        for a in range(3):
+            for q in range(nq):
+                d[a, q] = tail[i, a + 1, q] - tail[i, a, q]
+        n0, n1, n2 = _row_dot(d, 0, 0, product), _row_dot(d, 1, 1, product), _row_dot(d, 2, 2, product)
+        dot0, dot1 = _row_dot(d, 1, 0, product), _row_dot(d, 2, 1, product)
+        rho1 = dot0 / (n0 if (n0 >= tiny or n0 != n0) else tiny)
+        rho2 = dot1 / (n1 if (n1 >= tiny or n1 != n1) else tiny)
+        both = n1 * n2
+        cos = dot1 / np.sqrt(both if (both >= tiny or both != both) else tiny)
+        ok[i] = (
+            n1 > tiny and rho1 > low and rho1 < high and rho2 > low and rho2 < high
+            and abs(rho1 - rho2) < _RHO_SPREAD and cos > _DIRECTION_COS
+        )
+        ratio[i] = rho2
+    jumps = np.empty((ok.sum(), nq))
+    row = 0
+    for i in range(m):
+        if not ok[i]:
+            continue
+        rho = ratio[i]
+        factor = rho / (1.0 - rho)
+        largest = 0.0
+        for q in range(nq):
+            jumps[row, q] = (tail[i, 3, q] - tail[i, 2, q]) * factor
+            size = abs(jumps[row, q])
+            largest = size if (q == 0 or size >= largest or size != size) else largest
+        largest = largest if (largest >= tiny or largest != largest) else tiny
+        scale = _MAX_JUMP / largest
+        scale = scale if (scale <= 1.0 or scale != scale) else 1.0
+        for q in range(nq):
+            jumps[row, q] *= scale
+        row += 1
+    return ok, jumps

@@ -50,7 +50,9 @@ chunks of :data:`CHUNK_POINTS`.
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -60,6 +62,7 @@ from mujoco import batch as mjbatch
 
 from handeval.design.layout import finger_transforms
 from handeval.design.types import HandDesign
+from handeval.field.capsule_distance import capsules_within
 from handeval.field.engine import START_OVERLAP_DEPTH, SettleSettings, default_penetration_limit, settle_levels, start_overlaps
 from handeval.field.free_closing import FAR_AWAY, object_capsules
 from handeval.field.hand_mirror import hand_mirror_permutation, mirror_qpos_index, mirror_rows, mirror_wrench
@@ -108,7 +111,6 @@ GROUP_SETTINGS = ("cycle_calls",)
 CHUNK_POINTS = 4096
 
 _FORWARD_SLOTS = 1024  # simulations of the batch that computes the finger geoms' poses
-_DISTANCE_PAIRS = 4096  # pose pairs per block of the capsule distance test (bounds its temporaries, ~1 MB each)
 
 # Worst status first: a level's status is the worst of its fingers'.
 _STATUS_ORDER = (PENETRATED, STEP_CAPPED, CONVERGED, NO_CONTACT)
@@ -239,25 +241,6 @@ def settle_mirrored(
     return out
 
 
-def _segment_distance(p0, d1, q0, d2):
-    """Distance between segments ``p0 + s d1`` and ``q0 + t d2`` (s, t in [0, 1]); arrays (..., 3), m."""
-    r = p0 - q0
-    a = np.maximum((d1 * d1).sum(-1), 1e-300)
-    e = np.maximum((d2 * d2).sum(-1), 1e-300)
-    b = (d1 * d2).sum(-1)
-    c = (d1 * r).sum(-1)
-    f = (d2 * r).sum(-1)
-    denom = a * e - b * b
-    parallel = denom <= 1e-12 * a * e
-    s = np.where(parallel, 0.0, np.clip((b * f - c * e) / np.where(parallel, 1.0, denom), 0.0, 1.0))
-    t = (b * s + f) / e
-    low, high = t < 0.0, t > 1.0
-    t = np.clip(t, 0.0, 1.0)
-    s = np.where(low, np.clip(-c / a, 0.0, 1.0), np.where(high, np.clip((b - c) / a, 0.0, 1.0), s))
-    gap = r + s[..., None] * d1 - t[..., None] * d2
-    return np.sqrt((gap * gap).sum(-1))
-
-
 class _FingerGeometry:
     """The bounding capsules of a finger model's geoms, posed in the hand frame for each finger placement.
 
@@ -356,13 +339,7 @@ def _segments_meet(geometry: _FingerGeometry, first: tuple, second: tuple) -> np
     reach = caps.radius[:, None] + caps.radius[None, :] + FINGER_CLEARANCE  # (G, G)
     (si, di, inv_i), (sk, dk, inv_k) = first, second
     pair, back = np.unique(inv_i.astype(np.int64) * len(sk) + inv_k, return_inverse=True)
-    si, di, sk, dk = si[pair // len(sk)], di[pair // len(sk)], sk[pair % len(sk)], dk[pair % len(sk)]
-    meet = np.zeros(len(si), dtype=bool)
-    for lo in range(0, len(si), _DISTANCE_PAIRS):  # (block, G, G) temporaries
-        part = slice(lo, lo + _DISTANCE_PAIRS)
-        dist = _segment_distance(si[part, :, None], di[part, :, None], sk[part, None, :], dk[part, None, :])
-        meet[part] = (dist < reach[None]).any(axis=(1, 2))
-    return meet[back.reshape(-1)]
+    return capsules_within(si, di, sk, dk, pair // len(sk), pair % len(sk), reach)[back.reshape(-1)]
 
 
 def _near_object(table: _SegmentTable, entries: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
@@ -678,16 +655,24 @@ def _decomposed_chunk(design, geometry, exact, finger_model, positions, tensions
     mask = (jammed.astype(np.int64) << np.arange(nf)[:, None]).sum(axis=0)  # (m,) the jammed fingers of each point
     report.free_group[rows] = mask
     nq = finger_model.nq
-    for value in np.unique(mask[mask > 0]).tolist():
+    values = np.unique(mask[mask > 0]).tolist()
+    # one simulation per group, whose levels every jammed point takes: the caller's settings and the hand's
+    # limit-cycle skip (GROUP_SETTINGS); the new groups' closings run side by side on the settings' threads
+    # (each is one simulation; MuJoCo's stepping and the compiled checks release the GIL)
+    new = [key for key in (tuple(i for i in range(nf) if value >> i & 1) for value in values) if key not in report.groups]
+    group_settings = settings.replace(**{name: getattr(hand_settings, name) for name in GROUP_SETTINGS})
+    threads = min(len(new), settings.nthread or len(os.sched_getaffinity(0)))
+    if threads > 1:
+        with ThreadPoolExecutor(threads) as pool:
+            closings = list(pool.map(lambda key: _free_group_closing(design, key, radius, engine, tensions, group_settings), new))
+    else:
+        closings = [_free_group_closing(design, key, radius, engine, tensions, group_settings) for key in new]
+    for key, closing in zip(new, closings):
+        report.groups[key] = closing
+        report.hand_steps += closing.simulated_steps
+    for value in values:
         group = [i for i in range(nf) if value >> i & 1]
-        key = tuple(group)
-        if key not in report.groups:
-            # one simulation per group, whose levels every jammed point takes: the caller's settings and the
-            # hand's limit-cycle skip (GROUP_SETTINGS)
-            group_settings = settings.replace(**{name: getattr(hand_settings, name) for name in GROUP_SETTINGS})
-            report.groups[key] = _free_group_closing(design, group, radius, engine, tensions, group_settings)
-            report.hand_steps += report.groups[key].simulated_steps
-        closing = report.groups[key]
+        closing = report.groups[tuple(group)]
         members = np.flatnonzero(mask == value)
         for x, i in enumerate(group):
             poses[i][members] = closing.qpos[0, :, x * nq : (x + 1) * nq]

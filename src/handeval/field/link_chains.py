@@ -1,10 +1,18 @@
-"""The planar link chains of the fingers: the pass-through ("tunnelling") check of the engine."""
+"""The planar link chains of the fingers: the pass-through ("tunnelling") check of the engine.
+
+The exact test (:meth:`LinkChains.crossed`) runs after every batch call in which a
+finger moved far enough; it is a compiled loop (numba, ``cache=True``) that goes
+through each simulation's poses once and stops at its first crossing.
+"""
 
 from __future__ import annotations
+
+import math
 
 import mujoco
 import numpy as np
 
+from handeval.field.kernels import compiled_entry
 from handeval.field.sensors import OBJECT_GEOM
 
 
@@ -37,6 +45,16 @@ class LinkChains:
             # joint is farther from it, so a turn of the joint by d moves none by more than d times this
             self.tails.append(np.cumsum(lengths[::-1])[::-1])
             i += 1
+        # the chains as padded arrays for the compiled test: (nf, 3, 3), (nf, 3), (nf, J) int (-1: none), (nf, J), (nf,)
+        width = max((len(f[2]) for f in self.fingers), default=0)
+        nf = len(self.fingers)
+        self.rotations = np.array([f[0] for f in self.fingers]).reshape(nf, 3, 3)
+        self.origins = np.array([f[1] for f in self.fingers]).reshape(nf, 3)
+        self.joint_table = np.full((nf, width), -1, dtype=np.int64)
+        self.length_table, self.tail_table = np.zeros((nf, width)), np.zeros((nf, width))
+        for f, ((_, _, joints, links, _), tails) in enumerate(zip(self.fingers, self.tails)):
+            self.joint_table[f, : len(joints)], self.length_table[f, : len(joints)], self.tail_table[f, : len(joints)] = joints, links, tails
+        self.near = np.array([f[4] for f in self.fingers], dtype=float)
 
     def may_cross(self, jumps: np.ndarray) -> np.ndarray:
         """(n,) bool: a jump of the joints by ``jumps`` (n, nq) rad could move a link point by the object's radius.
@@ -63,35 +81,77 @@ class LinkChains:
 
     def _moves(self, turns: np.ndarray) -> np.ndarray:
         """(n,) the farthest any link point can move for joint turns ``turns`` (n, nq) >= 0 rad, m (largest over fingers)."""
-        out = np.zeros(len(turns))
-        for (_, _, adr, _, _), tails in zip(self.fingers, self.tails):
-            out = np.maximum(out, turns[:, adr] @ tails)
-        return out
+        return _moves(np.ascontiguousarray(turns, dtype=float), self.joint_table, self.tail_table)
 
     def crossed(self, centres: np.ndarray, before: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """(n,) bool: some link swept across the object's centre during these steps.
 
         ``centres`` (n, 3) m; ``before`` (n, nq) the poses before the steps;
-        ``poses`` (n, k, nq) the poses after each step.
+        ``poses`` (n, k, nq) the poses after each step. A link (a segment from
+        one joint to the next, in its finger's plane) sweeps across a centre when
+        the centre changes sides of the link's line between two consecutive poses
+        while its projection lies on the link at both; only centres within reach
+        of the chain (in its plane, and nearer than the sphere's radius plus the
+        phalanx's half-width to the plane) are tested.
         """
-        out = np.zeros(len(centres), dtype=bool)
-        for rotation, origin, adr, lengths, near in self.fingers:
-            local = (centres - origin) @ rotation  # finger frame
-            # a link sweeps across a centre only through it: within the chain's length of the base
-            reach = lengths.sum() * (1 + 1e-9)
-            close = (np.abs(local[:, 1]) < near) & (local[:, 0] ** 2 + local[:, 2] ** 2 <= reach * reach)
-            if not close.any():
+        return _crossed(
+            np.ascontiguousarray(centres, dtype=float), np.ascontiguousarray(before, dtype=float),
+            np.ascontiguousarray(poses, dtype=float), self.rotations, self.origins, self.joint_table, self.length_table, self.near,
+        )
+
+
+@compiled_entry
+def _moves(turns, adr, tails):
+    out = np.zeros(turns.shape[0])
+    for i in range(turns.shape[0]):
+        for f in range(adr.shape[0]):
+            moved = 0.0
+            for j in range(adr.shape[1]):
+                if adr[f, j] >= 0:
+                    moved += turns[i, adr[f, j]] * tails[f, j]
+            out[i] = moved if (moved >= out[i] or moved != moved) else out[i]
+    return out
+
+
+@compiled_entry
+def _crossed(centres, before, poses, rotations, origins, adr, lengths, near):
+    n, k = poses.shape[0], poses.shape[1]
+    out = np.zeros(n, dtype=np.bool_)
+    side_before = np.empty(adr.shape[1])
+    inside_before = np.empty(adr.shape[1], dtype=np.bool_)
+    for f in range(adr.shape[0]):
+        links = 0
+        total = 0.0
+        for j in range(adr.shape[1]):
+            if adr[f, j] >= 0:
+                links += 1
+                total += lengths[f, j]
+        reach = total * (1 + 1e-9)  # a link sweeps across a centre only through it: within the chain's length of its base
+        for i in range(n):
+            if out[i]:
                 continue
-            rows = np.flatnonzero(close)
-            q = np.concatenate([before[rows][:, None, adr], poses[rows][:, :, adr]], axis=1)  # (m, k+1, nj)
-            theta = np.cumsum(q, axis=2)
-            dx, dz = np.sin(theta), np.cos(theta)  # each link's direction in (x, z), by component
-            sx, sz = dx * lengths, dz * lengths
-            rx = local[rows, 0, None, None] - (np.cumsum(sx, axis=2) - sx)  # centre relative to each link's start
-            rz = local[rows, 2, None, None] - (np.cumsum(sz, axis=2) - sz)
-            side = dx * rz - dz * rx
-            along = (dx * rx + dz * rz) / lengths
-            inside = (along >= 0.0) & (along <= 1.0)
-            flip = (np.sign(side[:, 1:]) * np.sign(side[:, :-1]) < 0) & inside[:, 1:] & inside[:, :-1]
-            out[rows] |= flip.any(axis=(1, 2))
-        return out
+            rel0, rel1, rel2 = centres[i, 0] - origins[f, 0], centres[i, 1] - origins[f, 1], centres[i, 2] - origins[f, 2]
+            lx = rel0 * rotations[f, 0, 0] + rel1 * rotations[f, 1, 0] + rel2 * rotations[f, 2, 0]  # the finger frame
+            ly = rel0 * rotations[f, 0, 1] + rel1 * rotations[f, 1, 1] + rel2 * rotations[f, 2, 1]
+            lz = rel0 * rotations[f, 0, 2] + rel1 * rotations[f, 1, 2] + rel2 * rotations[f, 2, 2]
+            if not (abs(ly) < near[f] and lx * lx + lz * lz <= reach * reach):
+                continue
+            for step in range(k + 1):
+                theta, x, z = 0.0, 0.0, 0.0  # the link's start in (x, z)
+                for j in range(links):
+                    theta += before[i, adr[f, j]] if step == 0 else poses[i, step - 1, adr[f, j]]
+                    dx, dz = math.sin(theta), math.cos(theta)  # the link's direction
+                    rx, rz = lx - x, lz - z  # the centre relative to the link's start
+                    side = dx * rz - dz * rx
+                    along = (dx * rx + dz * rz) / lengths[f, j]
+                    inside = along >= 0.0 and along <= 1.0
+                    if step > 0 and inside and inside_before[j] and (
+                        (side > 0.0 and side_before[j] < 0.0) or (side < 0.0 and side_before[j] > 0.0)
+                    ):
+                        out[i] = True
+                    side_before[j], inside_before[j] = side, inside
+                    x += dx * lengths[f, j]
+                    z += dz * lengths[f, j]
+                if out[i]:
+                    break
+    return out

@@ -8,11 +8,12 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from handeval.field.call_checks import CallChecks
 from handeval.field.cycles import CycleWatch
 from handeval.field.extrapolation import extrapolate
 from handeval.field.free_closing import FAR_AWAY, REJOIN_TOLERANCE, TracedCall, divergent_calls
 from handeval.field.link_chains import LinkChains
-from handeval.field.sensors import OBJECT_GEOM, FieldSensors, deepest_any_contact, deepest_contact
+from handeval.field.sensors import OBJECT_GEOM, FieldSensors
 from handeval.field.settle_result import CONVERGED, NO_CONTACT, PENETRATED, STEP_CAPPED, SettleResult
 from handeval.field.settle_settings import SettleSettings
 
@@ -243,8 +244,8 @@ class Scheduler:
         model, settings = self.model, self.settings
         sensors, chains = FieldSensors(model), LinkChains(model)
         mocap = int(model.body_mocapid[model.body("object").id])
-        low, high = joint_ranges(model)
         k, w = settings.steps_per_call, settings.window
+        checks = CallChecks(sensors, chains, *joint_ranges(model), w)
         nslot = max(1, min(settings.batch_size, len(main_points) + len(self.follow_ups)))
         # one simulation (a free closing, a free group's) gains nothing from threads but their hand-offs
         batch = mjbatch.Batch(model, nsim=nslot, nthread=1 if nslot == 1 else settings.nthread)
@@ -327,33 +328,26 @@ class Scheduler:
             if trace is not None:
                 call.poses = poses[0].copy()
             steps[ids] += k
-            untouched_call = (sens[:, :, sensors.count] == 0).all(axis=1)  # nothing touched the object during the call
+            # nothing touched the object during the call; the deepest object or palm contact over the call and
+            # over the window; the last step's deepest contact of any two geoms (finger-finger ones too: two
+            # fingers locked inside each other can press the object with kilonewtons; INTERLOCK_LIMITS); the
+            # window's fastest joint and farthest joint beyond its range; the net force's drift over the window
+            # and its size (one compiled pass: handeval.field.call_checks)
+            untouched_call, call_depth, settled_depth, interlock, speed, beyond, drift, size, sweeping = checks.summary(
+                sens, out["qvel"], poses, before
+            )
             if watch is not None:
                 watch.mark(ids, untouched_call)
-            deepest = deepest_contact(sens, sensors)  # (m, k), m
-            depth[ids] = np.maximum(depth[ids], deepest.max(axis=1))
-            speed = np.abs(out["qvel"][:, -w:]).max(axis=(1, 2))
-            # the window's deepest object or palm contact, the last step's deepest contact of any two geoms
-            # (finger-finger ones too: two fingers locked inside each other can press the object with kilonewtons;
-            # INTERLOCK_LIMITS) and the window's farthest joint beyond its range
-            settled_depth = deepest[:, -w:].max(axis=1)
-            interlock = deepest_any_contact(sens[:, -1], sensors)
-            window_poses = poses[:, -w:]
-            beyond = np.maximum(low - window_poses, window_poses - high).max(axis=(1, 2))
+            depth[ids] = np.maximum(depth[ids], call_depth)
             held = ((settled_depth <= self.limit) & (interlock <= INTERLOCK_LIMITS * self.limit)
                     & (beyond <= LIMIT_EXCESS_TOLERANCE))
             # a MuJoCo warning (bad qacc, a full contact buffer, ...): the simulation went unstable and
             # stopped stepping (MuJoCo resets it); it is a failed simulation, like a penetration
             unstable = batch.warning[ids, :, 1].sum(axis=1) > warnings[ids]
             crossed = np.zeros(len(ids), dtype=bool)
-            sweeping = chains.may_sweep(before, poses)
             if sweeping.any():
                 crossed[sweeping] = chains.crossed(self.positions[p[sweeping]], before[sweeping], poses[sweeping])
             crossed |= unstable
-            window_force = sens[:, -w:, sensors.force]
-            change, last = window_force[:, -1] - window_force[:, 0], window_force[:, -1]
-            drift = np.sqrt(change[:, 0] ** 2 + change[:, 1] ** 2 + change[:, 2] ** 2)  # norms, summed as np.linalg.norm does
-            size = np.sqrt(last[:, 0] ** 2 + last[:, 1] ** 2 + last[:, 2] ** 2)
             steady = drift <= settings.force_tolerance * size + 1e-9
             settled = (speed < settings.velocity_tolerance) & steady & held & ~crossed
             at_cap = steps[ids] >= cap[ids]

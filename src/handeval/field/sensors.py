@@ -78,8 +78,3 @@ def deepest_contact(sens: np.ndarray, sensors: "FieldSensors") -> np.ndarray:
     obj = np.where(sens[..., sensors.obj_found] > 0, -sens[..., sensors.obj_dist], 0.0)
     palm = np.where(sens[..., sensors.palm_found] > 0, -sens[..., sensors.palm_dist], 0.0)
     return np.maximum(obj, palm)
-
-
-def deepest_any_contact(sens: np.ndarray, sensors: "FieldSensors") -> np.ndarray:
-    """(...,) deepest contact of any two geoms, finger-finger included (positive = penetration), m, from sensor rows (..., nsensordata)."""
-    return np.where(sens[..., sensors.any_found] > 0, -sens[..., sensors.any_dist], 0.0)

@@ -273,6 +273,7 @@ def _whole_hand_at(evaluator: Evaluator, design: HandDesign, radius: float,
                    indices: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """The whole-hand field at ``evaluator.hand_points[indices]``: force (k, 3) N and validity (k,); None if a task
     failed. Chunks of :data:`WHOLE_HAND_CHUNK` points, study tasks keyed by their content."""
+    from handeval.field.kernels import prepare_engine_kernels
     from handeval.study.hashing import cache_key
     from handeval.study.stage import Task
 
@@ -284,7 +285,7 @@ def _whole_hand_at(evaluator: Evaluator, design: HandDesign, radius: float,
         chunk = np.ascontiguousarray(points[indices[start : start + WHOLE_HAND_CHUNK]])
         key = cache_key("optimize-whole-hand", code=SOURCE, design=toml, radius=radius, points=chunk, levels=levels)
         tasks.append(Task(key, whole_hand_chunk, (toml, radius, chunk, levels), points=len(chunk),
-                          label=f"whole hand r={radius * 1e3:g} mm"))
+                          label=f"whole hand r={radius * 1e3:g} mm", prepare=prepare_engine_kernels))
     results = evaluator.session.run(f"whole-hand field r={radius * 1e3:g} mm", tasks)
     if any(r is None for r in results):
         return None

@@ -117,6 +117,7 @@ def field_chunk_tasks(
     from handeval.design.errors import DesignError
     from handeval.field import FIELD_ENGINE, SettleSettings, tension_levels
     from handeval.field.api import _points
+    from handeval.field.kernels import prepare_engine_kernels
     from handeval.field.statics_engine import STATICS, prepare_statics_kernel, resolve_field_engine
 
     if not (isinstance(chunk_points, int) and chunk_points >= 1):
@@ -128,8 +129,8 @@ def field_chunk_tasks(
     levels = np.asarray(tension_levels(design, tendon_levels), dtype=float)
     engine = engine or FIELD_ENGINE
     settle = dataclasses.replace(settle or SettleSettings(), nthread=0, batch_size=SettleSettings().batch_size)
-    # the statics kernel compiles (or loads) once in the caller, not in each worker that starts before its cache exists
-    prepare = functools.partial(prepare_statics_kernel, part) if used == STATICS else None
+    # the engine's numba kernels compile (or load) once in the caller, not in each worker that starts before its cache exists
+    prepare = functools.partial(prepare_statics_kernel, part) if used == STATICS else prepare_engine_kernels
     tasks = []
     for start in range(0, len(positions), chunk_points):
         chunk = FieldChunk(
