@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from handeval.region.points import scattered_points as scattered_points
     from handeval.region.sectors import SectorVolumes as SectorVolumes
     from handeval.region.sectors import sector_volumes as sector_volumes
+    from handeval.region.resample import covered_elements as covered_elements
 
 _EXPORTS = {
     "SINK_RTOL": "handeval.region.acquisition",
@@ -46,6 +47,7 @@ _EXPORTS = {
     "scattered_points": "handeval.region.points",
     "SectorVolumes": "handeval.region.sectors",
     "sector_volumes": "handeval.region.sectors",
+    "covered_elements": "handeval.region.resample",
 }
 __all__ = list(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
