@@ -39,10 +39,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2, help="MuJoCo batch threads")
     args = parser.parse_args()
 
-    from handeval.design.errors import DesignError
     from handeval.design.units import parse_scalar
     from handeval.methods.compare import region_comparison, region_overlap
-    from handeval.methods.crossval import load_suite, simulate_case
+    from handeval.methods.crossval import load_suite, simulate_case, stored_case
     from handeval.region import Triangulation, acquisition_region, covered_elements, goal_for
 
     grid, cases = load_suite(args.suite)
@@ -54,12 +53,7 @@ def main() -> None:
     for i, case in enumerate(cases):
         if case.friction > 0 and not args.all:
             continue
-        dump = Path(args.reuse) / f"case-{i}.npz"
-        if not dump.exists():
-            raise DesignError("--reuse", str(dump), "a dump of bench/crossval.py --dump for every case")
-        with np.load(dump) as stored:
-            arrays = {k: stored[k] for k in stored.files}
-        arrays, _ = simulate_case(case, grid, modes=("water",), reuse=arrays, nthread=args.threads)  # checks the key
+        arrays = stored_case(case, grid, args.reuse, i, nthread=args.threads)
         points, tri = arrays["points"], Triangulation(arrays["points"])
         coarse = region_comparison(case.design, case.radius, points, arrays["outcome"], arrays["force"][:, -1],
                                    arrays["valid"][:, -1], triangulation=tri, goal="stable", friction=case.friction,

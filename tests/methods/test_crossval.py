@@ -130,6 +130,37 @@ def test_a_dump_is_reused_only_for_its_own_case(suite, tiny_results, tiny_dump):
         run_case(other, TINY, reuse=tiny_dump)
 
 
+def test_another_release_seed_is_another_simulation(suite, tiny_results, tiny_dump):
+    """Method 1 released with another seed (bench/crossval_repeat.py) starts 0.2 mm off its nodes in other directions:
+    a key of its own (the seed-0 dump is refused for it), method 3 left out when asked, and other paths."""
+    from handeval.methods.crossval import case_key, simulate_case
+
+    _, cases = suite
+    case = cases[DUMPED]
+    assert case_key(case, TINY, 1) != case_key(case, TINY) == case_key(case, TINY, 0)
+    with np.load(tiny_dump) as stored:
+        seed0 = {k: stored[k] for k in stored.files}
+    with pytest.raises(DesignError, match="reuse"):
+        simulate_case(case, TINY, reuse=seed0, release_seed=1)
+    seed1, seconds = simulate_case(case, TINY, release_seed=1, method3=False)
+    assert "force" not in seed1 and "method3" not in seconds and str(seed1["key"]) == case_key(case, TINY, 1)
+    assert seed1["outcome"].shape == seed0["outcome"].shape
+    assert not np.array_equal(seed1["final_position"], seed0["final_position"])  # released elsewhere: other paths
+
+
+def test_a_stored_case_is_read_back_or_refused(suite, tiny_results, tiny_dump, tmp_path):
+    """crossval.stored_case (the bench scripts that read a suite's dump): the dump's arrays, nothing simulated; a
+    missing file is an error naming reuse."""
+    from handeval.methods.crossval import stored_case
+
+    _, cases = suite
+    arrays = stored_case(cases[DUMPED], TINY, tiny_dump.parent, DUMPED)
+    with np.load(tiny_dump) as stored:
+        assert np.array_equal(arrays["force"], stored["force"]) and np.array_equal(arrays["outcome"], stored["outcome"])
+    with pytest.raises(DesignError, match="reuse"):
+        stored_case(cases[DUMPED], TINY, tmp_path, DUMPED)
+
+
 def test_the_mirror_maps_every_start_to_a_simulated_image():
     """Only y >= 0 is simulated for a symmetric layout; every other start is the image of a simulated one."""
     from handeval.methods.crossval import _mirror_index, suite_points

@@ -217,15 +217,16 @@ METHOD1_MODES = ("water", "quasi-static")
 _METHOD1_KEYS = ("outcome", "held_on_palm", "final_position")
 
 
-def case_key(case: CrossvalCase, grid: SuiteGrid) -> str:
-    """What a case's simulations depend on (the design, sphere, friction and grid), as one string.
+def case_key(case: CrossvalCase, grid: SuiteGrid, release_seed: int = 0) -> str:
+    """What a case's simulations depend on (the design, sphere, friction, grid and method 1's release), as one string.
 
     A dump is reused for a case only when its key is this one.
     """
     from handeval.design.toml_format import design_to_toml
 
-    return "|".join((design_to_toml(case.design), repr(case.radius), repr(case.friction),
-                     repr(dataclasses.astuple(grid)), repr(TENDON_LEVELS), repr(_symmetry_break())))
+    parts = (design_to_toml(case.design), repr(case.radius), repr(case.friction), repr(dataclasses.astuple(grid)),
+             repr(TENDON_LEVELS), repr(_symmetry_break()))
+    return "|".join(parts + ((f"release seed {release_seed}",) if release_seed else ()))
 
 
 def _symmetry_break() -> float:
@@ -235,8 +236,8 @@ def _symmetry_break() -> float:
 
 
 def simulate_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
-                  modes: tuple[str, ...] = ("water",), reuse: "dict[str, np.ndarray] | None" = None
-                  ) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+                  modes: tuple[str, ...] = ("water",), reuse: "dict[str, np.ndarray] | None" = None,
+                  release_seed: int = 0, method3: bool = True) -> tuple[dict[str, np.ndarray], dict[str, float]]:
     """A case's simulated arrays, and the seconds each simulation took.
 
     Arrays (n starts): ``points`` (n, 3) m; per method 1 mode in ``modes``
@@ -248,6 +249,10 @@ def simulate_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int
     ``reuse``: arrays of an earlier run (a dump). When its ``key`` is this
     case's, what it holds is kept and only what is missing is simulated; an
     array set of another case is an error, never silently reused.
+    ``release_seed``: the seed of the directions in which method 1's starts are
+    released off the grid (:data:`~handeval.methods.compare.SYMMETRY_BREAK`
+    away; part of the key when not 0): another seed is the same test released
+    a fraction of a millimetre elsewhere. ``method3``: False leaves method 3 out.
     """
     from handeval.field import force_field
     from handeval.field.engine import SettleSettings
@@ -257,7 +262,7 @@ def simulate_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int
     for mode in modes:
         if mode not in METHOD1_MODES:
             raise DesignError("modes", mode, f"one of {', '.join(METHOD1_MODES)}")
-    key = case_key(case, grid)
+    key = case_key(case, grid, release_seed)
     arrays: dict[str, np.ndarray] = {}
     if reuse is not None:
         if str(reuse.get("key", "")) != key:
@@ -275,12 +280,13 @@ def simulate_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int
             continue
         t0 = time.perf_counter()
         m1 = direct_test(hand, object_radius=case.radius, starts=sim_points, friction=case.friction, medium=medium,
-                         run=run, nthread=nthread, symmetry_break=_symmetry_break(), quasi_static=mode == "quasi-static")
+                         run=run, nthread=nthread, symmetry_break=_symmetry_break(), seed=release_seed,
+                         quasi_static=mode == "quasi-static")
         seconds["method1" if mode == "water" else "method1_quasi_static"] = time.perf_counter() - t0
         arrays[prefix + "outcome"] = m1.outcome[index]
         arrays[prefix + "held_on_palm"] = m1.held_on_palm[index]
         arrays[prefix + "final_position"] = m1.final_position[index] * flip
-    if "force" not in arrays:
+    if method3 and "force" not in arrays:
         t0 = time.perf_counter()
         settle = dataclasses.replace(SettleSettings(), nthread=nthread)
         m3 = force_field(hand, object_radius=case.radius, points=sim_points, tendon_levels=TENDON_LEVELS, settle=settle)
@@ -350,6 +356,21 @@ def case_readings(case: CrossvalCase, grid: SuiteGrid, arrays: dict[str, np.ndar
                 "nothing_to_compare": bool(overlap["method1_volume"] == 0 and overlap["method3_volume"] == 0),
             }
     return out
+
+
+def stored_case(case: CrossvalCase, grid: SuiteGrid, folder: "str | Path", index: int, *, nthread: int = 1
+                ) -> dict[str, np.ndarray]:
+    """The arrays of case ``index`` of an earlier ``bench/crossval.py --dump`` in ``folder`` (``case-<index>.npz``).
+
+    A missing file is an error (``DesignError`` naming ``reuse``), and so is a file of another case
+    (:func:`simulate_case`'s key check); what the file lacks of method 1 in water and method 3 is simulated.
+    """
+    path = Path(folder) / f"case-{index}.npz"
+    if not path.exists():
+        raise DesignError("reuse", str(path), "a dump of bench/crossval.py --dump for this case")
+    with np.load(path) as stored:
+        arrays = {k: stored[k] for k in stored.files}
+    return simulate_case(case, grid, reuse=arrays, nthread=nthread)[0]
 
 
 def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
