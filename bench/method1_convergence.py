@@ -2,7 +2,7 @@
 
 Usage::
 
-    python bench/method1_convergence.py            # two designs, starts on a 10 mm grid near the palm (y >= 0)
+    python bench/method1_convergence.py            # three cases, starts on a 10 mm grid near the palm (y >= 0)
 
 For each design it runs the same starts with: the default (1 ms step, 1 s ramp, water), half the
 step (0.5 ms), a ramp twice as slow (2 s, 12 s to settle), and the quasi-static mode (viscous
@@ -32,6 +32,8 @@ def main() -> None:
     cases = [
         ("cylinder 120 deg / 70 mm, r 50, mu 0", "paper_hand.toml", 0.05, 0.0),
         ("box 120 deg / 70 mm, r 40, mu 0.5", "paper_hand_box.toml", 0.04, 0.5),
+        # frictionless and held at the palm from many starts (the first case ejects every start it touches)
+        ("cylinder 120 deg / 70 mm, r 20, mu 0", "paper_hand.toml", 0.02, 0.0),
     ]
     grid = SuiteGrid(spacing=0.01, half_width=0.04, height=0.04)
     print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} CPUs, {time.strftime('%Y-%m-%d %H:%M')}, "
