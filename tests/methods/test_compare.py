@@ -119,7 +119,8 @@ def test_superposition_numbers_match_data_files(report_dir, summary):
 
 @pytest.mark.parametrize(
     "args, field",
-    [(["--resolution", "huge"], "resolution"), (["--radius", "-3mm"], "--radius"), (["--medium", "honey"], "medium")],
+    [(["--resolution", "huge"], "resolution"), (["--radius", "-3mm"], "--radius"), (["--medium", "honey"], "medium"),
+     (["--method1", "fast"], "--method1")],
 )
 def test_compare_bad_input_is_one_line_exit_2(tmp_path, examples_dir, capsys, args, field):
     out = tmp_path / "out"
@@ -198,3 +199,33 @@ def test_rest_checks_come_from_method1s_data(report_dir, summary, index, tag):
         assert f"mu = {mu}: method 1 released at rest at method 3's {what} holds the sphere at {checks['seats_held']} of {n}." in text
     else:
         assert f"mu = {mu}: method 3's region has no stable seat at the palm to check." in text
+
+
+def test_method1_in_its_quasi_static_mode_is_the_reference_when_asked(tmp_path, examples_dir, report_dir, summary):
+    """`--method1 quasi-static`: method 1's outcomes are direct_test(..., quasi_static=True)'s at the same starts (its
+    own slow ramp, not the resolution's), the report and summary name the mode, and method 3's field is unchanged."""
+    from handeval.methods.compare import SYMMETRY_BREAK
+    from handeval.methods.direct import direct_test
+    from handeval.methods.freebody import with_friction
+
+    text = (examples_dir / "paper_hand.toml").read_text().replace('spacing = "30 mm"', 'spacing = "60 mm"')
+    design_file = tmp_path / "wide.toml"
+    design_file.write_text(text)
+    out = tmp_path / "report"
+    assert run_app(["compare", str(design_file), "--radius", "30mm", "--resolution", "test", "--method1", "quasi-static",
+                    "-o", str(out), "--quiet"]) == 0
+    quasi = json.loads((out / "summary.json").read_text())
+    assert quasi["method1_mode"] == "quasi-static" and summary["method1_mode"] == "water"
+    assert "quasi-static mode" in (out / "report.md").read_text()
+    for index, tag in ((0, "mu0"), (1, "mu0.5")):
+        mu = float(quasi["cases"][index]["friction"])
+        direct, field, _ = _case_files(out, tag)
+        design = design_from_toml(direct.attrs["design_toml"])
+        again = direct_test(with_friction(design, mu), object_radius=RADIUS, starts=direct["starts"].values, friction=mu,
+                            symmetry_break=SYMMETRY_BREAK, quasi_static=True)
+        assert np.array_equal(direct["outcome"].values, again.outcome), tag
+        water, _, _ = _case_files(report_dir, tag)
+        moved = (direct["final_position"].values != water["final_position"].values).any()
+        assert moved, tag  # another loading path: the free sphere ends elsewhere
+        water_field = load_field(report_dir / "data" / f"method3_{tag}.nc")
+        assert np.array_equal(field.dataset["force"].values, water_field.dataset["force"].values), tag

@@ -20,6 +20,8 @@ def compare_command(
     friction: float = typer.Option(0.5, "--friction", help="Coulomb coefficient of the second case (the first is frictionless)."),
     medium: str = typer.Option("water", "--medium", help="Methods 1 and 2: water, water-gravity, air, air-no-gravity."),
     goal: str = typer.Option("stable", "--goal", help="Method 3's goal: stable (default) or paper (the paper's disc)."),
+    method1: str = typer.Option("water", "--method1", help="Method 1's loading path, the reference: water (default) or "
+                                "quasi-static (viscous medium, 4 s ramp: the limit method 3 describes)."),
     quiet: bool = opt.QUIET,
 ) -> None:
     """Compare methods 1, 2 and 3 on DESIGN_FILE and write a report (report.md, PNG figures, report.html) to -o."""
@@ -36,6 +38,7 @@ def compare_command(
     if medium not in MEDIA:
         raise DesignError("--medium", medium, f"one of {', '.join(MEDIA)}")
     opt.check_choice("--goal", goal, opt.GOALS)
+    opt.check_choice("--method1", method1, opt.METHOD1_MODES)
     opt.check_choice("--resolution", resolution, opt.COMPARE_RESOLUTIONS)
     from handeval.methods.compare import compare_methods, resolve_resolution
 
@@ -47,7 +50,7 @@ def compare_command(
     design = load_design(design_file)
     comparison = compare_methods(
         design, object_radius=object_radius, resolution=res, friction=friction, medium=medium, goal=goal,
-        progress=None if quiet else (lambda line: typer.echo(line, err=True)),
+        method1_mode=method1, progress=None if quiet else (lambda line: typer.echo(line, err=True)),
     )  # fmt: skip
     folder = output_path(output, folder=True)
     path = write_report(comparison, folder)

@@ -38,6 +38,7 @@ def session_options(workers: int | None, scheduler: str | None, cluster: Path | 
 PAPER_RESOLUTIONS = ("test", "quick", "fine")  # handeval.analysis.paper.RESOLUTIONS
 COMPARE_RESOLUTIONS = ("test", "quick", "full")  # handeval.methods.compare.RESOLUTIONS
 GOALS = ("stable", "paper")  # handeval.region.GOAL_NAMES
+METHOD1_MODES = ("water", "quasi-static")  # handeval.methods.crossval.METHOD1_MODES
 WHOLE_HAND_MODES = ("best", "flagged", "off")  # handeval.study.whole_hand.WHOLE_HAND_MODES
 
 

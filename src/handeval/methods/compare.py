@@ -426,6 +426,7 @@ class Comparison:
     superposition: SuperpositionError
     fingers_touch_at_rest: bool
     seconds: dict
+    method1_mode: str = "water"  # handeval.methods.crossval.METHOD1_MODES: the direct test's loading path
 
     def summary(self) -> dict:
         """All the numbers of the report, JSON-ready (volumes cm^3, forces N, lengths mm)."""
@@ -434,6 +435,7 @@ class Comparison:
             "object_radius_mm": self.object_radius * 1e3,
             "resolution": self.resolution.name,
             "medium": self.medium,
+            "method1_mode": self.method1_mode,
             "goal": self.cases[0].regions.goal if self.cases else "stable",
             "points": int(len(self.points)),
             "spacing_mm": self.resolution.spacing * 1e3,
@@ -524,6 +526,7 @@ def compare_methods(
     friction: float = 0.5,
     medium: str = "water",
     goal: str = "stable",
+    method1_mode: str = "water",
     progress: Callable[[str], None] | None = None,
 ) -> Comparison:
     """Run methods 1, 2 and 3 on ``design`` and compare them (see the module docstring).
@@ -542,6 +545,11 @@ def compare_methods(
     goal : str
         Method 3's goal ("stable" or "paper", :func:`handeval.region.goal_for`); the
         comparison under every goal is computed as well (``regions_by_goal``).
+    method1_mode : str
+        Method 1's loading path, the reference: ``"water"`` (the resolution's ramp in
+        ``medium``) or ``"quasi-static"`` (``direct_test(..., quasi_static=True)``: a
+        viscous medium and a 4 s ramp, the limit method 3 describes; also for the
+        rest checks' releases at method 3's seats). Method 2 keeps ``medium``.
     progress : callable or None
         Called with a line of text as each stage starts.
     """
@@ -559,6 +567,11 @@ def compare_methods(
 
     if goal not in GOAL_NAMES:
         raise DesignError("goal", goal, f"one of {', '.join(GOAL_NAMES)}")
+    from handeval.methods.crossval import METHOD1_MODES
+
+    if method1_mode not in METHOD1_MODES:
+        raise DesignError("method1_mode", method1_mode, f"one of {', '.join(METHOD1_MODES)}")
+    quasi_static = method1_mode == "quasi-static"
     if not (isinstance(object_radius, (int, float)) and math.isfinite(object_radius) and object_radius > 0):
         raise DesignError("object_radius", object_radius, "a positive radius in m")
     if not (math.isfinite(friction) and friction > 0):
@@ -581,8 +594,10 @@ def compare_methods(
         tag = case_tag(mu)
         hand = with_friction(design, mu)
         say(f"method 1, mu = {mu:g}: {len(points)} starts")
-        direct = timed(f"method1_{tag}", lambda: direct_test(hand, object_radius=object_radius, starts=points, friction=mu, medium=medium, run=res.run,
-                                                                   symmetry_break=SYMMETRY_BREAK))
+        # the quasi-static mode takes its own slow ramp (QUASI_STATIC_RUN), not the resolution's
+        direct = timed(f"method1_{tag}", lambda: direct_test(hand, object_radius=object_radius, starts=points, friction=mu, medium=medium,
+                                                                   run=None if quasi_static else res.run, symmetry_break=SYMMETRY_BREAK,
+                                                                   quasi_static=quasi_static))
         say(f"method 3 (whole hand), mu = {mu:g}: {len(points)} points")
         field3 = timed(f"method3_{tag}", lambda: force_field(hand, object_radius=object_radius, points=points, tendon_levels=res.tendon_levels, settle=settle))
         force, valid = field3.dataset["force"].values[:, -1], field3.valid[:, -1]
@@ -595,7 +610,7 @@ def compare_methods(
         say(f"rests checked by the other method, mu = {mu:g}")
         rests = timed(f"rest_checks_{tag}", lambda: rest_checks(
             hand, object_radius, direct.final_position, direct.held_on_palm, by_goal["stable"].region, friction=mu,
-            medium=medium, tendon_levels=res.tendon_levels, symmetry_break=SYMMETRY_BREAK))
+            medium=medium, tendon_levels=res.tendon_levels, symmetry_break=SYMMETRY_BREAK, quasi_static=quasi_static))
         cases.append(FrictionCase(mu, direct, field3, by_goal[goal], by_goal, pull, restoring, rests))
 
     finger_points = finger_points_covering(design, points, object_radius, res.spacing)
@@ -603,4 +618,4 @@ def compare_methods(
     finger = timed("method3_finger0_mu0", lambda: force_field(with_friction(design, 0.0), object_radius=object_radius, points=finger_points, finger=0, tendon_levels=res.tendon_levels, settle=settle))
     sup = compare_fields(with_friction(design, 0.0), cases[0].field, finger, triangulation=tri, goal=goal)
     touch = fingers_touch_at_rest(build_model(design, allow_finger_contact=True), design)
-    return Comparison(design, float(object_radius), res, medium, points, cases, finger, sup, bool(touch), seconds)
+    return Comparison(design, float(object_radius), res, medium, points, cases, finger, sup, bool(touch), seconds, method1_mode)

@@ -273,7 +273,10 @@ def report_markdown(summary: dict) -> str:
     lines = [
         f"# Cross-validation of method 3: {s['design']}, sphere r = {fmt(s['object_radius_mm'])} mm",
         "",
-        f"Resolution `{s['resolution']}`: {s['points']} hand points at {fmt(s['spacing_mm'])} mm; medium `{s['medium']}`. "
+        f"Resolution `{s['resolution']}`: {s['points']} hand points at {fmt(s['spacing_mm'])} mm; medium `{s['medium']}`; "
+        + ("method 1 in its quasi-static mode (a viscous medium and a 4 s ramp: the limit method 3 describes; method 2 "
+           f"in `{s['medium']}`). " if s.get("method1_mode") == "quasi-static" else "method 1 in that medium, its "
+           "resolution's ramp. ") +
         f"Fingers touch at rest: {'yes' if s['fingers_touch_at_rest'] else 'no'}; "
         f"fingers touch while closing: {'yes' if s['superposition']['fingers_interfere'] else 'no'}.",
         "",

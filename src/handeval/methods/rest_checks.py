@@ -146,7 +146,8 @@ def method3_at_method1_rests(design, radius: float, final_position: np.ndarray, 
 
 
 def method1_at_method3_seats(design, radius: float, region, *, count: int = 5, friction: float = 0.0,
-                             medium: str = "water", nthread: int = 1, symmetry_break: float = 0.0) -> list[RestCheck]:
+                             medium: str = "water", nthread: int = 1, symmetry_break: float = 0.0,
+                             quasi_static: bool = False) -> list[RestCheck]:
     """Method 1 released at rest at the ``count`` largest stable rests at the palm of ``region`` (module docstring).
 
     ``region``: a :class:`~handeval.region.Region` under the stable goal on
@@ -161,7 +162,7 @@ def method1_at_method3_seats(design, radius: float, region, *, count: int = 5, f
         return []
     starts = np.array([[rests.position[k][0], rests.position[k][1], radius + SEAT_LIFT_M] for k in stable])
     m1 = direct_test(design, object_radius=radius, starts=starts, friction=friction, medium=medium, nthread=nthread,
-                     symmetry_break=symmetry_break)
+                     symmetry_break=symmetry_break, quasi_static=quasi_static)
     nan = np.full(3, np.nan)
     return [RestCheck(starts[i], float(rests.basin_volume[k]), nan, -1, OUTCOME_NAMES[int(m1.outcome[i])],
                       bool(m1.held_on_palm[i])) for i, k in enumerate(stable)]
@@ -169,11 +170,14 @@ def method1_at_method3_seats(design, radius: float, region, *, count: int = 5, f
 
 def rest_checks(design, radius: float, final_position: np.ndarray, held_on_palm: np.ndarray, region, *,
                 friction: float = 0.0, medium: str = "water", tendon_levels: int = 8, nthread: int = 1,
-                symmetry_break: float = 0.0, rests: int = 6, seats: int = 5) -> RestChecks:
-    """Both checks of one case (module docstring): ``rests`` of method 1's, ``seats`` of ``region``'s (stable goal)."""
+                symmetry_break: float = 0.0, rests: int = 6, seats: int = 5, quasi_static: bool = False) -> RestChecks:
+    """Both checks of one case (module docstring): ``rests`` of method 1's, ``seats`` of ``region``'s (stable goal).
+
+    ``quasi_static``: method 1's releases at the seats in its quasi-static mode (``direct_test``'s).
+    """
     return RestChecks(
         method3_at_method1_rests(design, radius, final_position, held_on_palm, count=rests, tendon_levels=tendon_levels,
                                  nthread=nthread),
         method1_at_method3_seats(design, radius, region, count=seats, friction=friction, medium=medium, nthread=nthread,
-                                 symmetry_break=symmetry_break),
+                                 symmetry_break=symmetry_break, quasi_static=quasi_static),
     )
