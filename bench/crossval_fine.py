@@ -40,8 +40,8 @@ def main() -> None:
     args = parser.parse_args()
 
     from handeval.design.units import parse_scalar
-    from handeval.methods.compare import region_comparison, region_overlap
-    from handeval.methods.crossval import load_suite, simulate_case, stored_case
+    from handeval.methods.compare import region_overlap
+    from handeval.methods.crossval import load_suite, read_dump, simulate_case, stable_comparison, stored_case
     from handeval.region import Triangulation, acquisition_region, covered_elements, goal_for
 
     grid, cases = load_suite(args.suite)
@@ -54,18 +54,13 @@ def main() -> None:
         if case.friction > 0 and not args.all:
             continue
         arrays = stored_case(case, grid, args.reuse, i, nthread=args.threads)
-        points, tri = arrays["points"], Triangulation(arrays["points"])
-        coarse = region_comparison(case.design, case.radius, points, arrays["outcome"], arrays["force"][:, -1],
-                                   arrays["valid"][:, -1], triangulation=tri, goal="stable", friction=case.friction,
-                                   held_on_palm=arrays["held_on_palm"])
+        tri = Triangulation(arrays["points"])
+        coarse = stable_comparison(case, arrays, tri)
         before = region_overlap(coarse.method1, coarse.method3, tri.volumes)
         if not args.all and before["method1_volume"] == 0 and before["method3_volume"] == 0:
             continue  # nothing to compare on the suite's grid
-        previous = None
         fine_dump = Path(args.fine_dump) / f"case-{i}.npz" if args.fine_dump else None
-        if fine_dump is not None and fine_dump.exists():
-            with np.load(fine_dump) as stored:
-                previous = {k: stored[k] for k in stored.files}
+        previous = read_dump(fine_dump) if fine_dump is not None else None
         start = time.perf_counter()
         fine, _ = simulate_case(case, fine_grid, modes=(), reuse=previous, nthread=args.threads)
         spent = "reused" if previous is not None else f"{time.perf_counter() - start:.0f} s"

@@ -34,8 +34,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2, help="MuJoCo batch threads")
     args = parser.parse_args()
 
-    from handeval.methods.compare import region_comparison, region_overlap
-    from handeval.methods.crossval import load_suite, simulate_case, stored_case
+    from handeval.methods.compare import region_overlap
+    from handeval.methods.crossval import load_suite, simulate_case, stable_comparison, stored_case
     from handeval.region import Triangulation
 
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -45,15 +45,8 @@ def main() -> None:
     medians: dict[bool, dict[str, list[float]]] = {False: {"method 3": []}, True: {"method 3": []}}
     for i, case in enumerate(cases):
         arrays = stored_case(case, grid, args.reuse, i, nthread=args.threads)
-        points = arrays["points"]
-        tri = Triangulation(points)
-
-        def method1(a):
-            return region_comparison(case.design, case.radius, points, a["outcome"], arrays["force"][:, -1],
-                                     arrays["valid"][:, -1], triangulation=tri, goal="stable", friction=case.friction,
-                                     held_on_palm=a["held_on_palm"])
-
-        base = method1(arrays)
+        tri = Triangulation(arrays["points"])
+        base = stable_comparison(case, arrays, tri)
         against3 = region_overlap(base.method1, base.method3, tri.volumes)
         parts = [f"method 3 {against3['jaccard']:.2f}" if against3["method1_volume"] or against3["method3_volume"]
                  else "method 3 nothing to compare"]
@@ -63,7 +56,7 @@ def main() -> None:
         start = time.perf_counter()
         for seed in seeds:
             again, _ = simulate_case(case, grid, nthread=args.threads, release_seed=seed, method3=False)
-            other = method1(again)
+            other = stable_comparison(case, arrays, tri, outcome=again["outcome"], held_on_palm=again["held_on_palm"])
             both = base.compared & other.compared  # elements neither release failed at, nor method 3 excluded
             self_overlap = region_overlap(base.method1 & both, other.method1 & both, tri.volumes)
             if self_overlap["method1_volume"] == 0 and self_overlap["method3_volume"] == 0:

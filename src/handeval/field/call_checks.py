@@ -8,10 +8,9 @@ about a third of the Python time between two calls of the whole-hand bench
 (bench/hand_field.py); here one compiled pass per simulation computes them all.
 
 Every quantity is a maximum, a comparison, or a sum taken in the order NumPy
-takes it, so the values are NumPy's bit for bit (tests/field/test_call_checks.py
-compares them on recorded calls, NaN rows included); the one exception is the
-pass-through pre-test's bound (a sum in sequence where NumPy's matrix product
-may use fused multiply-adds), which only decides whether the exact test runs.
+takes it, so the values are NumPy's bit for bit (tests/field/test_compiled_kernels.py
+compares them on recorded calls, NaN rows included). The joint travel it returns
+goes to :meth:`LinkChains.travel_may_sweep`, the pass-through pre-test.
 
 Compiled with ``cache=True`` on first use, like :mod:`handeval.field.statics_kernel`
 (:func:`handeval.field.kernels.prepare_engine_kernels` compiles or loads it once in a
@@ -34,7 +33,7 @@ def _larger(a, b):
 
 
 @compiled_entry
-def _call_summary(sens, qvel, poses, before, low, high, window, columns, chain_adr, chain_tails):
+def _call_summary(sens, qvel, poses, before, low, high, window, columns):
     m, k = sens.shape[0], sens.shape[1]
     count, obj_found, obj_dist, palm_found, palm_dist, any_found, any_dist, force = (
         columns[0], columns[1], columns[2], columns[3], columns[4], columns[5], columns[6], columns[7],
@@ -47,9 +46,8 @@ def _call_summary(sens, qvel, poses, before, low, high, window, columns, chain_a
     beyond = np.empty(m)
     drift = np.empty(m)
     size = np.empty(m)
-    sweep = np.empty(m)
     nq, nv = poses.shape[2], qvel.shape[2]
-    travel = np.empty(nq)
+    travel = np.empty((m, nq))
     for i in range(m):
         free = True
         deepest_all = 0.0
@@ -91,16 +89,8 @@ def _call_summary(sens, qvel, poses, before, low, high, window, columns, chain_a
             for j in range(1, k):
                 step = abs(poses[i, j, d] - poses[i, j - 1, d])
                 later = step if j == 1 else later + step
-            travel[d] = abs(poses[i, 0, d] - before[i, d]) + later if k > 1 else abs(poses[i, 0, d] - before[i, d])
-        moved = 0.0
-        for f in range(chain_adr.shape[0]):
-            reach = 0.0
-            for j in range(chain_adr.shape[1]):
-                if chain_adr[f, j] >= 0:
-                    reach += travel[chain_adr[f, j]] * chain_tails[f, j]
-            moved = _larger(moved, reach)
-        sweep[i] = moved
-    return untouched, call_depth, settled_depth, interlock, speed, beyond, drift, size, sweep
+            travel[i, d] = abs(poses[i, 0, d] - before[i, d]) + later if k > 1 else abs(poses[i, 0, d] - before[i, d])
+    return untouched, call_depth, settled_depth, interlock, speed, beyond, drift, size, travel
 
 
 class CallChecks:
@@ -112,10 +102,9 @@ class CallChecks:
              sensors.any_found, sensors.any_dist, sensors.force.start],
             dtype=np.int64,
         )
-        self.chain_adr, self.chain_tails = chains.joint_table, chains.tail_table
+        self.chains = chains
         self.low, self.high = np.ascontiguousarray(low, dtype=float), np.ascontiguousarray(high, dtype=float)
         self.window = int(window)
-        self.sweep_reach = 0.5 * chains.radius
 
     def summary(self, sens: np.ndarray, qvel: np.ndarray, poses: np.ndarray, before: np.ndarray) -> tuple:
         """The call's settle quantities of m simulations, each (m,).
@@ -131,9 +120,9 @@ class CallChecks:
         whether the call could have swept a link across the object's centre
         (:meth:`LinkChains.may_sweep`, bool).
         """
-        untouched, call_depth, settled_depth, interlock, speed, beyond, drift, size, moved = _call_summary(
+        untouched, call_depth, settled_depth, interlock, speed, beyond, drift, size, travel = _call_summary(
             np.ascontiguousarray(sens), np.ascontiguousarray(qvel), np.ascontiguousarray(poses),
-            np.ascontiguousarray(before), self.low, self.high, self.window, self.columns, self.chain_adr, self.chain_tails,
+            np.ascontiguousarray(before), self.low, self.high, self.window, self.columns,
         )
-        return untouched, call_depth, settled_depth, interlock, speed, beyond, drift, size, moved >= self.sweep_reach
+        return untouched, call_depth, settled_depth, interlock, speed, beyond, drift, size, self.chains.travel_may_sweep(travel)
 

@@ -44,7 +44,7 @@ def prepare_engine_kernels() -> None:
 
     none = np.full((1, 1), -1, dtype=np.int64)
     _call_summary(np.zeros((1, 2, 10)), np.zeros((1, 2, 1)), np.zeros((1, 2, 1)), np.zeros((1, 1)), np.zeros(1),
-                  np.zeros(1), 1, np.zeros(8, dtype=np.int64), none, np.zeros((1, 1)))
+                  np.zeros(1), 1, np.zeros(8, dtype=np.int64))
     _crossed(np.zeros((1, 3)), np.zeros((1, 1)), np.zeros((1, 1, 1)), np.eye(3)[None], np.zeros((1, 3)), none,
              np.zeros((1, 1)), np.zeros(1))
     _moves(np.zeros((1, 1)), none, np.zeros((1, 1)))

@@ -77,6 +77,11 @@ class LinkChains:
         travel = np.abs(poses[:, 0] - before)  # (n, nq)
         if poses.shape[1] > 1:
             travel += np.abs(poses[:, 1:] - poses[:, :-1]).sum(axis=1)
+        return self.travel_may_sweep(travel)
+
+    def travel_may_sweep(self, travel: np.ndarray) -> np.ndarray:
+        """(n,) bool: joint travels ``travel`` (n, nq) >= 0 rad (summed over a path's steps) could move a link point
+        by half the object's radius (:meth:`may_sweep` on the path's travel)."""
         return self._moves(travel) >= 0.5 * self.radius
 
     def _moves(self, turns: np.ndarray) -> np.ndarray:

@@ -358,6 +358,14 @@ def case_readings(case: CrossvalCase, grid: SuiteGrid, arrays: dict[str, np.ndar
     return out
 
 
+def read_dump(path: "str | Path") -> "dict[str, np.ndarray] | None":
+    """The arrays of a case's dump (``simulate_case``'s, written by ``--dump``), or None where there is no such file."""
+    if not Path(path).exists():
+        return None
+    with np.load(path) as stored:
+        return {k: stored[k] for k in stored.files}
+
+
 def stored_case(case: CrossvalCase, grid: SuiteGrid, folder: "str | Path", index: int, *, nthread: int = 1
                 ) -> dict[str, np.ndarray]:
     """The arrays of case ``index`` of an earlier ``bench/crossval.py --dump`` in ``folder`` (``case-<index>.npz``).
@@ -366,11 +374,25 @@ def stored_case(case: CrossvalCase, grid: SuiteGrid, folder: "str | Path", index
     (:func:`simulate_case`'s key check); what the file lacks of method 1 in water and method 3 is simulated.
     """
     path = Path(folder) / f"case-{index}.npz"
-    if not path.exists():
+    arrays = read_dump(path)
+    if arrays is None:
         raise DesignError("reuse", str(path), "a dump of bench/crossval.py --dump for this case")
-    with np.load(path) as stored:
-        arrays = {k: stored[k] for k in stored.files}
     return simulate_case(case, grid, reuse=arrays, nthread=nthread)[0]
+
+
+def stable_comparison(case: CrossvalCase, arrays: dict[str, np.ndarray], tri, *, outcome: np.ndarray | None = None,
+                      held_on_palm: np.ndarray | None = None):
+    """Method 1 against method 3 under the stable goal at full tension (:func:`~handeval.methods.compare.region_comparison`).
+
+    ``arrays``: a case's (:func:`simulate_case`), on ``tri`` (its points' triangulation); ``outcome`` and
+    ``held_on_palm`` (n,): another method 1 run's at the same starts (default: the arrays' own, in water).
+    """
+    from handeval.methods.compare import region_comparison
+
+    return region_comparison(case.design, case.radius, arrays["points"],
+                             arrays["outcome"] if outcome is None else outcome, arrays["force"][:, -1],
+                             arrays["valid"][:, -1], triangulation=tri, goal="stable", friction=case.friction,
+                             held_on_palm=arrays["held_on_palm"] if held_on_palm is None else held_on_palm)
 
 
 def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1, medium: str = "water",
@@ -386,10 +408,7 @@ def run_case(case: CrossvalCase, grid: SuiteGrid, *, run=None, nthread: int = 1,
     again. ``reuse``: an earlier dump of this case (used when it exists; only
     what it lacks is simulated).
     """
-    previous = None
-    if reuse is not None and Path(reuse).exists():
-        with np.load(reuse) as stored:
-            previous = {k: stored[k] for k in stored.files}
+    previous = read_dump(reuse) if reuse is not None else None
     modes = ("water", "quasi-static") if quasi_static else ("water",)
     arrays, seconds = simulate_case(case, grid, run=run, nthread=nthread, medium=medium, modes=modes, reuse=previous)
     if dump is not None:
