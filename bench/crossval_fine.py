@@ -29,6 +29,13 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+def jaccard_text(overlap: dict) -> str:
+    """A region_overlap's Jaccard, or "nothing to compare" where both regions are empty (never agreement)."""
+    if overlap["method1_volume"] == 0 and overlap["method3_volume"] == 0:
+        return "nothing to compare"
+    return f"Jaccard {overlap['jaccard']:.2f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("suite", nargs="?", default=str(ROOT / "examples" / "crossval_suite.toml"))
@@ -74,15 +81,17 @@ def main() -> None:
         own = float((fine_tri.volumes * region.reaches_goal).sum())
         method3 = covered_elements(tri, fine_tri, region.reaches_goal) & coarse.compared
         after = region_overlap(coarse.method1, method3, tri.volumes)
-        if before["method1_volume"] or before["method3_volume"]:
+        if all(o["method1_volume"] or o["method3_volume"] for o in (before, after)):  # comparable on both grids
             coarse_j.append(before["jaccard"])
             fine_j.append(after["jaccard"])
         print(f"{case.name}: method 1 {before['method1_volume'] * 1e6:.3g} cm3; method 3 on "
-              f"{grid.spacing * 1e3:g} mm {before['method3_volume'] * 1e6:.3g} cm3, Jaccard {before['jaccard']:.2f}; on "
+              f"{grid.spacing * 1e3:g} mm {before['method3_volume'] * 1e6:.3g} cm3, {jaccard_text(before)}; on "
               f"{fine_grid.spacing * 1e3:g} mm {own * 1e6:.3g} cm3 ({len(fine['points'])} points, {spent}), read on "
-              f"the {grid.spacing * 1e3:g} mm elements {after['method3_volume'] * 1e6:.3g} cm3, Jaccard {after['jaccard']:.2f}")
-    if coarse_j:
-        print(f"median Jaccard over {len(coarse_j)} comparable cases: {statistics.median(coarse_j):.2f} on "
+              f"the {grid.spacing * 1e3:g} mm elements {after['method3_volume'] * 1e6:.3g} cm3, {jaccard_text(after)}")
+    if not coarse_j:
+        print("median Jaccard: nothing to compare (no case has a region on both grids)")
+    else:
+        print(f"median Jaccard over {len(coarse_j)} cases comparable on both grids: {statistics.median(coarse_j):.2f} on "
               f"{grid.spacing * 1e3:g} mm, {statistics.median(fine_j):.2f} on {fine_grid.spacing * 1e3:g} mm")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
